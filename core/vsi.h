@@ -1,0 +1,345 @@
+/*
+ * vsi.h — the public C API of vsi, variational surface interpolation from
+ * sparse point and normal data (Solem & Heyden).
+ *
+ * This is the only header a user of the library includes. It is C99, uses
+ * opaque handles, returns a vsi_status from every fallible call and keeps a
+ * readable message for the last error of the calling thread
+ * (vsi_last_error()). No C++ type or exception crosses it.
+ *
+ * Conventions (docs/conventions.md):
+ *   - phi < 0 inside, phi > 0 outside, outward normal n = grad phi/|grad phi|;
+ *   - world units everywhere; widths documented "in voxels" are multiplied by
+ *     the voxel size h once, when the solve starts;
+ *   - a ray is an origin O and a direction D (any non-zero length); its point
+ *     x_i is the FIRST zero crossing of phi along O + t D, t > 0, and it moves
+ *     with the surface.
+ *
+ * Typical use:
+ *   vsi_problem *p = vsi_problem_new();
+ *   vsi_add_point(p, xyz);  vsi_add_specular(p, O, D, L); ...
+ *   vsi_set_param(p, VSI_PARAM_RESOLUTION, 128);
+ *   vsi_result *r = NULL;
+ *   if (vsi_solve(p, NULL, NULL, &r) != VSI_OK) puts(vsi_last_error());
+ *   vsi_result_write_vdb(r, "out.vdb");
+ *   vsi_result_free(r); vsi_problem_free(p);
+ */
+#ifndef VSI_H
+#define VSI_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- Versions ---------------------------------------------------------- */
+#define VSI_VERSION_MAJOR 0
+#define VSI_VERSION_MINOR 1
+#define VSI_VERSION_PATCH 0
+#define VSI_VERSION_NUMBER (VSI_VERSION_MAJOR * 10000 + VSI_VERSION_MINOR * 100 + VSI_VERSION_PATCH)
+#define VSI_VERSION_STRING "0.1.0"
+
+/** Run-time version of the library, VSI_VERSION_NUMBER's encoding. */
+int vsi_version_number(void);
+/** Run-time version string, e.g. "0.1.0". */
+const char *vsi_version_string(void);
+/** The OpenVDB library version the engine was built with, e.g. "10.0.1",
+ *  and the .vdb file-format version it writes ("224"). Static strings. */
+const char *vsi_openvdb_version(void);
+const char *vsi_openvdb_file_version(void);
+
+/* ---- Errors ------------------------------------------------------------ */
+typedef enum vsi_status {
+    VSI_OK = 0,
+    VSI_ERR_INVALID_ARGUMENT = 1, /* bad constraint, parameter, handle or path */
+    VSI_ERR_OUT_OF_MEMORY = 2,    /* allocation failed, or estimate exceeds memory */
+    VSI_ERR_IO = 3,               /* a file could not be read or written */
+    VSI_ERR_NUMERICAL = 4,        /* the flow blew up (NaN, runaway energy, surface lost) */
+    VSI_ERR_INTERNAL = 5          /* a bug: please report */
+} vsi_status;
+
+/** The message of the last failed call on this thread ("" if none). The
+ *  pointer stays valid until the next failing vsi call on this thread. */
+const char *vsi_last_error(void);
+/** A static name for a status, e.g. "invalid argument". */
+const char *vsi_status_string(vsi_status s);
+
+/* ---- Problem: constraints ---------------------------------------------- */
+typedef struct vsi_problem_s vsi_problem;
+
+/** A new empty problem with default parameters; NULL only if out of memory. */
+vsi_problem *vsi_problem_new(void);
+/** Frees a problem. Freeing NULL is a no-op. */
+void vsi_problem_free(vsi_problem *p);
+
+typedef enum vsi_constraint_kind {
+    VSI_POINT = 0,    /* the surface passes through a point */
+    VSI_NORMAL = 1,   /* ray + the normal where it first meets the surface */
+    VSI_SPECULAR = 2, /* ray + light direction l: N = (l - r)/|l - r| (eq. 1) */
+    VSI_CONTOUR = 3   /* ray + image tangent t: N = (t x r)/|t x r| (eq. 2) */
+} vsi_constraint_kind;
+
+/* Every add function validates its input: non-finite numbers, zero-length
+ * vectors, |value| > 1e15, a light or tangent (anti)parallel to the ray (within
+ * 1e-6 rad) and a normal along the ray's tangent plane are refused with
+ * VSI_ERR_INVALID_ARGUMENT and a message naming the field. On success the
+ * constraint's index (0-based, in order of addition over all kinds) is
+ * stored in *index when index is not NULL. */
+vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index);
+/** Normal constraint: ray origin O, direction D, normal N (outward). */
+vsi_status vsi_add_normal(vsi_problem *p, const double origin[3], const double dir[3],
+                          const double normal[3], size_t *index);
+/** Specular highlight: light direction l (from the surface towards the light). */
+vsi_status vsi_add_specular(vsi_problem *p, const double origin[3], const double dir[3],
+                            const double light[3], size_t *index);
+/** Apparent contour: image-curve tangent t, oriented so that t x r is outward. */
+vsi_status vsi_add_contour(vsi_problem *p, const double origin[3], const double dir[3],
+                           const double tangent[3], size_t *index);
+/** Optional domain box (world units). Without one, the domain is the
+ *  bounding box of the points and ray origins' nearest approach, grown by
+ *  VSI_PARAM_DOMAIN_MARGIN. min < max on every axis. */
+vsi_status vsi_set_domain(vsi_problem *p, const double min[3], const double max[3]);
+
+size_t vsi_constraint_count(const vsi_problem *p);
+
+typedef struct vsi_constraint_info {
+    vsi_constraint_kind kind;
+    double position[3]; /* VSI_POINT: the point; rays: the origin O */
+    double direction[3];/* rays: unit direction r; points: 0 */
+    double normal[3];   /* rays: the unit target normal N_i; points: 0 */
+} vsi_constraint_info;
+
+/** Describes constraint i (0 <= i < vsi_constraint_count). */
+vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out);
+
+/* ---- Problem: parameters ----------------------------------------------- */
+/* Parameters are set one at a time by key (zstd style), so that new ones do
+ * not change the ABI. Each has bounds and a default (vsi_param_bounds);
+ * enumerated parameters take the enum values below, passed as doubles. */
+typedef enum vsi_param {
+    VSI_PARAM_ALPHA = 0,           /* smoothing weight alpha of (12), > 0. default 0.5 */
+    VSI_PARAM_RESOLUTION,          /* voxels across the domain's longest side. default 96 */
+    VSI_PARAM_VOXEL_SIZE,          /* h in world units; 0 = from RESOLUTION. default 0 */
+    VSI_PARAM_BAND_HALF_WIDTH,     /* narrow band half-width, voxels (>= 3). default 4 */
+    VSI_PARAM_BALL_RADIUS,         /* radius eps of the normal balls B_eps(x_i), voxels. default 2 */
+    VSI_PARAM_POINT_WIDTH,         /* std. dev. of the point Gaussians delta_eps, voxels. default 1 */
+    VSI_PARAM_WEIGHT_NORMAL,       /* weight of E_N in (13). default 1 */
+    VSI_PARAM_WEIGHT_POINT,        /* weight of E_P in (13). default 1 */
+    VSI_PARAM_MAX_ITERATIONS,      /* iteration cap of the main flow (14). default 2000 */
+    VSI_PARAM_TOLERANCE,           /* equilibrium: largest interface speed, voxels per
+                                      iteration, below which the flow has settled. default 1e-3 */
+    VSI_PARAM_INIT,                /* vsi_init. default VSI_INIT_AUTO */
+    VSI_PARAM_CONVECT,             /* constant c of the passive convection (16), world
+                                      units per unit distance; 0 = off. default 0 */
+    VSI_PARAM_SMOOTHING,           /* vsi_smoothing. default VSI_SMOOTH_AUTO */
+    VSI_PARAM_POINT_TERM,          /* vsi_point_term. default VSI_POINT_KERNEL */
+    VSI_PARAM_THREADS,             /* worker threads; 0 = all cores. default 0 */
+    VSI_PARAM_RECORD_EVERY,        /* energies recorded every N iterations. default 10 */
+    VSI_PARAM_INIT_ITERATIONS,     /* cap of Zhao's flow (15) for the initial surface. default 3000 */
+    VSI_PARAM_DOMAIN_MARGIN,       /* margin around the constraints' bounds, as a fraction
+                                      of their largest extent. default 0.25 */
+    VSI_PARAM_CFL,                 /* fraction of the explicit stability limit. default 0.8 */
+    VSI_PARAM_MEMORY_LIMIT_MB,     /* refuse problems estimated above this; 0 = physical
+                                      memory. default 0 */
+    VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
+} vsi_param;
+
+typedef enum vsi_init {
+    VSI_INIT_AUTO = 0,   /* ZHAO with 3+ points not near a plane, else PLANE (docs) */
+    VSI_INIT_ZHAO = 1,   /* Zhao's distance-potential flow (15) from an enclosing hull */
+    VSI_INIT_SPHERE = 2, /* the sphere around the constraints' bounds */
+    VSI_INIT_BOX = 3,    /* the constraints' bounding box, grown by 2 voxels */
+    VSI_INIT_PLANE = 4,  /* least-squares plane through the points, oriented by the normals */
+    VSI_INIT_USER = 5    /* the caller's: vsi_set_init_function / vsi_set_init_vdb */
+} vsi_init;
+
+typedef enum vsi_smoothing {
+    VSI_SMOOTH_AUTO = 0,   /* VOLUME for a closed initial surface, AREA for an open one */
+    VSI_SMOOTH_AREA = 1,   /* area, mean-curvature motion: alpha*kappa (the paper) */
+    VSI_SMOOTH_VOLUME = 2  /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
+} vsi_smoothing;
+
+typedef enum vsi_point_term {
+    VSI_POINT_KERNEL = 0,  /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: pulls the surface onto y */
+    VSI_POINT_PAPER = 1,   /* (10)/(11) as written: phi <- phi exp(-dt delta_eps) */
+    VSI_POINT_ZHAO = 2     /* the distance potential (8), flow (15), for comparison (Fig. 3) */
+} vsi_point_term;
+
+/** Sets a parameter; out-of-bounds or non-finite values are refused with a
+ *  message naming the parameter and its bounds. */
+vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value);
+/** Current value of a parameter (NaN for an unknown key). */
+double vsi_get_param(const vsi_problem *p, vsi_param key);
+/** Bounds and default of a parameter. */
+vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def);
+/** Static lower-case name of a parameter ("alpha", "resolution", ...), NULL if unknown. */
+const char *vsi_param_name(vsi_param key);
+/** All parameters back to their defaults. */
+void vsi_reset_params(vsi_problem *p);
+
+/** A caller-supplied initial surface, phi(x, y, z) in world units (negative
+ *  inside), sampled once on the band when the solve starts; sets
+ *  VSI_PARAM_INIT to VSI_INIT_USER. fn == NULL clears it. */
+typedef double (*vsi_sdf_fn)(double x, double y, double z, void *user);
+vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user);
+/** A caller-supplied initial surface from a .vdb level set (the grid named
+ *  "surface", else the first float level set). It is resampled onto the
+ *  solve's grid if its voxel size differs. Read now: errors are reported
+ *  here. Sets VSI_PARAM_INIT to VSI_INIT_USER. (Implemented in io/.) */
+vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path);
+/** The voxel size of the .vdb given to vsi_set_init_vdb (0 if none). */
+double vsi_init_vdb_voxel_size(const vsi_problem *p);
+
+/* ---- Solving ----------------------------------------------------------- */
+typedef enum vsi_stage {
+    VSI_STAGE_INIT = 0,  /* building the initial surface (Zhao's flow, convection) */
+    VSI_STAGE_FLOW = 1   /* the main flow (14) */
+} vsi_stage;
+
+typedef struct vsi_progress {
+    vsi_stage stage;
+    int iteration;        /* of this stage, from 0 */
+    int max_iterations;   /* cap of this stage */
+    double time;          /* flow time reached */
+    double e_total, e_normal, e_point, area; /* last recorded energies (13) */
+    double max_speed;     /* largest interface speed, voxels per iteration */
+    int rays_hit, rays_total;
+    double elapsed_seconds;
+} vsi_progress;
+
+/** Called after every iteration; return non-zero to stop at this iteration
+ *  boundary. The solve then returns VSI_OK and a usable result whose stop
+ *  reason is VSI_STOP_CANCELLED. */
+typedef int (*vsi_progress_fn)(const vsi_progress *info, void *user);
+
+/** Runs the whole method: (1) initial surface, (2) optional convection (16),
+ *  (3) the flow (14) to equilibrium or the cap. The problem is not changed.
+ *  On success *out receives a result the caller frees. On a numerical fault
+ *  the last good state is still returned in *out (when out is not NULL and a
+ *  state exists) together with VSI_ERR_NUMERICAL. */
+vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
+                     vsi_result **out);
+
+/* ---- Result ------------------------------------------------------------ */
+typedef struct vsi_result_s vsi_result;
+void vsi_result_free(vsi_result *r);
+
+typedef enum vsi_stop_reason {
+    VSI_STOP_CONVERGED = 0,  /* interface speed below the tolerance */
+    VSI_STOP_MAX_ITERATIONS = 1,
+    VSI_STOP_CANCELLED = 2,  /* the progress callback asked to stop */
+    VSI_STOP_FAULT = 3       /* numerical fault: this is the last good state */
+} vsi_stop_reason;
+const char *vsi_stop_reason_string(vsi_stop_reason r);
+
+typedef struct vsi_summary {
+    vsi_stop_reason stop_reason;
+    int converged;            /* stop_reason == VSI_STOP_CONVERGED */
+    int iterations;           /* of the main flow */
+    int init_iterations;      /* of Zhao's flow, 0 for other initial surfaces */
+    vsi_init init_used;       /* AUTO resolved */
+    vsi_smoothing smoothing_used;
+    double voxel_size;
+    double domain_min[3], domain_max[3];
+    uint64_t active_voxels;
+    uint64_t grid_bytes;      /* memory of the phi tree */
+    double e_total, e_normal, e_point, area, volume; /* final energies of (13) */
+    double max_point_residual_voxels;  /* max over points of |phi(y)|/h */
+    double mean_angle_deg, max_angle_deg; /* over normal constraints whose ray hits */
+    int rays_hit, rays_total;
+    double seconds_init, seconds_flow;
+    char fault[256];          /* for VSI_STOP_FAULT: what went wrong */
+} vsi_summary;
+vsi_status vsi_result_summary(const vsi_result *r, vsi_summary *out);
+
+typedef struct vsi_energy_record {
+    int iteration;
+    double time;
+    double e_total, e_normal, e_point, area, volume;
+    double max_speed;          /* voxels per iteration */
+    int rays_hit;
+} vsi_energy_record;
+size_t vsi_result_energy_count(const vsi_result *r);
+vsi_status vsi_result_energy(const vsi_result *r, size_t i, vsi_energy_record *out);
+
+typedef struct vsi_residual {
+    vsi_constraint_kind kind;
+    /* points: phi at the point, in voxels (signed) */
+    double phi_voxels;
+    /* rays: did the ray meet the surface, where, and the angle between the
+     * surface normal there and N_i */
+    int hit;
+    double hit_position[3];
+    double depth;              /* distance from the origin to the hit */
+    double angle_deg;
+    double surface_normal[3];
+} vsi_residual;
+/** One residual per constraint, in the order the constraints were added. */
+size_t vsi_result_residual_count(const vsi_result *r);
+vsi_status vsi_result_residual(const vsi_result *r, size_t i, vsi_residual *out);
+
+/** phi at a world point (trilinear); outside the band it is +-band width. */
+vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *phi);
+/** Copies phi into a dense array over the index box [imin, imax] (inclusive,
+ *  voxel coordinates: world = index * voxel_size), x fastest. out holds
+ *  (imax-imin+1) products of floats. */
+vsi_status vsi_result_copy_dense(const vsi_result *r, const int imin[3], const int imax[3],
+                                 float *out);
+/** The index box of the active voxels. */
+vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]);
+
+/* ---- Output (io/) ------------------------------------------------------ */
+/* Every writer writes to a temporary file beside the target and renames it
+ * when complete: a failed call leaves no file behind. */
+
+/** The level set as a .vdb: one FloatGrid "surface", class level set, the
+ *  voxel-size transform, and metadata (vsi version, parameters, iterations,
+ *  stop reason, final energies). */
+vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path);
+
+typedef enum vsi_clip { VSI_CLIP_NONE = 0, VSI_CLIP_HULL = 1 } vsi_clip;
+/** A triangle mesh of the zero set (OpenVDB volumeToMesh): binary PLY
+ *  (".ply") or OBJ (".obj", chosen by extension), with vertex normals;
+ *  VSI_CLIP_HULL keeps the part inside the convex hull of the constraint
+ *  positions (points and ray hits), grown by one voxel. */
+vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip);
+
+/** The JSON report (schema in README.md): inputs, parameters, grid
+ *  statistics, energies over time, residuals, timings, stop reason.
+ *  extra_json, if not NULL, is a JSON object text merged in as "run". */
+vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
+                                   const char *extra_json);
+
+typedef struct vsi_render_options {
+    int width, height;         /* pixels; default 640 x 480 */
+    int draw_constraints;      /* markers for points, rays and normals; default 1 */
+    /* camera: 0 = frame the constraints automatically */
+    int has_camera;
+    double eye[3], target[3], up[3];
+    double fov_deg;            /* vertical field of view; default 35 */
+} vsi_render_options;
+void vsi_render_options_default(vsi_render_options *o);
+
+/** A shaded picture of the surface, EXR (".exr", half RGBA) or PNG (".png").
+ *  Constraint markers come from the result's problem. */
+vsi_status vsi_result_render(const vsi_result *r, const char *path,
+                             const vsi_render_options *opts);
+
+/** Re-reads a .vdb written by vsi (or any float level set) as a result with
+ *  the grid, the metadata summary, and no energies; constraints, if
+ *  problem is not NULL, are taken from it and their residuals computed. */
+vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem,
+                               vsi_result **out);
+
+/** A human-readable description of a .vdb file (grids, class, voxel size,
+ *  active voxels, bounds, metadata), malloc'ed; free with vsi_free(). */
+vsi_status vsi_vdb_describe(const char *path, char **text);
+/** Frees memory handed out by vsi (vsi_vdb_describe). NULL is a no-op. */
+void vsi_free(void *ptr);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* VSI_H */
