@@ -7,6 +7,7 @@
 #include <openvdb/openvdb.h>
 
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -65,4 +66,22 @@ void clearError();
 // Residuals of every constraint against a phi grid (rays marched from O).
 std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
                                            const std::vector<Constraint> &cs);
+
+// ---- shared by the io/ writers (implemented in io/vdb_io.cpp) ----
+// Creates a temporary file beside `path`, runs `write` on its name and renames
+// it onto `path` when `write` returns ""; otherwise (or if it throws) removes
+// it. `write` returns what went wrong. On failure the error is set to
+// "cannot write '<path>': <reason>" and VSI_ERR_IO returned.
+vsi_status writeThroughTemp(const std::string &path,
+                            const std::function<std::string(const std::string &tmp)> &write);
+// Runs an entry point's body so that no exception crosses the C boundary:
+// std::bad_alloc -> VSI_ERR_OUT_OF_MEMORY, others -> VSI_ERR_INTERNAL,
+// with the message prefixed by `fn`.
+vsi_status guarded(const char *fn, const std::function<vsi_status()> &body);
+// The lower-case extension of a path, with the dot (".ply"); "" if none.
+std::string fileExtension(const std::string &path);
+// Static lower-case names ("zhao", "volume", "specular"; "unknown" if out of range).
+const char *initName(int v);
+const char *smoothingName(int v);
+const char *kindName(int v);
 } // namespace vsi

@@ -134,13 +134,14 @@ typedef enum vsi_param {
     VSI_PARAM_CONVECT,             /* constant c of the passive convection (16), world
                                       units per unit distance; 0 = off. default 0 */
     VSI_PARAM_SMOOTHING,           /* vsi_smoothing. default VSI_SMOOTH_AUTO */
-    VSI_PARAM_POINT_TERM,          /* vsi_point_term. default VSI_POINT_KERNEL */
+    VSI_PARAM_POINT_TERM,          /* vsi_point_term. default VSI_POINT_SAMPLE */
     VSI_PARAM_THREADS,             /* worker threads; 0 = all cores. default 0 */
     VSI_PARAM_RECORD_EVERY,        /* energies recorded every N iterations. default 10 */
     VSI_PARAM_INIT_ITERATIONS,     /* cap of Zhao's flow (15) for the initial surface. default 3000 */
     VSI_PARAM_DOMAIN_MARGIN,       /* margin around the constraints' bounds, as a fraction
                                       of their largest extent. default 0.25 */
-    VSI_PARAM_CFL,                 /* fraction of the explicit stability limit. default 0.8 */
+    VSI_PARAM_CFL,                 /* fraction of the explicit stability limit (0.01..100;
+                                      above 1 is unstable, for fault tests). default 0.8 */
     VSI_PARAM_MEMORY_LIMIT_MB,     /* refuse problems estimated above this; 0 = physical
                                       memory. default 0 */
     VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
@@ -162,9 +163,11 @@ typedef enum vsi_smoothing {
 } vsi_smoothing;
 
 typedef enum vsi_point_term {
-    VSI_POINT_KERNEL = 0,  /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: pulls the surface onto y */
+    VSI_POINT_KERNEL = 0,  /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: phi read through the kernel */
     VSI_POINT_PAPER = 1,   /* (10)/(11) as written: phi <- phi exp(-dt delta_eps) */
-    VSI_POINT_ZHAO = 2     /* the distance potential (8), flow (15), for comparison (Fig. 3) */
+    VSI_POINT_ZHAO = 2,    /* the distance potential (8), flow (15), for comparison (Fig. 3) */
+    VSI_POINT_SAMPLE = 3   /* E_P = 1/2 sum_y phi(y)^2 (9), phi(y) trilinear, descended along
+                              the Gaussian delta_eps (the default: docs/method.md) */
 } vsi_point_term;
 
 /** Sets a parameter; out-of-bounds or non-finite values are refused with a
@@ -193,6 +196,8 @@ vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path);
 double vsi_init_vdb_voxel_size(const vsi_problem *p);
 
 /* ---- Solving ----------------------------------------------------------- */
+typedef struct vsi_result_s vsi_result; /* the outcome of a solve (below) */
+
 typedef enum vsi_stage {
     VSI_STAGE_INIT = 0,  /* building the initial surface (Zhao's flow, convection) */
     VSI_STAGE_FLOW = 1   /* the main flow (14) */
@@ -223,7 +228,7 @@ vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
                      vsi_result **out);
 
 /* ---- Result ------------------------------------------------------------ */
-typedef struct vsi_result_s vsi_result;
+/* vsi_result is declared above vsi_solve. */
 void vsi_result_free(vsi_result *r);
 
 typedef enum vsi_stop_reason {

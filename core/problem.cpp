@@ -1,0 +1,336 @@
+// The problem model behind vsi.h: constraints (validated on entry), the
+// parameter table, versions and the thread-local error message.
+#include "internal.hpp"
+
+#include <openvdb/version.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <sstream>
+
+namespace vsi {
+
+namespace {
+thread_local std::string tlsError;
+
+// One row a parameter: name, bounds, default, integer?, help. The program's
+// --help and the report take names and defaults from here.
+const ParamSpec kParams[VSI_PARAM_COUNT_] = {
+    {"alpha", 1e-6, 1e6, 0.5, false, "smoothing weight alpha of (12)"},
+    {"resolution", 8, 4096, 96, true, "voxels across the domain's longest side"},
+    {"voxel_size", 0, 1e12, 0, false, "voxel size h in world units (0: from resolution)"},
+    {"band_half_width", 3, 32, 4, true, "narrow-band half-width in voxels"},
+    {"ball_radius", 0.5, 16, 2, false, "radius of the normal balls B_eps, voxels"},
+    {"point_width", 0.5, 8, 1, false, "std. dev. of the point Gaussians, voxels"},
+    {"weight_normal", 0, 1e6, 1, false, "weight of E_N in (13)"},
+    {"weight_point", 0, 1e6, 1, false, "weight of E_P in (13)"},
+    {"max_iterations", 0, 1e8, 2000, true, "iteration cap of the flow (14)"},
+    {"tolerance", 0, 1, 1e-3, false, "equilibrium: interface speed, voxels/iteration"},
+    {"init", 0, 5, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
+    {"convect", -1, 1, 0, false, "constant c of the passive convection (16)"},
+    {"smoothing", 0, 2, VSI_SMOOTH_AUTO, true, "smoothing term (vsi_smoothing)"},
+    {"point_term", 0, 3, VSI_POINT_SAMPLE, true, "point term (vsi_point_term)"},
+    {"threads", 0, 1024, 0, true, "worker threads (0: all cores)"},
+    {"record_every", 1, 1e6, 10, true, "energies recorded every N iterations"},
+    {"init_iterations", 0, 1e7, 3000, true, "cap of Zhao's flow (15)"},
+    {"domain_margin", 0, 10, 0.25, false, "domain margin, fraction of the constraints' extent"},
+    {"cfl", 0.01, 100, 0.8, false, "fraction of the explicit stability limit (> 1 is unstable)"},
+    {"memory_limit_mb", 0, 1e9, 0, false, "refuse problems estimated above this (0: RAM)"},
+};
+
+constexpr double kMaxAbs = 1e15;
+
+// Validates a 3-vector argument; returns an error message or "".
+std::string checkVec(const char *what, const double *v, bool nonzero) {
+    if (!v) return std::string(what) + " is NULL";
+    for (int i = 0; i < 3; ++i) {
+        if (!std::isfinite(v[i])) {
+            std::ostringstream s;
+            s << what << " has a non-finite component (" << v[i] << ")";
+            return s.str();
+        }
+        if (std::fabs(v[i]) > kMaxAbs) {
+            std::ostringstream s;
+            s << what << " component " << v[i] << " exceeds 1e15 in magnitude";
+            return s.str();
+        }
+    }
+    if (nonzero) {
+        const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        // Relative to the largest component, so that 1e-300 vectors are
+        // refused but small well-formed ones are not: |v| must be normal.
+        if (!(n > 1e-12)) return std::string(what) + " has zero length";
+    }
+    return "";
+}
+
+} // namespace
+
+vsi_status setError(vsi_status s, const std::string &msg) {
+    tlsError = msg;
+    return s;
+}
+void clearError() { tlsError.clear(); }
+
+const ParamSpec &paramSpec(vsi_param key) { return kParams[key]; }
+
+Params::Params() {
+    for (int i = 0; i < VSI_PARAM_COUNT_; ++i) v[i] = kParams[i].def;
+}
+
+// Validates a ray constraint and fills c (direction normalised). 'vec' is
+// the kind's third vector; the target normal follows eqs. (1) and (2).
+static vsi_status makeRay(vsi_constraint_kind kind, const double o[3], const double d[3],
+                          const double vec[3], Constraint &c) {
+    const char *vecName = kind == VSI_NORMAL ? "normal" : kind == VSI_SPECULAR ? "light" : "tangent";
+    std::string e = checkVec("ray origin", o, false);
+    if (e.empty()) e = checkVec("ray direction", d, true);
+    if (e.empty()) e = checkVec(vecName, vec, true);
+    if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
+    c.kind = kind;
+    c.position = Vec3(o[0], o[1], o[2]);
+    Vec3 r(d[0], d[1], d[2]);
+    r.normalize();
+    Vec3 v(vec[0], vec[1], vec[2]);
+    v.normalize();
+    c.direction = r;
+    c.raw = Vec3(vec[0], vec[1], vec[2]);
+    const double kParallel = 1e-6; // radians: sin of the smallest angle accepted
+    Vec3 n;
+    if (kind == VSI_NORMAL) {
+        n = v;
+        if (std::fabs(n.dot(r)) < kParallel)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "normal is perpendicular to the ray: a ray cannot meet a surface "
+                            "along its own tangent plane");
+    } else if (kind == VSI_SPECULAR) {
+        // eq. (1): N = (l - r)/|l - r|, l the unit direction to the light.
+        if (v.cross(r).length() < kParallel && v.dot(r) > 0)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "light is parallel to the ray: no specular normal (l - r = 0)");
+        if (v.cross(r).length() < kParallel)
+            // l = -r: light behind the camera; N = -r, well defined (a flash).
+            n = -r;
+        else {
+            n = v - r;
+            n.normalize();
+        }
+    } else { // contour, eq. (2): N = (t x r)/|t x r|
+        n = v.cross(r);
+        if (n.length() < kParallel)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "tangent is parallel to the ray: the contour plane is undefined");
+        n.normalize();
+    }
+    c.normal = n;
+    return VSI_OK;
+}
+
+} // namespace vsi
+
+using namespace vsi;
+
+#define VSI_GUARD_BEGIN try {
+#define VSI_GUARD_END                                                                      \
+    }                                                                                      \
+    catch (const std::bad_alloc &) {                                                       \
+        return setError(VSI_ERR_OUT_OF_MEMORY, "out of memory");                           \
+    }                                                                                      \
+    catch (const std::exception &e) {                                                      \
+        return setError(VSI_ERR_INTERNAL, std::string("internal error: ") + e.what());     \
+    }                                                                                      \
+    catch (...) {                                                                          \
+        return setError(VSI_ERR_INTERNAL, "internal error");                               \
+    }
+
+extern "C" {
+
+int vsi_version_number(void) { return VSI_VERSION_NUMBER; }
+const char *vsi_version_string(void) { return VSI_VERSION_STRING; }
+const char *vsi_openvdb_version(void) { return OPENVDB_LIBRARY_VERSION_STRING; }
+const char *vsi_openvdb_file_version(void) {
+    static const std::string s = std::to_string(openvdb::OPENVDB_FILE_VERSION);
+    return s.c_str();
+}
+
+const char *vsi_last_error(void) { return tlsError.c_str(); }
+
+const char *vsi_status_string(vsi_status s) {
+    switch (s) {
+    case VSI_OK: return "ok";
+    case VSI_ERR_INVALID_ARGUMENT: return "invalid argument";
+    case VSI_ERR_OUT_OF_MEMORY: return "out of memory";
+    case VSI_ERR_IO: return "i/o error";
+    case VSI_ERR_NUMERICAL: return "numerical fault";
+    case VSI_ERR_INTERNAL: return "internal error";
+    }
+    return "unknown status";
+}
+
+vsi_problem *vsi_problem_new(void) {
+    try {
+        return new vsi_problem_s();
+    } catch (...) {
+        setError(VSI_ERR_OUT_OF_MEMORY, "out of memory");
+        return nullptr;
+    }
+}
+
+void vsi_problem_free(vsi_problem *p) { delete p; }
+
+static vsi_status pushConstraint(vsi_problem *p, const Constraint &c, size_t *index) {
+    p->constraints.push_back(c);
+    if (index) *index = p->constraints.size() - 1;
+    return VSI_OK;
+}
+
+vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index) {
+    VSI_GUARD_BEGIN
+    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    std::string e = checkVec("point", xyz, false);
+    if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
+    Constraint c;
+    c.kind = VSI_POINT;
+    c.position = Vec3(xyz[0], xyz[1], xyz[2]);
+    return pushConstraint(p, c, index);
+    VSI_GUARD_END
+}
+
+static vsi_status addRay(vsi_problem *p, vsi_constraint_kind k, const double o[3],
+                         const double d[3], const double v[3], size_t *index) {
+    VSI_GUARD_BEGIN
+    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    Constraint c;
+    vsi_status s = makeRay(k, o, d, v, c);
+    if (s != VSI_OK) return s;
+    return pushConstraint(p, c, index);
+    VSI_GUARD_END
+}
+
+vsi_status vsi_add_normal(vsi_problem *p, const double o[3], const double d[3],
+                          const double n[3], size_t *index) {
+    return addRay(p, VSI_NORMAL, o, d, n, index);
+}
+vsi_status vsi_add_specular(vsi_problem *p, const double o[3], const double d[3],
+                            const double l[3], size_t *index) {
+    return addRay(p, VSI_SPECULAR, o, d, l, index);
+}
+vsi_status vsi_add_contour(vsi_problem *p, const double o[3], const double d[3],
+                           const double t[3], size_t *index) {
+    return addRay(p, VSI_CONTOUR, o, d, t, index);
+}
+
+vsi_status vsi_set_domain(vsi_problem *p, const double mn[3], const double mx[3]) {
+    VSI_GUARD_BEGIN
+    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    std::string e = checkVec("domain min", mn, false);
+    if (e.empty()) e = checkVec("domain max", mx, false);
+    if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
+    for (int i = 0; i < 3; ++i)
+        if (!(mn[i] < mx[i]))
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            std::string("domain min must be below max on every axis (axis ") +
+                                "xyz"[i] + ")");
+    p->hasDomain = true;
+    p->domainMin = Vec3(mn[0], mn[1], mn[2]);
+    p->domainMax = Vec3(mx[0], mx[1], mx[2]);
+    return VSI_OK;
+    VSI_GUARD_END
+}
+
+size_t vsi_constraint_count(const vsi_problem *p) { return p ? p->constraints.size() : 0; }
+
+static void toInfo(const Constraint &c, vsi_constraint_info *out) {
+    out->kind = c.kind;
+    for (int i = 0; i < 3; ++i) {
+        out->position[i] = c.position[i];
+        out->direction[i] = c.direction[i];
+        out->normal[i] = c.normal[i];
+    }
+}
+
+vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out) {
+    if (!p || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
+    if (i >= p->constraints.size())
+        return setError(VSI_ERR_INVALID_ARGUMENT, "constraint index " + std::to_string(i) +
+                                                      " out of range (" +
+                                                      std::to_string(p->constraints.size()) +
+                                                      " constraints)");
+    toInfo(p->constraints[i], out);
+    return VSI_OK;
+}
+
+vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value) {
+    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    if (key < 0 || key >= VSI_PARAM_COUNT_)
+        return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
+    const ParamSpec &s = kParams[key];
+    std::ostringstream m;
+    if (!std::isfinite(value)) {
+        m << s.name << " must be a finite number";
+        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+    }
+    if (value < s.lo || value > s.hi) {
+        m << s.name << " = " << value << " is out of range [" << s.lo << ", " << s.hi << "]";
+        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+    }
+    if (s.integer && value != std::floor(value)) {
+        m << s.name << " must be a whole number, got " << value;
+        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+    }
+    if (key == VSI_PARAM_INIT && value == VSI_INIT_USER && !p->initFn && !p->initGrid)
+        return setError(VSI_ERR_INVALID_ARGUMENT,
+                        "init = user needs vsi_set_init_function or vsi_set_init_vdb first");
+    p->params.v[key] = value;
+    return VSI_OK;
+}
+
+double vsi_get_param(const vsi_problem *p, vsi_param key) {
+    if (!p || key < 0 || key >= VSI_PARAM_COUNT_) return NAN;
+    return p->params.v[key];
+}
+
+vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def) {
+    if (key < 0 || key >= VSI_PARAM_COUNT_)
+        return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
+    if (lo) *lo = kParams[key].lo;
+    if (hi) *hi = kParams[key].hi;
+    if (def) *def = kParams[key].def;
+    return VSI_OK;
+}
+
+const char *vsi_param_name(vsi_param key) {
+    if (key < 0 || key >= VSI_PARAM_COUNT_) return nullptr;
+    return kParams[key].name;
+}
+
+void vsi_reset_params(vsi_problem *p) {
+    if (p) p->params = Params();
+}
+
+vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user) {
+    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    p->initFn = fn;
+    p->initUser = user;
+    if (fn) {
+        p->initGrid.reset();
+        p->params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
+    } else if (p->params.v[VSI_PARAM_INIT] == VSI_INIT_USER && !p->initGrid) {
+        p->params.v[VSI_PARAM_INIT] = VSI_INIT_AUTO;
+    }
+    return VSI_OK;
+}
+
+const char *vsi_stop_reason_string(vsi_stop_reason r) {
+    switch (r) {
+    case VSI_STOP_CONVERGED: return "converged";
+    case VSI_STOP_MAX_ITERATIONS: return "max_iterations";
+    case VSI_STOP_CANCELLED: return "cancelled";
+    case VSI_STOP_FAULT: return "fault";
+    }
+    return "unknown";
+}
+
+} // extern "C"

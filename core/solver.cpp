@@ -1,0 +1,609 @@
+// The solver driver (see solver.hpp and docs/method.md).
+#include "solver.hpp"
+
+#include "hull.hpp"
+#include "narrowband/narrowband.hpp"
+
+#include <tbb/global_control.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+namespace vsi {
+
+using nb::Coord;
+using nb::CoordBBox;
+using openvdb::FloatGrid;
+
+namespace {
+
+double now() {
+    using namespace std::chrono;
+    return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+struct Fault : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+class Solver {
+public:
+    Solver(const vsi_problem &p, vsi_progress_fn fn, void *user)
+        : prob_(p), par_(p.params), progress_(fn), user_(user) {}
+
+    vsi_status run(vsi_result **out);
+
+private:
+    double P(vsi_param k) const { return par_[k]; }
+    vsi_status setup();
+    vsi_status initialSurface();
+    bool zhaoFlow();
+    void mainFlow();
+    nb::RebuildOptions rebuildOptions(int extra) const;
+    void rebuild(int extra = 0);
+    void findBalls();
+    bool report(vsi_stage stage, int it, int maxIt);
+    vsi_result *makeResult();
+
+    const vsi_problem &prob_;
+    Params par_;
+    vsi_progress_fn progress_;
+    void *user_;
+
+    std::vector<Vec3> points_;
+    std::vector<size_t> rays_; // constraint indices of ray constraints
+    Vec3 dmin_{0.0}, dmax_{0.0};
+    double h_ = 0, L_ = 0;
+    int W_ = 4;
+    CoordBBox interior_, box_;
+    openvdb::BBoxd worldBox_;
+
+    FloatGrid::Ptr phi_, lastGood_;
+    std::vector<nb::PointKernel> kernels_;
+    std::vector<nb::Ball> balls_;
+    int raysHit_ = 0;
+
+    vsi_summary sum_{};
+    std::vector<vsi_energy_record> energies_;
+    vsi_progress prog_{};
+    double t0_ = 0;
+    bool cancelled_ = false;
+    std::string fault_;
+};
+
+vsi_status Solver::setup() {
+    for (size_t i = 0; i < prob_.constraints.size(); ++i) {
+        const Constraint &c = prob_.constraints[i];
+        if (c.kind == VSI_POINT) points_.push_back(c.position);
+        else rays_.push_back(i);
+    }
+    const bool userInit = P(VSI_PARAM_INIT) == VSI_INIT_USER;
+    if (points_.empty() && !userInit)
+        return setError(VSI_ERR_INVALID_ARGUMENT,
+                        "no point constraint: normals alone fix no depth; give at least one "
+                        "point or an initial surface");
+    // Domain.
+    if (prob_.hasDomain) {
+        dmin_ = prob_.domainMin;
+        dmax_ = prob_.domainMax;
+    } else if (!points_.empty()) {
+        dmin_ = dmax_ = points_[0];
+        for (const Vec3 &p : points_) {
+            dmin_ = openvdb::math::minComponent(dmin_, p);
+            dmax_ = openvdb::math::maxComponent(dmax_, p);
+        }
+        const Vec3 e0 = dmax_ - dmin_;
+        const double E = std::max(e0[0], std::max(e0[1], e0[2]));
+        if (!(E > 0))
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "all points coincide: cannot infer a domain; add a domain record "
+                            "(vsi_set_domain)");
+        const double m = P(VSI_PARAM_DOMAIN_MARGIN) * E + 1e-9 * E;
+        dmin_ -= Vec3(m);
+        dmax_ += Vec3(m);
+    } else {
+        if (!prob_.initGrid)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "a problem without points and without an initial grid needs a "
+                            "domain (vsi_set_domain)");
+        const CoordBBox b = prob_.initGrid->evalActiveVoxelBoundingBox();
+        const openvdb::BBoxd wb = prob_.initGrid->transform().indexToWorld(b);
+        dmin_ = wb.min();
+        dmax_ = wb.max();
+    }
+    const Vec3 ext = dmax_ - dmin_;
+    L_ = std::max(ext[0], std::max(ext[1], ext[2]));
+    h_ = P(VSI_PARAM_VOXEL_SIZE) > 0 ? P(VSI_PARAM_VOXEL_SIZE) : L_ / P(VSI_PARAM_RESOLUTION);
+    if (!(h_ > 0) || !std::isfinite(h_))
+        return setError(VSI_ERR_INVALID_ARGUMENT, "degenerate domain: voxel size is zero");
+    W_ = int(P(VSI_PARAM_BAND_HALF_WIDTH));
+    double cells = 1;
+    Coord lo, hi;
+    for (int a = 0; a < 3; ++a) {
+        double l = std::floor(dmin_[a] / h_), u = std::ceil(dmax_[a] / h_);
+        const double need = 2 * W_ + 4;
+        if (u - l < need) {
+            const double grow = std::ceil((need - (u - l)) / 2);
+            l -= grow;
+            u += grow;
+        }
+        if (std::fabs(l) > 1e8 || std::fabs(u) > 1e8)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "voxel size too small for the domain (index range beyond 1e8)");
+        lo[a] = int(l);
+        hi[a] = int(u);
+        cells *= (u - l + 1);
+    }
+    interior_ = CoordBBox(lo, hi);
+    box_ = interior_;
+    box_.expand(2); // the Neumann ghost layer
+    worldBox_ = openvdb::BBoxd(Vec3(lo.x(), lo.y(), lo.z()) * h_, Vec3(hi.x(), hi.y(), hi.z()) * h_);
+
+    // Memory estimate, refused before any allocation: a surface as large as
+    // the box's faces, (2W+3) voxels thick, ~40 bytes a band voxel (phi, the
+    // step's buffer, leaf overhead, the distance field of Zhao's flow), plus
+    // the leaf-block scan of the initial sampling.
+    const Coord d = interior_.dim();
+    const double faces = 2.0 * (double(d.x()) * d.y() + double(d.y()) * d.z() + double(d.x()) * d.z());
+    const double bytes = faces * (2 * W_ + 3) * 40.0 + cells / 512.0 * 32.0;
+    double limit = P(VSI_PARAM_MEMORY_LIMIT_MB) * 1024.0 * 1024.0;
+    if (limit <= 0) limit = 0.8 * double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+    if (bytes > limit) {
+        std::ostringstream m;
+        m << "the grid would need about " << std::llround(bytes / 1048576.0) << " MiB ("
+          << d.x() << " x " << d.y() << " x " << d.z() << " voxels of size " << h_
+          << "), above the limit of " << std::llround(limit / 1048576.0)
+          << " MiB; lower the resolution or raise the voxel size";
+        return setError(VSI_ERR_OUT_OF_MEMORY, m.str());
+    }
+    const double sigma = P(VSI_PARAM_POINT_WIDTH) * h_;
+    for (const Vec3 &y : points_) kernels_.push_back(nb::pointKernel(y, sigma, h_));
+    sum_.voxel_size = h_;
+    for (int a = 0; a < 3; ++a) {
+        sum_.domain_min[a] = lo[a] * h_;
+        sum_.domain_max[a] = hi[a] * h_;
+    }
+    sum_.rays_total = int(rays_.size());
+    return VSI_OK;
+}
+
+nb::RebuildOptions Solver::rebuildOptions(int extra) const {
+    nb::RebuildOptions o;
+    o.halfWidth = W_;
+    o.box = box_;
+    o.extraDilation = extra;
+    return o;
+}
+
+void Solver::rebuild(int extra) {
+    phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
+    nb::applyNeumann(*phi_, interior_);
+}
+
+vsi_status Solver::initialSurface() {
+    vsi_init init = vsi_init(int(P(VSI_PARAM_INIT)));
+    if (init == VSI_INIT_AUTO) {
+        init = VSI_INIT_PLANE;
+        if (points_.size() >= 3) {
+            const PointSpread s = pointSpread(points_);
+            if (s.extent[2] > 0.1 * s.extent[0]) init = VSI_INIT_ZHAO;
+        }
+    }
+    sum_.init_used = init;
+    // Point set statistics used by several starts.
+    Vec3 pmin(0.0), pmax(0.0);
+    if (!points_.empty()) {
+        pmin = pmax = points_[0];
+        for (const Vec3 &p : points_) {
+            pmin = openvdb::math::minComponent(pmin, p);
+            pmax = openvdb::math::maxComponent(pmax, p);
+        }
+    }
+    const double h = h_;
+    switch (init) {
+    case VSI_INIT_ZHAO: {
+        // Enclosing surface: the points' convex hull grown by 3 voxels
+        // (padded where the set is flat), then Zhao's flow (15).
+        std::vector<Vec3> pts = padThinDirections(points_, 4 * h, 2 * h);
+        std::vector<HalfSpace> hull = convexHull(pts, 3 * h);
+        std::vector<std::pair<Vec3, double>> planes;
+        for (const HalfSpace &s : hull) planes.emplace_back(s.n, s.d);
+        phi_ = nb::sampleFunction([planes](const Vec3 &x) { return nb::halfSpacesSdf(x, planes); },
+                                  h, W_, box_);
+        rebuild();
+        if (!zhaoFlow()) return VSI_ERR_NUMERICAL;
+        break;
+    }
+    case VSI_INIT_SPHERE: {
+        // Centred on the points' bounding box, through the farthest point,
+        // grown by two voxels.
+        const Vec3 c = 0.5 * (pmin + pmax);
+        double r = 0;
+        for (const Vec3 &q : points_) r = std::max(r, (q - c).length());
+        r += 2 * h;
+        phi_ = nb::sampleFunction([c, r](const Vec3 &x) { return nb::sphereSdf(x, c, r); }, h, W_, box_);
+        break;
+    }
+    case VSI_INIT_BOX: {
+        const Vec3 a = pmin - Vec3(2 * h), b = pmax + Vec3(2 * h);
+        phi_ = nb::sampleFunction([a, b](const Vec3 &x) { return nb::boxSdf(x, a, b); }, h, W_, box_);
+        break;
+    }
+    case VSI_INIT_PLANE: {
+        // Least-squares plane through the points, oriented by the mean
+        // target normal (else towards the mean ray origin, else +z). With
+        // two points, the plane holds their segment and is as close as
+        // possible to perpendicular to the mean normal; with one, it is
+        // perpendicular to the mean normal.
+        Vec3 meanN(0.0), meanO(0.0);
+        for (size_t i : rays_) {
+            meanN += prob_.constraints[i].normal;
+            meanO += prob_.constraints[i].position;
+        }
+        const Vec3 c = points_.empty() ? 0.5 * (dmin_ + dmax_) : [&] {
+            Vec3 s(0.0);
+            for (const Vec3 &p : points_) s += p;
+            return s / double(points_.size());
+        }();
+        Vec3 n(0, 0, 1);
+        const PointSpread s = pointSpread(points_);
+        if (points_.size() >= 3 && s.extent[1] > 1e-9 * s.extent[0]) {
+            n = s.axis[2];
+        } else if (meanN.length() > 1e-9) {
+            n = meanN.unitSafe();
+            if (points_.size() == 2) {
+                const Vec3 a = (points_[1] - points_[0]).unitSafe();
+                n = (n - n.dot(a) * a);
+                if (n.length() < 1e-9) n = a.cross(Vec3(0, 0, 1));
+                if (n.length() < 1e-9) n = a.cross(Vec3(0, 1, 0));
+                n.normalize();
+            }
+        } else if (points_.size() == 2) {
+            const Vec3 a = (points_[1] - points_[0]).unitSafe();
+            n = a.cross(Vec3(0, 0, 1));
+            if (n.length() < 1e-9) n = a.cross(Vec3(0, 1, 0));
+            n.normalize();
+        }
+        if (meanN.length() > 1e-9) {
+            if (n.dot(meanN) < 0) n = -n;
+        } else if (!rays_.empty()) {
+            if (n.dot(meanO / double(rays_.size()) - c) < 0) n = -n;
+        }
+        phi_ = nb::sampleFunction([n, c](const Vec3 &x) { return n.dot(x - c); }, h, W_, box_);
+        break;
+    }
+    case VSI_INIT_USER: {
+        if (prob_.initFn) {
+            vsi_sdf_fn fn = prob_.initFn;
+            void *u = prob_.initUser;
+            phi_ = nb::sampleFunction([fn, u](const Vec3 &x) { return fn(x[0], x[1], x[2], u); },
+                                      h, W_, box_);
+        } else if (prob_.initGrid) {
+            phi_ = nb::resample(*prob_.initGrid, h, W_, box_);
+        } else {
+            return setError(VSI_ERR_INVALID_ARGUMENT, "init = user without a function or grid");
+        }
+        break;
+    }
+    default:
+        return setError(VSI_ERR_INVALID_ARGUMENT, "unknown initial surface");
+    }
+    rebuild();
+    if (phi_->activeVoxelCount() == 0)
+        return setError(VSI_ERR_INVALID_ARGUMENT,
+                        "the initial surface does not cross the domain: no band voxel");
+
+    // Passive convection (16): phi0 + c d |grad phi0| keeps the points on the
+    // zero set and moves the rest by c*d (c > 0 moves it inwards).
+    const double c = P(VSI_PARAM_CONVECT);
+    if (c != 0 && !points_.empty()) {
+        nb::DistanceField df = nb::distanceField(*phi_, points_);
+        const int extra = int(std::ceil(std::fabs(c) * df.maxInterfaceD / h_)) + 1;
+        phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
+        df = nb::distanceField(*phi_, points_);
+        nb::convect(*phi_, *df.d, c);
+        phi_ = nb::rebuildBand(*phi_, rebuildOptions(0));
+        nb::applyNeumann(*phi_, interior_);
+    }
+    return VSI_OK;
+}
+
+bool Solver::report(vsi_stage stage, int it, int maxIt) {
+    prog_.stage = stage;
+    prog_.iteration = it;
+    prog_.max_iterations = maxIt;
+    prog_.rays_hit = raysHit_;
+    prog_.rays_total = int(rays_.size());
+    prog_.elapsed_seconds = now() - t0_;
+    if (progress_ && progress_(&prog_, user_) != 0) {
+        cancelled_ = true;
+        return false;
+    }
+    return true;
+}
+
+// Zhao's distance-potential flow (15) from the enclosing surface. On sparse
+// points it passes through them and then keeps shrinking between them, so it
+// stops as soon as every point is within half a voxel of the zero set (or at
+// equilibrium, or at the cap).
+bool Solver::zhaoFlow() {
+    const int cap = int(P(VSI_PARAM_INIT_ITERATIONS));
+    nb::DistanceField df = nb::distanceField(*phi_, points_);
+    double moved = 0, t = 0;
+    int sinceRebuild = 0;
+    const double rebuildAt = std::max(1.0, W_ - 2.0);
+    int it = 0;
+    for (; it < cap; ++it) {
+        nb::StepParams sp;
+        sp.dt = nb::stableDt(h_, df.maxInterfaceD, 1.0, P(VSI_PARAM_CFL));
+        sp.wZhao = 1.0;
+        const bool check = it % 10 == 0;
+        FloatGrid::Ptr before = check ? phi_->deepCopy() : nullptr;
+        nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df);
+        if (!st.finite) {
+            fault_ = "NaN or infinity in phi during Zhao's flow at iteration " + std::to_string(it);
+            if (before) phi_ = before;
+            return false;
+        }
+        t += sp.dt;
+        moved += st.maxKernelMove;
+        ++sinceRebuild;
+        prog_.time = t;
+        prog_.area = st.area;
+        prog_.e_point = st.ePoint;
+        prog_.e_total = st.ePoint;
+        prog_.max_speed = st.maxKernelMove;
+        if (moved >= rebuildAt || sinceRebuild >= 50) {
+            rebuild();
+            df = nb::distanceField(*phi_, points_);
+            moved = 0;
+            sinceRebuild = 0;
+        }
+        if (check) {
+            double worst = 0;
+            for (const Vec3 &y : points_) worst = std::max(worst, std::fabs(nb::sample(*phi_, y)) / h_);
+            if (worst < 0.5) { ++it; break; }
+            if (before && nb::maxInterfaceChange(*before, *phi_) < P(VSI_PARAM_TOLERANCE)) { ++it; break; }
+        }
+        if (!report(VSI_STAGE_INIT, it, cap)) { ++it; break; }
+    }
+    sum_.init_iterations = it;
+    rebuild();
+    return true;
+}
+
+void Solver::findBalls() {
+    balls_.clear();
+    raysHit_ = 0;
+    const double r = P(VSI_PARAM_BALL_RADIUS) * h_;
+    for (size_t i : rays_) {
+        const Constraint &c = prob_.constraints[i];
+        nb::RayHit hit = nb::firstCrossing(*phi_, c.position, c.direction, worldBox_);
+        if (!hit.hit) continue;
+        ++raysHit_;
+        balls_.push_back(nb::Ball{hit.position, c.normal, r});
+    }
+}
+
+void Solver::mainFlow() {
+    const int cap = int(P(VSI_PARAM_MAX_ITERATIONS));
+    const int every = int(P(VSI_PARAM_RECORD_EVERY));
+    const double alpha = P(VSI_PARAM_ALPHA), wN = P(VSI_PARAM_WEIGHT_NORMAL);
+    const double wP = P(VSI_PARAM_WEIGHT_POINT);
+    const int pt = int(P(VSI_PARAM_POINT_TERM));
+    vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
+    if (sm == VSI_SMOOTH_AUTO) {
+        // Closed if no interface voxel lies on the domain boundary.
+        bool open = false;
+        for (auto it = phi_->tree().cbeginValueOn(); it && !open; ++it) {
+            if (std::fabs(*it) >= h_) continue;
+            const Coord p = it.getCoord();
+            for (int a = 0; a < 3; ++a)
+                if (p[a] <= interior_.min()[a] + 1 || p[a] >= interior_.max()[a] - 1) open = true;
+        }
+        sm = open ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
+    }
+    sum_.smoothing_used = sm;
+
+    nb::StepParams sp;
+    sp.alpha = alpha;
+    sp.volume = sm == VSI_SMOOTH_VOLUME;
+    sp.wNormal = wN;
+    sp.pointTerm = pt;
+    // E_P is scaled by the domain size L so that (13) is invariant under a
+    // change of units (its area terms and its volume term scale differently).
+    sp.wPoint = pt == nb::POINT_ZHAO ? wP / L_ : wP * L_;
+    sp.wZhao = pt == nb::POINT_ZHAO ? wP / L_ : 0.0;
+    sp.pointCapture = (3.0 * P(VSI_PARAM_POINT_WIDTH) + 1.0) * h_;
+    std::unique_ptr<nb::DistanceField> df;
+    if (pt == nb::POINT_ZHAO) df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
+    const std::vector<nb::PointKernel> &kern = kernels_;
+
+    findBalls();
+    nb::StepStats s0 = nb::evaluateEnergies(*phi_, sp, balls_, kern, df.get());
+    const double e0 = wN * s0.eNormal + s0.ePoint + alpha * s0.area;
+    const double area0 = s0.area;
+    sp.kappaBar = s0.area > 0 ? s0.kappaArea / s0.area : 0.0;
+    double moved = 0, t = 0;
+    int sinceRebuild = 0, calm = 0, it = 0;
+    const double rebuildAt = std::max(1.0, W_ - 3.0);
+    sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
+    lastGood_ = phi_->deepCopy();
+    for (; it < cap; ++it) {
+        const double b = alpha + wN + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
+        const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
+        sp.dt = nb::stableDt(h_, b, a, P(VSI_PARAM_CFL));
+        const bool rec = it % every == 0;
+        FloatGrid::Ptr before = rec ? phi_->deepCopy() : nullptr;
+        nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get());
+        const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
+        if (!st.finite || !std::isfinite(etot)) {
+            fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
+                     " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
+            break;
+        }
+        if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {
+            fault_ = "energy blew up at iteration " + std::to_string(it) + " (E = " +
+                     std::to_string(etot) + ", started at " + std::to_string(e0) + ")";
+            break;
+        }
+        if (area0 > 0 && st.area < 1e-6 * area0) {
+            fault_ = "the surface vanished at iteration " + std::to_string(it);
+            break;
+        }
+        t += sp.dt;
+        moved += st.maxKernelMove;
+        ++sinceRebuild;
+        sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
+        double speed = st.maxKernelMove;
+        if (rec) {
+            speed = nb::maxInterfaceChange(*before, *phi_);
+            lastGood_ = before;
+            vsi_energy_record r{};
+            r.iteration = it;
+            r.time = t - sp.dt;
+            r.e_normal = st.eNormal;
+            r.e_point = st.ePoint;
+            r.area = st.area;
+            r.e_total = etot;
+            r.volume = nb::volume(*before);
+            r.max_speed = speed;
+            r.rays_hit = raysHit_;
+            energies_.push_back(r);
+            calm = speed < P(VSI_PARAM_TOLERANCE) ? calm + 1 : 0;
+        }
+        prog_.time = t;
+        prog_.e_total = etot;
+        prog_.e_normal = st.eNormal;
+        prog_.e_point = st.ePoint;
+        prog_.area = st.area;
+        prog_.max_speed = speed;
+        if (moved >= rebuildAt || sinceRebuild >= 100) {
+            rebuild();
+            if (df) *df = nb::distanceField(*phi_, points_);
+            moved = 0;
+            sinceRebuild = 0;
+        }
+        findBalls();
+        if (calm >= 3) {
+            sum_.stop_reason = VSI_STOP_CONVERGED;
+            ++it;
+            break;
+        }
+        if (!report(VSI_STAGE_FLOW, it, cap)) {
+            sum_.stop_reason = VSI_STOP_CANCELLED;
+            ++it;
+            break;
+        }
+    }
+    sum_.iterations = it;
+    if (!fault_.empty()) {
+        sum_.stop_reason = VSI_STOP_FAULT;
+        phi_ = lastGood_;
+    }
+}
+
+vsi_result *Solver::makeResult() {
+    std::unique_ptr<vsi_result> r(new vsi_result_s());
+    // A final rebuild gives a clean signed distance band for the writers.
+    if (fault_.empty()) rebuild();
+    phi_->setName("surface");
+    phi_->setGridClass(openvdb::GRID_LEVEL_SET);
+    r->grid = phi_;
+    r->constraints = prob_.constraints;
+    r->params = par_;
+    r->residuals = computeResiduals(*phi_, prob_.constraints);
+    // Final energies on the returned state.
+    nb::StepParams sp;
+    sp.alpha = P(VSI_PARAM_ALPHA);
+    sp.wNormal = P(VSI_PARAM_WEIGHT_NORMAL);
+    sp.pointTerm = int(P(VSI_PARAM_POINT_TERM));
+    const double wP = P(VSI_PARAM_WEIGHT_POINT);
+    sp.wPoint = sp.pointTerm == nb::POINT_ZHAO ? wP / L_ : wP * L_;
+    std::unique_ptr<nb::DistanceField> df;
+    if (sp.pointTerm == nb::POINT_ZHAO) {
+        sp.wZhao = sp.wPoint;
+        df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
+    }
+    findBalls();
+    nb::StepStats st = nb::evaluateEnergies(*phi_, sp, balls_, kernels_, df.get());
+    sum_.e_normal = st.eNormal;
+    sum_.e_point = st.ePoint;
+    sum_.area = st.area;
+    sum_.e_total = sp.wNormal * st.eNormal + st.ePoint + sp.alpha * st.area;
+    sum_.volume = nb::volume(*phi_);
+    sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED;
+    sum_.active_voxels = phi_->activeVoxelCount();
+    sum_.grid_bytes = phi_->memUsage();
+    double maxP = 0, sumA = 0, maxA = 0;
+    int hits = 0;
+    for (const vsi_residual &res : r->residuals) {
+        if (res.kind == VSI_POINT) maxP = std::max(maxP, std::fabs(res.phi_voxels));
+        else if (res.hit) {
+            ++hits;
+            sumA += res.angle_deg;
+            maxA = std::max(maxA, res.angle_deg);
+        }
+    }
+    sum_.max_point_residual_voxels = maxP;
+    sum_.mean_angle_deg = hits ? sumA / hits : 0;
+    sum_.max_angle_deg = maxA;
+    sum_.rays_hit = hits;
+    if (!fault_.empty()) std::snprintf(sum_.fault, sizeof sum_.fault, "%s", fault_.c_str());
+    // The last record: the returned state.
+    vsi_energy_record fr{};
+    fr.iteration = sum_.iterations;
+    fr.time = prog_.time;
+    fr.e_normal = sum_.e_normal;
+    fr.e_point = sum_.e_point;
+    fr.area = sum_.area;
+    fr.e_total = sum_.e_total;
+    fr.volume = sum_.volume;
+    fr.max_speed = prog_.max_speed;
+    fr.rays_hit = hits;
+    energies_.push_back(fr);
+    r->energies = energies_;
+    r->summary = sum_;
+    return r.release();
+}
+
+vsi_status Solver::run(vsi_result **out) {
+    t0_ = now();
+    std::unique_ptr<tbb::global_control> threads;
+    if (P(VSI_PARAM_THREADS) > 0)
+        threads.reset(new tbb::global_control(tbb::global_control::max_allowed_parallelism,
+                                              size_t(P(VSI_PARAM_THREADS))));
+    vsi_status s = setup();
+    if (s != VSI_OK) return s;
+    s = initialSurface();
+    sum_.seconds_init = now() - t0_;
+    if (s == VSI_ERR_NUMERICAL) {
+        sum_.stop_reason = VSI_STOP_FAULT;
+        if (out && phi_) *out = makeResult();
+        return setError(VSI_ERR_NUMERICAL, fault_);
+    }
+    if (s != VSI_OK) return s;
+    const double t1 = now();
+    if (!cancelled_) mainFlow();
+    else sum_.stop_reason = VSI_STOP_CANCELLED;
+    sum_.seconds_flow = now() - t1;
+    vsi_result *r = makeResult();
+    if (out) *out = r;
+    else vsi_result_free(r);
+    if (!fault_.empty()) return setError(VSI_ERR_NUMERICAL, fault_);
+    return VSI_OK;
+}
+
+} // namespace
+
+vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi_result **out) {
+    Solver s(p, progress, user);
+    return s.run(out);
+}
+
+} // namespace vsi

@@ -1,0 +1,413 @@
+// The explicit flow step of (14) / (15) on the narrow band.
+//
+//   dphi/dt = alpha*kappa|grad phi|                 smoothing (area), or
+//             alpha*(kappa - kappaBar)|grad phi|    area at fixed volume
+//           + wN * div(n - N)|grad phi|             normal term, on the balls
+//           + wZ * (grad d . grad phi + d kappa|grad phi|)   Zhao (15) / (8)
+//           - point term (11), integrated exactly afterwards
+//
+// (1+alpha)kappa - div N = alpha*kappa + div(n - N) because N = n outside the
+// balls (DESIGN.md), so the normal term is non-zero only on the balls and
+// their one-voxel halo.
+#include "narrowband.hpp"
+
+#include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/tree/LeafManager.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+namespace vsi {
+namespace nb {
+
+using LeafT = FloatGrid::TreeType::LeafNodeType;
+using TreeT = FloatGrid::TreeType;
+
+namespace {
+
+inline double smearedDelta(double phi, double w) {
+    if (std::fabs(phi) >= w) return 0.0;
+    return (1.0 + std::cos(M_PI * phi / w)) / (2.0 * w);
+}
+
+// Central-difference gradient (world units) through an accessor.
+template <typename Acc>
+inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
+    return Vec3(acc.getValue(p.offsetBy(1, 0, 0)) - acc.getValue(p.offsetBy(-1, 0, 0)),
+                acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0)),
+                acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1))) /
+           (2.0 * h);
+}
+
+// The normal term on the balls: V = n - N on the ball voxels (N of the
+// nearest ball centre where balls overlap), zero elsewhere; the speed
+// div(V)|grad phi| on the balls and their face halo. Also E_N over the balls.
+FloatGrid::Ptr normalSpeed(const FloatGrid &phi, const std::vector<Ball> &balls, double &eN) {
+    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
+    eN = 0;
+    FloatGrid::Ptr out = FloatGrid::create(0.0f);
+    if (balls.empty()) return out;
+    auto acc = phi.getConstAccessor();
+    struct Owner { size_t ball; double dist; };
+    std::map<Coord, Owner> owner;
+    for (size_t b = 0; b < balls.size(); ++b) {
+        const Vec3 c = balls[b].center / h;
+        const double r = balls[b].radius / h;
+        const Coord lo(int(std::floor(c.x() - r)), int(std::floor(c.y() - r)), int(std::floor(c.z() - r)));
+        const Coord hi(int(std::ceil(c.x() + r)), int(std::ceil(c.y() + r)), int(std::ceil(c.z() + r)));
+        for (int i = lo.x(); i <= hi.x(); ++i)
+            for (int j = lo.y(); j <= hi.y(); ++j)
+                for (int k = lo.z(); k <= hi.z(); ++k) {
+                    const Coord p(i, j, k);
+                    if (!acc.isValueOn(p)) continue;
+                    const double d = (Vec3(i, j, k) - c).length();
+                    if (d > r) continue;
+                    auto it = owner.find(p);
+                    if (it == owner.end()) owner.emplace(p, Owner{b, d});
+                    else if (d < it->second.dist) it->second = Owner{b, d};
+                }
+    }
+    std::map<Coord, Vec3> V;
+    for (const auto &o : owner) {
+        const Vec3 g = centralGrad(acc, o.first, h);
+        const double gl = g.length();
+        if (!(gl > 1e-12)) continue;
+        const Vec3 n = g / gl;
+        const Vec3 &N = balls[o.second.ball].N;
+        V.emplace(o.first, n - N);
+        eN += (1.0 - N.dot(n)) * smearedDelta(acc.getValue(o.first), w) * gl * h3;
+    }
+    static const Coord kFace[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
+                                   Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
+    std::map<Coord, char> where;
+    for (const auto &v : V) {
+        where.emplace(v.first, 1);
+        for (const Coord &d : kFace) where.emplace(v.first + d, 1);
+    }
+    auto outAcc = out->getAccessor();
+    auto getV = [&](const Coord &p) {
+        auto it = V.find(p);
+        return it == V.end() ? Vec3(0.0) : it->second;
+    };
+    for (const auto &u : where) {
+        const Coord &p = u.first;
+        if (!acc.isValueOn(p)) continue;
+        const double div = (getV(p.offsetBy(1, 0, 0))[0] - getV(p.offsetBy(-1, 0, 0))[0] +
+                            getV(p.offsetBy(0, 1, 0))[1] - getV(p.offsetBy(0, -1, 0))[1] +
+                            getV(p.offsetBy(0, 0, 1))[2] - getV(p.offsetBy(0, 0, -1))[2]) /
+                           (2.0 * h);
+        const double gl = centralGrad(acc, p, h).length();
+        outAcc.setValueOn(p, float(div * gl));
+    }
+    return out;
+}
+
+} // namespace
+
+PointKernel pointKernel(const Vec3 &y, double sigma, double h) {
+    PointKernel k;
+    k.y = y;
+    const Vec3 c = y / h;
+    const double s = sigma / h, R = 3.0 * s;
+    const Coord lo(int(std::floor(c.x() - R)), int(std::floor(c.y() - R)), int(std::floor(c.z() - R)));
+    const Coord hi(int(std::ceil(c.x() + R)), int(std::ceil(c.y() + R)), int(std::ceil(c.z() + R)));
+    double sum = 0;
+    for (int i = lo.x(); i <= hi.x(); ++i)
+        for (int j = lo.y(); j <= hi.y(); ++j)
+            for (int kk = lo.z(); kk <= hi.z(); ++kk) {
+                const double r2 = (Vec3(i, j, kk) - c).lengthSqr();
+                if (r2 > R * R) continue;
+                const double w = std::exp(-0.5 * r2 / (s * s));
+                k.ijk.emplace_back(i, j, kk);
+                k.w.push_back(float(w));
+                sum += w;
+            }
+    const double h3 = h * h * h, norm = 1.0 / (sum * h3);
+    k.c = 0;
+    for (float &w : k.w) {
+        w = float(w * norm);
+        k.c += double(w) * double(w) * h3;
+    }
+    const Coord base(int(std::floor(c.x())), int(std::floor(c.y())), int(std::floor(c.z())));
+    const Vec3 f = c - Vec3(base.x(), base.y(), base.z());
+    k.g = 0;
+    for (int q = 0; q < 8; ++q) {
+        k.corner[q] = base.offsetBy(q & 1, (q >> 1) & 1, (q >> 2) & 1);
+        k.tri[q] = ((q & 1) ? f.x() : 1 - f.x()) * (((q >> 1) & 1) ? f.y() : 1 - f.y()) *
+                   (((q >> 2) & 1) ? f.z() : 1 - f.z());
+        const double r2 = (Vec3(k.corner[q].x(), k.corner[q].y(), k.corner[q].z()) - c).lengthSqr();
+        k.g += k.tri[q] * std::exp(-0.5 * r2 / (s * s)) * norm;
+    }
+    return k;
+}
+
+DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &points) {
+    DistanceField df;
+    const double h = phi.voxelSize()[0];
+    df.d = FloatGrid::create(0.0f);
+    df.d->setTransform(phi.transform().copy());
+    df.d->tree().topologyUnion(phi.tree());
+    df.grad = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+    df.grad->setTransform(phi.transform().copy());
+    df.grad->tree().topologyUnion(phi.tree());
+    openvdb::tree::LeafManager<TreeT> lm(df.d->tree());
+    std::vector<double> maxD(lm.leafCount(), 0.0);
+    lm.foreach([&](LeafT &leaf, size_t n) {
+        auto gacc = df.grad->getAccessor();
+        auto pacc = phi.getConstAccessor();
+        for (auto it = leaf.beginValueOn(); it; ++it) {
+            const Coord p = it.getCoord();
+            const Vec3 x = Vec3(p.x(), p.y(), p.z()) * h;
+            double best = std::numeric_limits<double>::max();
+            Vec3 bestV(0.0);
+            for (const Vec3 &y : points) {
+                const Vec3 v = x - y;
+                const double d2 = v.lengthSqr();
+                if (d2 < best) { best = d2; bestV = v; }
+            }
+            const double d = std::sqrt(best);
+            it.setValue(float(d));
+            gacc.setValueOnly(p, d > 0 ? openvdb::Vec3s(bestV / d) : openvdb::Vec3s(0.0f));
+            if (std::fabs(pacc.getValue(p)) < h) maxD[n] = std::max(maxD[n], d);
+        }
+    });
+    for (double m : maxD) df.maxInterfaceD = std::max(df.maxInterfaceD, m);
+    return df;
+}
+
+StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                   const std::vector<PointKernel> &points, const DistanceField *dist) {
+    StepStats st;
+    const double h = phi.voxelSize()[0], h3 = h * h * h, invH2 = 1.0 / (h * h), w = 1.5 * h;
+    const double dt = p.dt;
+
+    double eN = 0;
+    FloatGrid::Ptr ns;
+    if (p.wNormal > 0 && !balls.empty()) ns = normalSpeed(phi, balls, eN);
+    st.eNormal = eN;
+
+    // Energy of the point term before the update (all variants).
+    auto acc0 = phi.getConstAccessor();
+    if (p.pointTerm == POINT_KERNEL) {
+        for (const PointKernel &k : points) {
+            double s0 = 0, s1 = 0;
+            for (size_t i = 0; i < k.ijk.size(); ++i)
+                if (acc0.isValueOn(k.ijk[i])) {
+                    s0 += k.w[i] * acc0.getValue(k.ijk[i]);
+                    s1 += k.w[i];
+                }
+            const double pe = s1 > 0 ? s0 / s1 : acc0.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
+            st.ePoint += 0.5 * p.wPoint * pe * pe;
+        }
+    } else if (p.pointTerm == POINT_SAMPLE) {
+        for (const PointKernel &k : points) {
+            double pe = 0;
+            for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc0.getValue(k.corner[q]);
+            st.ePoint += 0.5 * p.wPoint * pe * pe;
+        }
+    } else if (p.pointTerm == POINT_PAPER) {
+        for (const PointKernel &k : points)
+            for (size_t i = 0; i < k.ijk.size(); ++i) {
+                const double v = acc0.getValue(k.ijk[i]);
+                st.ePoint += 0.5 * p.wPoint * v * v * k.w[i] * h3;
+            }
+    }
+
+    // Voxels of the point supports are left out of maxKernelMove: there the
+    // curvature and the point pull balance at rest, and the pull lies well
+    // inside the band (captured points only), so it never needs a rebuild;
+    // a rebuild while the pull has not yet made a zero crossing would erase it.
+    openvdb::BoolGrid::Ptr supp;
+    if (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) {
+        supp = openvdb::BoolGrid::create(false);
+        auto sacc = supp->getAccessor();
+        for (const PointKernel &k : points)
+            for (const Coord &c : k.ijk) sacc.setValueOn(c, true);
+    }
+    const openvdb::BoolTree *suppTree = supp ? &supp->tree() : nullptr;
+
+    openvdb::tree::LeafManager<TreeT> lm(phi.tree(), 1);
+    const size_t nLeaves = lm.leafCount();
+    std::vector<double> area(nLeaves, 0.0), karea(nLeaves, 0.0), zE(nLeaves, 0.0),
+        move(nLeaves, 0.0);
+    std::vector<char> finite(nLeaves, 1);
+
+    const TreeT *nsTree = ns ? &ns->tree() : nullptr;
+    lm.foreach([&](LeafT &leaf, size_t n) {
+        // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
+        float B[10][10][10];
+        const Coord o = leaf.origin();
+        const float *src = leaf.buffer().data();
+        auto acc = phi.getConstAccessor();
+        for (int i = -1; i <= 8; ++i)
+            for (int j = -1; j <= 8; ++j)
+                for (int k = -1; k <= 8; ++k) {
+                    float v;
+                    if (i >= 0 && i < 8 && j >= 0 && j < 8 && k >= 0 && k < 8)
+                        v = src[(i << 6) | (j << 3) | k];
+                    else
+                        v = acc.getValue(o.offsetBy(i, j, k));
+                    B[i + 1][j + 1][k + 1] = v;
+                }
+        const LeafT *nsLeaf = nsTree ? nsTree->probeConstLeaf(o) : nullptr;
+        const auto *sLeaf = suppTree ? suppTree->probeConstLeaf(o) : nullptr;
+        const LeafT *dLeaf = dist ? dist->d->tree().probeConstLeaf(o) : nullptr;
+        const auto *gLeaf = dist ? dist->grad->tree().probeConstLeaf(o) : nullptr;
+        float *dst = lm.getBuffer(n, 1).data();
+        std::copy(src, src + LeafT::SIZE, dst);
+        double sArea = 0, sK = 0, sZ = 0, sMove = 0;
+        bool ok = true;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const openvdb::Index off = it.pos();
+            const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
+            const double c = B[x][y][z];
+            const double Dx = 0.5 * (B[x + 1][y][z] - B[x - 1][y][z]);
+            const double Dy = 0.5 * (B[x][y + 1][z] - B[x][y - 1][z]);
+            const double Dz = 0.5 * (B[x][y][z + 1] - B[x][y][z - 1]);
+            const double Dxx = B[x + 1][y][z] - 2 * c + B[x - 1][y][z];
+            const double Dyy = B[x][y + 1][z] - 2 * c + B[x][y - 1][z];
+            const double Dzz = B[x][y][z + 1] - 2 * c + B[x][y][z - 1];
+            const double Dxy = 0.25 * (B[x + 1][y + 1][z] - B[x + 1][y - 1][z] -
+                                       B[x - 1][y + 1][z] + B[x - 1][y - 1][z]);
+            const double Dxz = 0.25 * (B[x + 1][y][z + 1] - B[x + 1][y][z - 1] -
+                                       B[x - 1][y][z + 1] + B[x - 1][y][z - 1]);
+            const double Dyz = 0.25 * (B[x][y + 1][z + 1] - B[x][y + 1][z - 1] -
+                                       B[x][y - 1][z + 1] + B[x][y - 1][z - 1]);
+            const double g2 = Dx * Dx + Dy * Dy + Dz * Dz;
+            double kGrad = 0, grad = 0, kappa = 0;
+            if (g2 > 1e-20 * h * h) {
+                const double num = Dx * Dx * (Dyy + Dzz) + Dy * Dy * (Dxx + Dzz) +
+                                   Dz * Dz * (Dxx + Dyy) -
+                                   2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz);
+                kGrad = num / g2 * invH2;    // kappa |grad phi|, world units
+                grad = std::sqrt(g2) / h;    // |grad phi|
+                kappa = kGrad / grad;
+            }
+            double speed = p.alpha * (p.volume ? kGrad - p.kappaBar * grad : kGrad);
+            if (nsLeaf && nsLeaf->isValueOn(off)) speed += p.wNormal * nsLeaf->getValue(off);
+            if (dLeaf && p.wZhao > 0) {
+                const double d = dLeaf->getValue(off);
+                const openvdb::Vec3s gd = gLeaf ? gLeaf->getValue(off) : openvdb::Vec3s(0.0f);
+                // Upwind grad phi for the advection grad d . grad phi
+                // (velocity -grad d): backward difference where gd < 0.
+                const double px = gd[0] < 0 ? c - B[x - 1][y][z] : B[x + 1][y][z] - c;
+                const double py = gd[1] < 0 ? c - B[x][y - 1][z] : B[x][y + 1][z] - c;
+                const double pz = gd[2] < 0 ? c - B[x][y][z - 1] : B[x][y][z + 1] - c;
+                const double adv = (gd[0] * px + gd[1] * py + gd[2] * pz) / h;
+                speed += p.wZhao * (adv + d * kGrad);
+                sZ += d * smearedDelta(c, w) * grad * h3;
+            }
+            const double nv = c + dt * speed;
+            dst[off] = float(nv);
+            if (!std::isfinite(nv)) ok = false;
+            const double del = smearedDelta(c, w) * grad * h3;
+            sArea += del;
+            sK += kappa * del;
+            if (std::fabs(c) < h && !(sLeaf && sLeaf->isValueOn(off)))
+                sMove = std::max(sMove, std::fabs(dt * speed) / h);
+        }
+        area[n] = sArea;
+        karea[n] = sK;
+        zE[n] = sZ;
+        move[n] = sMove;
+        finite[n] = ok;
+    });
+    lm.swapLeafBuffer(1);
+    for (size_t n = 0; n < nLeaves; ++n) {
+        st.area += area[n];
+        st.kappaArea += karea[n];
+        st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
+        if (!finite[n]) st.finite = false;
+        if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+    }
+
+    // Point term, integrated exactly over dt (serial: tens of points).
+    if (dt > 0 && p.wPoint > 0) {
+        auto acc = phi.getAccessor();
+        if (p.pointTerm == POINT_KERNEL) {
+            // E_P = 1/2 sum_y phi_eps(y)^2, phi_eps(y) = sum_x w(x) phi(x) h^3.
+            // Descent: dphi(x)/dt = -phi_eps(y) w(x); alone, phi_eps(y)
+            // decays as exp(-c t), c = sum w^2 h^3, so the exact update is
+            // phi -= phi_eps (1 - exp(-dt wP c))/c * w.
+            // Over the active part of the support only (a point near the
+            // band's edge): pe is the w-weighted mean of phi, c = S2/S1.
+            for (const PointKernel &k : points) {
+                double s0 = 0, s1 = 0, s2 = 0;
+                for (size_t i = 0; i < k.ijk.size(); ++i)
+                    if (acc.isValueOn(k.ijk[i])) {
+                        s0 += k.w[i] * acc.getValue(k.ijk[i]);
+                        s1 += k.w[i];
+                        s2 += double(k.w[i]) * k.w[i];
+                    }
+                if (!(s1 > 0)) continue;
+                const double pe = s0 / s1, c = s2 * h3 / (s1 * h3);
+                if (!(std::fabs(pe) <= p.pointCapture)) continue;
+                const double f = pe * (1.0 - std::exp(-dt * p.wPoint * c)) / c;
+                for (size_t i = 0; i < k.ijk.size(); ++i)
+                    if (acc.isValueOn(k.ijk[i]))
+                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
+            }
+        } else if (p.pointTerm == POINT_SAMPLE) {
+            // E_P = 1/2 sum_y phi(y)^2, (9) with phi(y) read trilinearly,
+            // descended along the Gaussian profile w: phi -= f w drives
+            // phi(y) to 0 at the rate wP c of the kernel variant, exactly:
+            // phi(y) <- phi(y) exp(-dt wP c), f = phi(y)(1 - exp(..))/g.
+            for (const PointKernel &k : points) {
+                double pe = 0;
+                for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
+                if (!(std::fabs(pe) <= p.pointCapture) || !(k.g > 0)) continue;
+                const double f = pe * (1.0 - std::exp(-dt * p.wPoint * k.c)) / k.g;
+                for (size_t i = 0; i < k.ijk.size(); ++i)
+                    if (acc.isValueOn(k.ijk[i]))
+                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
+            }
+        } else if (p.pointTerm == POINT_PAPER) {
+            // (11): dphi/dt = -phi delta_eps(x, S): phi <- phi exp(-dt wP delta).
+            for (const PointKernel &k : points)
+                for (size_t i = 0; i < k.ijk.size(); ++i)
+                    if (acc.isValueOn(k.ijk[i]))
+                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) *
+                                                         std::exp(-dt * p.wPoint * k.w[i])));
+        }
+    }
+    return st;
+}
+
+StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                           const std::vector<PointKernel> &points, const DistanceField *dist) {
+    StepParams q = p;
+    q.dt = 0; // phi + 0*speed: no change, only the sums
+    return flowStep(phi, q, balls, points, dist);
+}
+
+double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b) {
+    const double h = b.voxelSize()[0];
+    openvdb::tree::LeafManager<const TreeT> lm(b.tree());
+    std::vector<double> m(lm.leafCount(), 0.0);
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        auto acc = a.getConstAccessor();
+        double mm = 0;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            if (std::fabs(*it) >= h) continue;
+            mm = std::max(mm, double(std::fabs(acc.getValue(it.getCoord()) - *it)));
+        }
+        m[n] = mm;
+    });
+    double r = 0;
+    for (double v : m) r = std::max(r, v);
+    return r / h;
+}
+
+double volume(const FloatGrid &phi) { return openvdb::tools::levelSetVolume(phi, true); }
+
+double stableDt(double h, double b, double a, double cfl) {
+    double dt = std::numeric_limits<double>::max();
+    if (b > 0) dt = std::min(dt, h * h / (6.0 * b));
+    if (a > 0) dt = std::min(dt, h / a);
+    return cfl * dt;
+}
+
+} // namespace nb
+} // namespace vsi

@@ -1,0 +1,168 @@
+// Narrow-band kernels on an OpenVDB level set: the terms of the flow (14)
+// and (15), band rebuild with fast sweeping, ray marching, initial surfaces.
+// They know nothing of files or of the C API.
+//
+// Conventions: phi < 0 inside, world units; index (i,j,k) sits at world
+// (i,j,k)*h (OpenVDB's vertex-centred transform, no half-voxel offset).
+// kappa is the SUM of the principal curvatures (2/R on a sphere).
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include <functional>
+#include <limits>
+#include <vector>
+
+namespace vsi {
+namespace nb {
+
+using openvdb::Coord;
+using openvdb::CoordBBox;
+using openvdb::FloatGrid;
+using Vec3 = openvdb::Vec3d;
+
+// ---- Sampling and rays (rays.cpp) -------------------------------------------
+/// phi at a world position, trilinear.
+double sample(const FloatGrid &phi, const Vec3 &world);
+/// grad phi at a world position: trilinear blend of central differences.
+Vec3 gradient(const FloatGrid &phi, const Vec3 &world);
+
+struct RayHit {
+    bool hit = false;
+    double t = 0;      // distance from the origin (unit direction)
+    Vec3 position{0.0};
+    Vec3 normal{0.0};  // unit surface normal grad phi/|grad phi| at the hit
+};
+/// First zero crossing of phi along o + t r (r unit, t > 0) inside the world
+/// box `box` (the domain). Marches by |phi| (a signed distance bounds the
+/// step), samples at most every half voxel near the band, then refines the
+/// crossing by bisection on trilinear phi.
+RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
+                     const openvdb::BBoxd &box);
+
+// ---- Band rebuild (reinit.cpp) ---------------------------------------------
+struct RebuildOptions {
+    int halfWidth = 4;        // voxels kept on each side of the zero set
+    CoordBBox box;            // active voxels are kept inside this index box
+    /// balls (index-space centre, radius in voxels) kept active whatever
+    /// their distance to the zero set: the supports of the point Gaussians
+    std::vector<std::pair<Vec3, double>> keep;
+    int extraDilation = 0;    // grow the band by this much before sweeping
+};
+/// Restores |grad phi| = 1 on a rebuilt band: grows the active set, solves
+/// the Eikonal equation by fast sweeping (openvdb::tools::sdfToSdf), keeps
+/// the zero crossings where they were, trims beyond the half-width (except
+/// the keep balls) and resets the background to halfWidth*h.
+FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt);
+
+/// Zero-flux (Neumann) condition at the faces of `interior`: active voxels
+/// outside it take the value of the nearest voxel inside. A surface that
+/// reaches the domain boundary meets it at a right angle.
+void applyNeumann(FloatGrid &phi, const CoordBBox &interior);
+
+/// A level-set grid from a signed distance function sampled on the band of
+/// width halfWidth around its zero set, within `box` (index space).
+template <typename Fn>
+FloatGrid::Ptr sampleLevelSet(Fn &&fn, double h, int halfWidth, const CoordBBox &box);
+
+// ---- Initial surfaces (init.cpp) ---------------------------------------------
+using SdfFn = std::function<double(const Vec3 &)>;
+/// sampleLevelSet for a type-erased function (one instantiation for all).
+FloatGrid::Ptr sampleFunction(const SdfFn &fn, double h, int halfWidth, const CoordBBox &box);
+double sphereSdf(const Vec3 &x, const Vec3 &centre, double radius);
+double boxSdf(const Vec3 &x, const Vec3 &mn, const Vec3 &mx);
+/// max_i (n_i . x - d_i): a convex polytope, exact inside and near faces,
+/// a lower bound of the distance near edges (1-Lipschitz, enough for a start).
+double halfSpacesSdf(const Vec3 &x, const std::vector<std::pair<Vec3, double>> &planes);
+/// A caller's level set resampled (trilinear, world space) onto voxel size h.
+FloatGrid::Ptr resample(const FloatGrid &src, double h, int halfWidth, const CoordBBox &box);
+/// Passive convection (16): phi <- phi + c d |grad phi| on the active voxels.
+void convect(FloatGrid &phi, const FloatGrid &d, double c);
+
+// ---- The flow (flow.cpp) -----------------------------------------------------
+struct Ball {
+    Vec3 center{0.0};  // world
+    Vec3 N{0.0};       // target unit normal
+    double radius = 0; // world
+};
+
+/// Distance potential d to the point set and grad d, sampled on the band
+/// (for Zhao's flow (15) and the distance term (8)).
+struct DistanceField {
+    FloatGrid::Ptr d;
+    openvdb::Vec3SGrid::Ptr grad;
+    double maxInterfaceD = 0; // max d over voxels with |phi| < h
+};
+DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &points);
+
+/// One point Gaussian delta_eps(x - y), truncated at 3 eps, on voxels.
+struct PointKernel {
+    Vec3 y{0.0};
+    std::vector<Coord> ijk;
+    std::vector<float> w;  // delta_eps(x - y), normalised so sum(w) h^3 = 1
+    double c = 0;          // sum(w^2) h^3
+    // Trilinear read of phi(y): the 8 cell corners, their weights, and
+    // g = sum tri_i w(corner_i) (the Gaussian's value seen through them).
+    Coord corner[8];
+    double tri[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    double g = 0;
+};
+PointKernel pointKernel(const Vec3 &y, double sigma, double h);
+
+/// The point term's variants (values of vsi.h's vsi_point_term).
+enum PointTerm { POINT_KERNEL = 0, POINT_PAPER = 1, POINT_ZHAO = 2, POINT_SAMPLE = 3 };
+
+struct StepParams {
+    double dt = 0;
+    double alpha = 0;       // smoothing weight
+    bool volume = false;    // alpha*(kappa - kappaBar) instead of alpha*kappa
+    double kappaBar = 0;    // surface mean of kappa (lagged one step)
+    double wNormal = 0;     // weight of the normal term
+    double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
+    int pointTerm = POINT_KERNEL;
+    double wPoint = 0;      // weight of E_P (already scaled by the domain size)
+    /// KERNEL term: a point whose |phi_eps(y)| exceeds this (world units)
+    /// is out of reach and left alone; pulling on a zero set farther than
+    /// the Gaussian's support would grow a bubble around the point instead
+    /// of moving the surface (measured: docs/method.md).
+    double pointCapture = std::numeric_limits<double>::max();
+};
+
+struct StepStats {
+    double area = 0;        // integral of delta(phi)|grad phi| (smeared, width 1.5h)
+    double kappaArea = 0;   // integral of kappa delta(phi)|grad phi|
+    double eNormal = 0;     // E_N over the balls
+    double ePoint = 0;      // E_P before the step's point update
+    double maxKernelMove = 0; // voxels: largest |dphi| at the interface, flow kernel only,
+                              // outside the point supports
+    bool finite = true;     // no NaN / inf produced
+};
+
+/// One explicit step of (14) (or (15) with wZhao > 0) on every active voxel:
+/// leaf by leaf on a dense 10^3 copy of each leaf and its halo, new values in
+/// the leaf manager's auxiliary buffer, then swapped. The normal term acts
+/// only on the balls and their one-voxel halo; the point term is integrated
+/// exactly after the explicit part. Partial sums are per leaf and added in
+/// leaf order, so the result does not depend on the thread count.
+StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                   const std::vector<PointKernel> &points, const DistanceField *dist);
+
+/// Largest |phi_a - phi_b| over voxels with |phi_b| < h, in voxels (the
+/// interface speed used for the equilibrium test).
+double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b);
+
+/// Energies of (13) without stepping: the sums of flowStep with dt = 0.
+StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                           const std::vector<PointKernel> &points, const DistanceField *dist);
+
+/// Enclosed volume (tools::levelSetVolume).
+double volume(const FloatGrid &phi);
+
+/// Explicit stability limit of the diffusive (kappa) terms with total
+/// coefficient b and an advective speed a: cfl * min(h^2/(6b), h/a).
+double stableDt(double h, double b, double a, double cfl);
+
+} // namespace nb
+} // namespace vsi
+
+#include "sample_levelset.inl"
