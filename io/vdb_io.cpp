@@ -1,0 +1,579 @@
+// .vdb output and input: vsi_result_write_vdb, vsi_result_read_vdb,
+// vsi_set_init_vdb, vsi_init_vdb_voxel_size, vsi_vdb_describe, vsi_free;
+// and the helpers every io/ writer shares (internal.hpp): writing through a
+// temporary file, the exception guard, extension and enum names.
+//
+// The file holds one FloatGrid "surface", class level set, with the grid's
+// linear uniform voxel-size transform, ZIP + active-mask compression (what
+// every OpenVDB build reads: Houdini, Blender, vdb_print) and plain metadata
+// types only (string, int32, double, vec3d). Keys (docs/report.md):
+//   vsi_version                       string
+//   vsi_param_<name>                  int32 for integer parameters, else double
+//   vsi_stop_reason, vsi_init_used, vsi_smoothing_used, vsi_fault   string
+//   vsi_converged, vsi_iterations, vsi_init_iterations,
+//   vsi_rays_hit, vsi_rays_total      int32
+//   vsi_e_total, vsi_e_normal, vsi_e_point, vsi_area, vsi_volume,
+//   vsi_max_point_residual_voxels, vsi_mean_angle_deg, vsi_max_angle_deg,
+//   vsi_seconds_init, vsi_seconds_flow                               double
+//   vsi_domain_min, vsi_domain_max    vec3d
+#include "internal.hpp"
+
+#include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
+#include <openvdb/tools/LevelSetMeasure.h>
+
+#include <atomic>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <new>
+#include <sstream>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace vsi {
+
+// ---- shared io/ helpers ------------------------------------------------------
+
+namespace {
+// Sets the error without ever throwing (used inside catch handlers).
+vsi_status setErrorNoThrow(vsi_status s, const char *a, const char *b) noexcept
+{
+    try {
+        return setError(s, std::string(a) + b);
+    } catch (...) {
+        return s;
+    }
+}
+} // namespace
+
+vsi_status writeThroughTemp(const std::string &path,
+                            const std::function<std::string(const std::string &tmp)> &write)
+{
+    if (path.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, "the output path is empty");
+    const size_t slash = path.find_last_of('/');
+    const std::string dir = (slash == std::string::npos) ? std::string() : path.substr(0, slash + 1);
+    const std::string base = (slash == std::string::npos) ? path : path.substr(slash + 1);
+    if (base.empty() || base == "." || base == "..")
+        return setError(VSI_ERR_INVALID_ARGUMENT, "'" + path + "' names a directory, not a file");
+
+    static std::atomic<unsigned> counter{0};
+    const std::string tmp = dir + "." + base + ".tmp." + std::to_string(long(::getpid())) + "." +
+                            std::to_string(counter.fetch_add(1));
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        const int e = errno;
+        return setError(VSI_ERR_IO, "cannot write '" + path + "': " + std::strerror(e));
+    }
+    ::close(fd);
+
+    std::string err;
+    try {
+        err = write(tmp);
+    } catch (const std::bad_alloc &) {
+        ::unlink(tmp.c_str());
+        throw;
+    } catch (const std::exception &e) {
+        err = e.what();
+        if (err.empty()) err = "write failed";
+    } catch (...) {
+        ::unlink(tmp.c_str());
+        throw;
+    }
+    if (err.empty()) {
+        struct stat st;
+        if (::stat(tmp.c_str(), &st) != 0) err = std::strerror(errno);
+        else if (::rename(tmp.c_str(), path.c_str()) != 0) err = std::strerror(errno);
+    }
+    if (!err.empty()) {
+        ::unlink(tmp.c_str());
+        return setError(VSI_ERR_IO, "cannot write '" + path + "': " + err);
+    }
+    return VSI_OK;
+}
+
+vsi_status guarded(const char *fn, const std::function<vsi_status()> &body)
+{
+    try {
+        return body();
+    } catch (const std::bad_alloc &) {
+        return setErrorNoThrow(VSI_ERR_OUT_OF_MEMORY, fn, ": out of memory");
+    } catch (const std::exception &e) {
+        std::string what;
+        try {
+            what = std::string(": internal error: ") + e.what();
+        } catch (...) {
+        }
+        return setErrorNoThrow(VSI_ERR_INTERNAL, fn, what.c_str());
+    } catch (...) {
+        return setErrorNoThrow(VSI_ERR_INTERNAL, fn, ": internal error: unknown exception");
+    }
+}
+
+std::string fileExtension(const std::string &path)
+{
+    const size_t slash = path.find_last_of('/');
+    const size_t dot = path.find_last_of('.');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+    std::string e = path.substr(dot);
+    for (char &c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return e;
+}
+
+const char *initName(int v)
+{
+    static const char *const n[] = {"auto", "zhao", "sphere", "box", "plane", "user"};
+    return (v >= 0 && v < 6) ? n[v] : "unknown";
+}
+const char *smoothingName(int v)
+{
+    static const char *const n[] = {"auto", "area", "volume"};
+    return (v >= 0 && v < 3) ? n[v] : "unknown";
+}
+const char *kindName(int v)
+{
+    static const char *const n[] = {"point", "normal", "specular", "contour"};
+    return (v >= 0 && v < 4) ? n[v] : "unknown";
+}
+
+// ---- reading -------------------------------------------------------------------
+
+namespace {
+
+std::string quoted(const char *path) { return std::string("'") + path + "'"; }
+
+struct VdbContents {
+    openvdb::GridPtrVecPtr grids;
+    openvdb::MetaMap::Ptr fileMeta;
+    std::string version; // "10.0/224"
+    uint32_t fileVersion = 0;
+};
+
+// Reads a whole .vdb file. io::Stream over an ifstream that throws on a short
+// read: io::File silently returns partial grids from a truncated file, and
+// its delayed loading would defer (or crash on) the missing bytes. Sets the
+// error ("cannot read 'p': ...") and returns VSI_ERR_IO on any failure.
+vsi_status readVdbFile(const char *path, VdbContents &out)
+{
+    struct stat st;
+    if (::stat(path, &st) != 0) {
+        const int e = errno;
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) + ": " + std::strerror(e));
+    }
+    if (S_ISDIR(st.st_mode))
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) + ": it is a directory");
+    std::ifstream is(path, std::ios::binary);
+    if (!is) {
+        const int e = errno;
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) + ": " + std::strerror(e));
+    }
+    openvdb::initialize();
+    try {
+        is.exceptions(std::ios::failbit | std::ios::badbit);
+        openvdb::io::Stream stream(is, /*delayLoad=*/false);
+        out.grids = stream.getGrids();
+        out.fileMeta = stream.getMetadata();
+        out.version = stream.version();
+        out.fileVersion = stream.fileVersion();
+    } catch (const std::ios_base::failure &) {
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) +
+                                        ": truncated or not a .vdb file (it ends too early)");
+    } catch (const openvdb::Exception &e) {
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) + ": not a valid .vdb file (" +
+                                        e.what() + ")");
+    }
+    if (!out.grids) out.grids = std::make_shared<openvdb::GridPtrVec>();
+    return VSI_OK;
+}
+
+// Reads the level set of `path`: the grid named "surface" if it is a float
+// level set, else the first float level set; it must have cubic voxels.
+vsi_status readLevelSet(const char *path, openvdb::FloatGrid::Ptr &out)
+{
+    VdbContents vdb;
+    if (vsi_status st = readVdbFile(path, vdb)) return st;
+    const openvdb::GridPtrVec &grids = *vdb.grids;
+    openvdb::FloatGrid::Ptr grid;
+    std::ostringstream seen;
+    for (size_t i = 0; i < grids.size(); ++i) {
+        const openvdb::GridBase::Ptr &g = grids[i];
+        seen << (i ? ", " : "") << "'" << g->getName() << "' (" << g->valueType() << ", "
+             << openvdb::GridBase::gridClassToString(g->getGridClass()) << ")";
+        openvdb::FloatGrid::Ptr f = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+        if (!f || f->getGridClass() != openvdb::GRID_LEVEL_SET) continue;
+        if (!grid || (f->getName() == "surface" && grid->getName() != "surface")) grid = f;
+    }
+    if (!grid) {
+        const std::string list = seen.str();
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) +
+                                        ": the file holds no float level-set grid" +
+                                        (list.empty() ? std::string(" (no grids)")
+                                                      : " (grids: " + list + ")"));
+    }
+    const std::string name = grid->getName();
+    if (!grid->transform().isLinear() || !grid->hasUniformVoxels()) {
+        const openvdb::Vec3d vs = grid->voxelSize();
+        std::ostringstream m;
+        m << "cannot read " << quoted(path) << ": grid '" << name
+          << "' has a non-uniform or non-linear transform (voxel size " << vs.x() << " x "
+          << vs.y() << " x " << vs.z() << ", map " << grid->transform().mapType()
+          << "); vsi needs cubic voxels";
+        return setError(VSI_ERR_IO, m.str());
+    }
+    const double h = grid->voxelSize()[0];
+    if (!(h > 0) || !std::isfinite(h))
+        return setError(VSI_ERR_IO, "cannot read " + quoted(path) + ": grid '" + name +
+                                        "' has an invalid voxel size");
+    out = grid;
+    return VSI_OK;
+}
+
+// A numeric metadata value as a double (int32/int64/float/double/bool).
+bool metaNumber(const openvdb::MetaMap &m, const std::string &key, double &v)
+{
+    if (auto d = m.getMetadata<openvdb::DoubleMetadata>(key)) { v = d->value(); return true; }
+    if (auto f = m.getMetadata<openvdb::FloatMetadata>(key)) { v = f->value(); return true; }
+    if (auto i = m.getMetadata<openvdb::Int32Metadata>(key)) { v = i->value(); return true; }
+    if (auto l = m.getMetadata<openvdb::Int64Metadata>(key)) { v = double(l->value()); return true; }
+    if (auto b = m.getMetadata<openvdb::BoolMetadata>(key)) { v = b->value() ? 1 : 0; return true; }
+    return false;
+}
+
+bool metaString(const openvdb::MetaMap &m, const std::string &key, std::string &s)
+{
+    if (auto p = m.getMetadata<openvdb::StringMetadata>(key)) { s = p->value(); return true; }
+    return false;
+}
+
+// Summary fields that depend only on residuals.
+void summariseResiduals(const std::vector<vsi_residual> &res, vsi_summary &s)
+{
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    double maxPhi = 0, sumAngle = 0, maxAngle = 0;
+    int points = 0, hit = 0, rays = 0;
+    for (const vsi_residual &r : res) {
+        if (r.kind == VSI_POINT) {
+            ++points;
+            maxPhi = std::max(maxPhi, std::fabs(r.phi_voxels));
+        } else {
+            ++rays;
+            if (r.hit) {
+                ++hit;
+                sumAngle += r.angle_deg;
+                maxAngle = std::max(maxAngle, r.angle_deg);
+            }
+        }
+    }
+    s.max_point_residual_voxels = points ? maxPhi : nan;
+    s.mean_angle_deg = hit ? sumAngle / hit : nan;
+    s.max_angle_deg = hit ? maxAngle : nan;
+    s.rays_hit = hit;
+    s.rays_total = rays;
+}
+
+// The summary from a grid's metadata; what is absent is derived from the grid
+// (voxel size, bounds, active voxels, bytes, area, volume) or marked unknown:
+// NaN energies, 0 iterations, not converged (VSI_STOP_MAX_ITERATIONS),
+// init VSI_INIT_USER (the surface came from a file), smoothing AUTO.
+void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
+{
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    s = vsi_summary{};
+    s.stop_reason = VSI_STOP_MAX_ITERATIONS;
+    s.init_used = VSI_INIT_USER;
+    s.smoothing_used = VSI_SMOOTH_AUTO;
+    s.e_total = s.e_normal = s.e_point = s.area = s.volume = nan;
+    s.max_point_residual_voxels = s.mean_angle_deg = s.max_angle_deg = nan;
+    s.seconds_init = s.seconds_flow = 0;
+
+    const openvdb::MetaMap &m = g;
+    std::string str;
+    double v;
+    if (metaString(m, "vsi_stop_reason", str))
+        for (int i = 0; i <= VSI_STOP_FAULT; ++i)
+            if (str == vsi_stop_reason_string(vsi_stop_reason(i))) s.stop_reason = vsi_stop_reason(i);
+    if (metaString(m, "vsi_init_used", str))
+        for (int i = 0; i <= VSI_INIT_USER; ++i)
+            if (str == initName(i)) s.init_used = vsi_init(i);
+    if (metaString(m, "vsi_smoothing_used", str))
+        for (int i = 0; i <= VSI_SMOOTH_VOLUME; ++i)
+            if (str == smoothingName(i)) s.smoothing_used = vsi_smoothing(i);
+    if (metaString(m, "vsi_fault", str)) {
+        std::strncpy(s.fault, str.c_str(), sizeof(s.fault) - 1);
+        s.fault[sizeof(s.fault) - 1] = '\0';
+    }
+    s.converged = metaNumber(m, "vsi_converged", v) ? (v != 0)
+                                                     : (s.stop_reason == VSI_STOP_CONVERGED);
+    if (metaNumber(m, "vsi_iterations", v)) s.iterations = int(v);
+    if (metaNumber(m, "vsi_init_iterations", v)) s.init_iterations = int(v);
+    if (metaNumber(m, "vsi_rays_hit", v)) s.rays_hit = int(v);
+    if (metaNumber(m, "vsi_rays_total", v)) s.rays_total = int(v);
+    struct { const char *key; double *dst; } dbl[] = {
+        {"vsi_e_total", &s.e_total}, {"vsi_e_normal", &s.e_normal}, {"vsi_e_point", &s.e_point},
+        {"vsi_area", &s.area}, {"vsi_volume", &s.volume},
+        {"vsi_max_point_residual_voxels", &s.max_point_residual_voxels},
+        {"vsi_mean_angle_deg", &s.mean_angle_deg}, {"vsi_max_angle_deg", &s.max_angle_deg},
+        {"vsi_seconds_init", &s.seconds_init}, {"vsi_seconds_flow", &s.seconds_flow}};
+    for (auto &e : dbl)
+        if (metaNumber(m, e.key, v)) *e.dst = v;
+
+    s.voxel_size = g.voxelSize()[0];
+    s.active_voxels = g.activeVoxelCount();
+    s.grid_bytes = g.memUsage();
+    const openvdb::CoordBBox ib = g.evalActiveVoxelBoundingBox();
+    openvdb::Vec3d lo(0.0), hi(0.0);
+    if (!ib.empty()) {
+        const openvdb::BBoxd wb =
+            g.transform().indexToWorld(openvdb::BBoxd(ib.min().asVec3d(), ib.max().asVec3d()));
+        lo = wb.min();
+        hi = wb.max();
+    }
+    auto dmin = m.getMetadata<openvdb::Vec3DMetadata>("vsi_domain_min");
+    auto dmax = m.getMetadata<openvdb::Vec3DMetadata>("vsi_domain_max");
+    if (dmin && dmax) {
+        lo = dmin->value();
+        hi = dmax->value();
+    }
+    for (int k = 0; k < 3; ++k) {
+        s.domain_min[k] = std::min(lo[k], hi[k]);
+        s.domain_max[k] = std::max(lo[k], hi[k]);
+    }
+    // A foreign level set: measure it.
+    if (std::isnan(s.area) || std::isnan(s.volume)) {
+        try {
+            if (std::isnan(s.area)) s.area = openvdb::tools::levelSetArea(g, true);
+            if (std::isnan(s.volume)) s.volume = openvdb::tools::levelSetVolume(g, true);
+        } catch (const openvdb::Exception &) {
+            // an empty or odd level set: leave them unknown
+        }
+    }
+}
+
+void setParamsFromGrid(const openvdb::FloatGrid &g, Params &p)
+{
+    const openvdb::MetaMap &m = g;
+    for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
+        const ParamSpec &spec = paramSpec(vsi_param(k));
+        double v;
+        if (metaNumber(m, std::string("vsi_param_") + spec.name, v) && std::isfinite(v) &&
+            v >= spec.lo && v <= spec.hi)
+            p.v[size_t(k)] = v;
+    }
+}
+
+} // namespace
+} // namespace vsi
+
+using namespace vsi;
+
+extern "C" {
+
+vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
+{
+    return guarded("vsi_result_write_vdb", [&]() -> vsi_status {
+        if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: result is NULL");
+        if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: path is NULL");
+        if (!r->grid)
+            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: the result has no grid");
+        if (fileExtension(path) != ".vdb")
+            return setError(VSI_ERR_INVALID_ARGUMENT, "cannot write '" + std::string(path) +
+                                                          "': a level set is written as .vdb");
+        if (!r->grid->transform().isLinear() || !r->grid->hasUniformVoxels())
+            return setError(VSI_ERR_INTERNAL,
+                            "vsi_result_write_vdb: the grid's transform is not a uniform scale");
+        openvdb::initialize();
+
+        // A shallow copy (shares the tree) that carries our metadata only.
+        openvdb::GridBase::Ptr g = r->grid->copyGrid();
+        g->clearMetadata();
+        g->setName("surface");
+        g->setGridClass(openvdb::GRID_LEVEL_SET);
+        g->setCreator("vsi " VSI_VERSION_STRING);
+        g->setSaveFloatAsHalf(false);
+
+        auto str = [&](const char *k, const std::string &v) {
+            g->insertMeta(k, openvdb::StringMetadata(v));
+        };
+        auto i32 = [&](const char *k, long long v) {
+            if (v >= std::numeric_limits<int32_t>::min() && v <= std::numeric_limits<int32_t>::max())
+                g->insertMeta(k, openvdb::Int32Metadata(int32_t(v)));
+            else
+                g->insertMeta(k, openvdb::DoubleMetadata(double(v)));
+        };
+        auto dbl = [&](const char *k, double v) { g->insertMeta(k, openvdb::DoubleMetadata(v)); };
+
+        str("vsi_version", VSI_VERSION_STRING);
+        for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
+            const ParamSpec &spec = paramSpec(vsi_param(k));
+            const std::string key = std::string("vsi_param_") + spec.name;
+            const double v = r->params[vsi_param(k)];
+            if (spec.integer && std::isfinite(v) && std::fabs(v) < 2147483647.0)
+                i32(key.c_str(), std::llround(v));
+            else
+                dbl(key.c_str(), v);
+        }
+        const vsi_summary &s = r->summary;
+        str("vsi_stop_reason", vsi_stop_reason_string(s.stop_reason));
+        i32("vsi_converged", s.converged ? 1 : 0);
+        i32("vsi_iterations", s.iterations);
+        i32("vsi_init_iterations", s.init_iterations);
+        str("vsi_init_used", initName(s.init_used));
+        str("vsi_smoothing_used", smoothingName(s.smoothing_used));
+        dbl("vsi_e_total", s.e_total);
+        dbl("vsi_e_normal", s.e_normal);
+        dbl("vsi_e_point", s.e_point);
+        dbl("vsi_area", s.area);
+        dbl("vsi_volume", s.volume);
+        dbl("vsi_max_point_residual_voxels", s.max_point_residual_voxels);
+        dbl("vsi_mean_angle_deg", s.mean_angle_deg);
+        dbl("vsi_max_angle_deg", s.max_angle_deg);
+        i32("vsi_rays_hit", s.rays_hit);
+        i32("vsi_rays_total", s.rays_total);
+        dbl("vsi_seconds_init", s.seconds_init);
+        dbl("vsi_seconds_flow", s.seconds_flow);
+        g->insertMeta("vsi_domain_min", openvdb::Vec3DMetadata(openvdb::Vec3d(
+                                            s.domain_min[0], s.domain_min[1], s.domain_min[2])));
+        g->insertMeta("vsi_domain_max", openvdb::Vec3DMetadata(openvdb::Vec3d(
+                                            s.domain_max[0], s.domain_max[1], s.domain_max[2])));
+        const size_t faultLen = strnlen(s.fault, sizeof(s.fault));
+        if (faultLen) str("vsi_fault", std::string(s.fault, faultLen));
+
+        openvdb::GridCPtrVec grids{g};
+        openvdb::MetaMap fileMeta;
+        fileMeta.insertMeta("creator", openvdb::StringMetadata("vsi " VSI_VERSION_STRING));
+        return writeThroughTemp(path, [&](const std::string &tmp) -> std::string {
+            openvdb::io::File file(tmp);
+            uint32_t comp = openvdb::io::COMPRESS_ACTIVE_MASK;
+            if (openvdb::io::Archive::hasZLibCompression()) comp |= openvdb::io::COMPRESS_ZIP;
+            file.setCompression(comp);
+            file.write(grids, fileMeta);
+            file.close();
+            struct stat st;
+            if (::stat(tmp.c_str(), &st) != 0 || st.st_size <= 0)
+                return "the .vdb file came out empty (disk full?)";
+            return "";
+        });
+    });
+}
+
+vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem, vsi_result **out)
+{
+    return guarded("vsi_result_read_vdb", [&]() -> vsi_status {
+        if (out) *out = nullptr;
+        if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_read_vdb: path is NULL");
+        if (!out) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_read_vdb: out is NULL");
+        openvdb::FloatGrid::Ptr grid;
+        if (vsi_status st = readLevelSet(path, grid)) return st;
+        std::unique_ptr<vsi_result_s> r(new vsi_result_s);
+        grid->setName("surface");
+        r->grid = grid;
+        if (problem) r->params = problem->params;
+        setParamsFromGrid(*grid, r->params);
+        summaryFromGrid(*grid, r->summary);
+        if (problem) {
+            r->constraints = problem->constraints;
+            r->residuals = computeResiduals(*grid, r->constraints);
+            summariseResiduals(r->residuals, r->summary);
+        }
+        *out = r.release();
+        return VSI_OK;
+    });
+}
+
+vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path)
+{
+    return guarded("vsi_set_init_vdb", [&]() -> vsi_status {
+        if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_set_init_vdb: problem is NULL");
+        if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_set_init_vdb: path is NULL");
+        openvdb::FloatGrid::Ptr grid;
+        if (vsi_status st = readLevelSet(path, grid)) return st;
+        p->initGrid = grid;
+        // The latest call chooses the initial surface: a .vdb replaces a function.
+        p->initFn = nullptr;
+        p->initUser = nullptr;
+        p->params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
+        return VSI_OK;
+    });
+}
+
+double vsi_init_vdb_voxel_size(const vsi_problem *p)
+{
+    return (p && p->initGrid) ? p->initGrid->voxelSize()[0] : 0.0;
+}
+
+vsi_status vsi_vdb_describe(const char *path, char **text)
+{
+    return guarded("vsi_vdb_describe", [&]() -> vsi_status {
+        if (text) *text = nullptr;
+        if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_vdb_describe: path is NULL");
+        if (!text) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_vdb_describe: text is NULL");
+        VdbContents vdb;
+        if (vsi_status st = readVdbFile(path, vdb)) return st;
+        std::ostringstream o;
+        o.precision(9);
+        {
+            const openvdb::GridPtrVecPtr &grids = vdb.grids;
+            const openvdb::MetaMap::Ptr &fmeta = vdb.fileMeta;
+            const size_t n = grids->size();
+            o << "file " << quoted(path) << ": OpenVDB " << vdb.version << " (file format "
+              << vdb.fileVersion << "), " << n << (n == 1 ? " grid" : " grids") << "\n";
+            auto metaLines = [&o](const openvdb::MetaMap &m, const char *indent) {
+                for (auto it = m.beginMeta(); it != m.endMeta(); ++it)
+                    o << indent << it->first << " (" << it->second->typeName()
+                      << ") = " << it->second->str() << "\n";
+            };
+            if (fmeta && fmeta->metaCount()) {
+                o << "file metadata:\n";
+                metaLines(*fmeta, "  ");
+            }
+            for (size_t i = 0; i < n; ++i) {
+                const openvdb::GridBase &g = *(*grids)[i];
+                o << "grid " << i << " '" << g.getName() << "': " << g.type() << " ("
+                  << g.valueType() << "), class "
+                  << openvdb::GridBase::gridClassToString(g.getGridClass()) << "\n";
+                const openvdb::Vec3d vs = g.voxelSize();
+                o << "  voxel size: ";
+                if (g.hasUniformVoxels()) o << vs.x() << " (uniform)";
+                else o << vs.x() << " x " << vs.y() << " x " << vs.z() << " (non-uniform)";
+                o << ", transform " << g.transform().mapType() << "\n";
+                if (auto fg = openvdb::gridConstPtrCast<openvdb::FloatGrid>((*grids)[i]))
+                    o << "  background: " << fg->background() << "\n";
+                o << "  active voxels: " << g.activeVoxelCount() << "\n";
+                const openvdb::CoordBBox ib = g.evalActiveVoxelBoundingBox();
+                if (ib.empty()) {
+                    o << "  bounds: empty\n";
+                } else {
+                    const openvdb::BBoxd wb = g.transform().indexToWorld(
+                        openvdb::BBoxd(ib.min().asVec3d(), ib.max().asVec3d()));
+                    o << "  index bounds: [" << ib.min().x() << " " << ib.min().y() << " "
+                      << ib.min().z() << "] .. [" << ib.max().x() << " " << ib.max().y() << " "
+                      << ib.max().z() << "]\n";
+                    o << "  world bounds: [" << wb.min().x() << " " << wb.min().y() << " "
+                      << wb.min().z() << "] .. [" << wb.max().x() << " " << wb.max().y() << " "
+                      << wb.max().z() << "]\n";
+                }
+                o << "  memory: " << g.memUsage() << " bytes\n";
+                if (g.metaCount()) {
+                    o << "  metadata:\n";
+                    metaLines(g, "    ");
+                }
+            }
+        }
+        const std::string s = o.str();
+        char *buf = static_cast<char *>(std::malloc(s.size() + 1));
+        if (!buf) return setError(VSI_ERR_OUT_OF_MEMORY, "vsi_vdb_describe: out of memory");
+        std::memcpy(buf, s.c_str(), s.size() + 1);
+        *text = buf;
+        return VSI_OK;
+    });
+}
+
+void vsi_free(void *ptr) { std::free(ptr); }
+
+} // extern "C"
