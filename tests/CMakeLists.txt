@@ -1,0 +1,44 @@
+# Tests: GoogleTest for the engine (C++ internals and invariants), plain C
+# for the public header, shell for the program. `ctest` runs them all.
+find_package(GTest REQUIRED)
+
+# Engine: conventions, kernels, reinitialisation, the flow's claims.
+add_executable(test_engine test_engine.cpp)
+target_include_directories(test_engine PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
+target_compile_options(test_engine PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+target_link_libraries(test_engine PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
+add_test(NAME engine COMMAND test_engine)
+set_tests_properties(engine PROPERTIES TIMEOUT 900)
+
+# The public C header, from C only.
+add_executable(test_capi test_capi.c)
+target_compile_options(test_capi PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(test_capi PRIVATE vsi m)
+add_test(NAME capi COMMAND test_capi)
+set_tests_properties(capi PROPERTIES TIMEOUT 300)
+
+# ---- the constraint-file reader and the `vsi` program (io/parse.c, io/main.c) ----
+# The reader, table-driven, against the real library's validation.
+add_executable(test_parse test_parse.c ${CMAKE_SOURCE_DIR}/io/parse.c)
+target_include_directories(test_parse PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io)
+target_compile_options(test_parse PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(test_parse PRIVATE vsi m)
+add_test(NAME parse COMMAND test_parse)
+set_tests_properties(parse PROPERTIES TIMEOUT 120)
+
+# The program end to end: usage errors, help, versions, signals, outputs.
+add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
+         $<TARGET_FILE:vsi_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli PROPERTIES TIMEOUT 900)
+
+# ---- the outputs (io/vdb_io, mesh, render, report) and the hull (core/hull) ----
+# Writers fed a hand-built result (a level-set sphere, constraints, residuals):
+# .vdb round trip and vdb_print, closed/oriented meshes and hull clipping,
+# PNG/EXR size, content and thread-count independence, report JSON (python3).
+add_executable(test_io test_io.cpp)
+target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
+target_compile_options(test_io PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+target_link_libraries(test_io PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb
+                      OpenEXR::OpenEXR)
+add_test(NAME io COMMAND test_io)
+set_tests_properties(io PROPERTIES TIMEOUT 300)

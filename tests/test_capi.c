@@ -1,0 +1,154 @@
+/* The public header from C only: normals of eqs. (1) and (2), refusals
+ * with messages, parameters, and a small solve end to end. */
+#include "vsi.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static int failures = 0, checks = 0;
+#define CHECK(cond, ...)                                                       \
+    do {                                                                       \
+        ++checks;                                                              \
+        if (!(cond)) {                                                         \
+            ++failures;                                                        \
+            printf("FAIL %s:%d: %s: ", __FILE__, __LINE__, #cond);             \
+            printf(__VA_ARGS__);                                               \
+            printf("\n");                                                      \
+        }                                                                      \
+    } while (0)
+
+static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static void test_normals(void) {
+    vsi_problem *p = vsi_problem_new();
+    vsi_constraint_info info;
+    size_t idx = 99;
+    /* Specular: camera looks down -z, light straight up: N = (l - r)/|l - r| = +z. */
+    const double o[3] = {0, 0, 5}, d[3] = {0, 0, -2}, l[3] = {0, 0, 1};
+    CHECK(vsi_add_specular(p, o, d, l, &idx) == VSI_OK, "%s", vsi_last_error());
+    CHECK(idx == 0, "index %zu", idx);
+    vsi_get_constraint(p, 0, &info);
+    CHECK(fabs(info.normal[2] - 1) < 1e-12 && fabs(info.normal[0]) < 1e-12, "N = %g %g %g",
+          info.normal[0], info.normal[1], info.normal[2]);
+    CHECK(fabs(info.direction[2] + 1) < 1e-12, "r normalised");
+    /* Specular at 45 degrees: r = (1,0,-1)/sqrt2, l = (1,0,1)/sqrt2 -> N = (0,0,1)... */
+    const double d2[3] = {1, 0, -1}, l2[3] = {1, 0, 1};
+    vsi_add_specular(p, o, d2, l2, NULL);
+    vsi_get_constraint(p, 1, &info);
+    CHECK(fabs(info.normal[2] - 1) < 1e-12, "N = %g %g %g", info.normal[0], info.normal[1], info.normal[2]);
+    /* ... and l = (0,0,1): N = (l - r)/|l - r| with r = (1,0,-1)/sqrt2. */
+    const double l3[3] = {0, 0, 3};
+    vsi_add_specular(p, o, d2, l3, NULL);
+    vsi_get_constraint(p, 2, &info);
+    {
+        const double s = 1 / sqrt(2.0), n[3] = {-s, 0, 1 + s};
+        const double len = sqrt(dot3(n, n)), e[3] = {n[0] / len, n[1] / len, n[2] / len};
+        CHECK(dot3(e, info.normal) > 1 - 1e-12, "N = %g %g %g", info.normal[0], info.normal[1], info.normal[2]);
+    }
+    /* Contour: r = -z, t = +x: N = t x r = x cross -z = +y. */
+    const double t[3] = {2, 0, 0};
+    CHECK(vsi_add_contour(p, o, d, t, NULL) == VSI_OK, "%s", vsi_last_error());
+    vsi_get_constraint(p, 3, &info);
+    CHECK(fabs(info.normal[1] - 1) < 1e-12, "N = %g %g %g", info.normal[0], info.normal[1], info.normal[2]);
+    /* Flash at the camera: l = -r gives N = -r. */
+    const double lf[3] = {0, 0, 1};
+    CHECK(vsi_add_specular(p, o, d, lf, NULL) == VSI_OK, "%s", vsi_last_error());
+    CHECK(vsi_constraint_count(p) == 5, "count %zu", vsi_constraint_count(p));
+    vsi_problem_free(p);
+}
+
+static void expect_refused(vsi_status s, const char *needle) {
+    CHECK(s == VSI_ERR_INVALID_ARGUMENT, "status %d", (int)s);
+    CHECK(strstr(vsi_last_error(), needle) != NULL, "message '%s' lacks '%s'", vsi_last_error(), needle);
+}
+
+static void test_refusals(void) {
+    vsi_problem *p = vsi_problem_new();
+    const double o[3] = {0, 0, 5}, d[3] = {0, 0, -1}, zero[3] = {0, 0, 0};
+    const double nanv[3] = {0, NAN, 0}, infv[3] = {INFINITY, 0, 0}, big[3] = {1e300, 0, 0};
+    expect_refused(vsi_add_normal(p, o, zero, d, NULL), "ray direction has zero length");
+    expect_refused(vsi_add_normal(p, o, d, zero, NULL), "normal has zero length");
+    expect_refused(vsi_add_point(p, nanv, NULL), "point has a non-finite component");
+    expect_refused(vsi_add_point(p, infv, NULL), "non-finite");
+    expect_refused(vsi_add_point(p, big, NULL), "exceeds 1e15");
+    const double par[3] = {0, 0, -3}, anti[3] = {0, 0, 2};
+    expect_refused(vsi_add_specular(p, o, d, par, NULL), "light is parallel to the ray");
+    expect_refused(vsi_add_contour(p, o, d, par, NULL), "tangent is parallel to the ray");
+    expect_refused(vsi_add_contour(p, o, d, anti, NULL), "tangent is parallel to the ray");
+    const double side[3] = {1, 0, 0};
+    expect_refused(vsi_add_normal(p, o, d, side, NULL), "perpendicular to the ray");
+    const double mn[3] = {0, 0, 0}, mx[3] = {1, 0, 1};
+    expect_refused(vsi_set_domain(p, mn, mx), "axis y");
+    expect_refused(vsi_set_param(p, VSI_PARAM_ALPHA, -1), "alpha");
+    expect_refused(vsi_set_param(p, VSI_PARAM_RESOLUTION, 64.5), "whole number");
+    expect_refused(vsi_set_param(p, VSI_PARAM_TOLERANCE, NAN), "finite");
+    CHECK(vsi_constraint_count(p) == 0, "nothing was added");
+    vsi_result *r = NULL;
+    expect_refused(vsi_solve(p, NULL, NULL, &r), "no point constraint");
+    CHECK(r == NULL, "no result on refusal");
+    vsi_problem_free(p);
+    vsi_problem_free(NULL); /* a no-op */
+    vsi_result_free(NULL);
+}
+
+static void test_params(void) {
+    double lo, hi, def;
+    CHECK(vsi_param_bounds(VSI_PARAM_ALPHA, &lo, &hi, &def) == VSI_OK, "bounds");
+    CHECK(def > lo && def < hi, "default inside bounds");
+    CHECK(strcmp(vsi_param_name(VSI_PARAM_RESOLUTION), "resolution") == 0, "name");
+    CHECK(vsi_param_name(VSI_PARAM_COUNT_) == NULL, "unknown key");
+    vsi_problem *p = vsi_problem_new();
+    CHECK(vsi_get_param(p, VSI_PARAM_ALPHA) == def, "default applied");
+    vsi_set_param(p, VSI_PARAM_ALPHA, 2);
+    CHECK(vsi_get_param(p, VSI_PARAM_ALPHA) == 2, "set");
+    vsi_reset_params(p);
+    CHECK(vsi_get_param(p, VSI_PARAM_ALPHA) == def, "reset");
+    vsi_problem_free(p);
+    CHECK(vsi_version_number() == VSI_VERSION_NUMBER, "run-time and compile-time versions agree");
+    CHECK(strcmp(vsi_version_string(), VSI_VERSION_STRING) == 0, "version string");
+    CHECK(strlen(vsi_openvdb_version()) > 0, "openvdb version");
+}
+
+static void test_solve(void) {
+    /* 26 points on a sphere of radius 1 (cube corners, edge and face centres
+     * projected), Zhao's start: every point held within half a voxel. */
+    vsi_problem *p = vsi_problem_new();
+    for (int i = -1; i <= 1; ++i)
+        for (int j = -1; j <= 1; ++j)
+            for (int k = -1; k <= 1; ++k) {
+                if (!i && !j && !k) continue;
+                const double n = sqrt((double)(i * i + j * j + k * k));
+                const double x[3] = {i / n, j / n, k / n};
+                vsi_add_point(p, x, NULL);
+            }
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
+    vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 100);
+    vsi_result *r = NULL;
+    vsi_status s = vsi_solve(p, NULL, NULL, &r);
+    CHECK(s == VSI_OK, "%s", vsi_last_error());
+    if (r) {
+        vsi_summary sm;
+        vsi_result_summary(r, &sm);
+        CHECK(sm.max_point_residual_voxels < 0.5, "max |phi(y)| = %g voxels", sm.max_point_residual_voxels);
+        CHECK(vsi_result_residual_count(r) == 26, "one residual per constraint");
+        CHECK(vsi_result_energy_count(r) >= 2, "energies recorded");
+        const double c[3] = {0, 0, 0};
+        double phi = 0;
+        vsi_result_sample(r, c, &phi);
+        CHECK(phi < 0, "the centre is inside (phi = %g)", phi);
+        vsi_residual res;
+        CHECK(vsi_result_residual(r, 26, &res) == VSI_ERR_INVALID_ARGUMENT, "out of range");
+    }
+    vsi_result_free(r);
+    vsi_problem_free(p);
+}
+
+int main(void) {
+    test_normals();
+    test_refusals();
+    test_params();
+    test_solve();
+    printf("%d passed, %d failed\n", checks - failures, failures);
+    return failures ? 1 : 0;
+}
