@@ -36,6 +36,7 @@ add_library(vsi SHARED
   core/api.cpp
   core/problem.cpp
   core/solver.cpp
+  core/hull.cpp
   narrowband/flow.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp
@@ -58,6 +59,7 @@ set_target_properties(vsi_cli PROPERTIES OUTPUT_NAME vsi)
 target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core ${CMAKE_CURRENT_SOURCE_DIR}/io)
 target_compile_options(vsi_cli PRIVATE ${VSI_WARNINGS})
 target_link_libraries(vsi_cli PRIVATE vsi m)
+target_compile_definitions(vsi_cli PRIVATE VSI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- the embedding example (C) -------------------------------------------------
 add_executable(embed examples/embed.c)
@@ -68,4 +70,4 @@ if(VSI_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-add_subdirectory(bench)
+

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Installs what vsi needs on Debian 12 (as root, or with sudo), only what is missing.
+set -euo pipefail
+pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev
+      libpng-dev libgtest-dev libopenvdb-tools python3)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
