@@ -337,8 +337,14 @@ bool Solver::zhaoFlow() {
     double moved = 0, t = 0;
     int sinceRebuild = 0;
     const double rebuildAt = std::max(1.0, W_ - 2.0);
+    // The state closest to the points so far (smallest worst |phi(y)|):
+    // where the flow never gets every point within half a voxel (points on
+    // a patch, where it shrinks past some), that state is the start.
+    FloatGrid::Ptr best;
+    double bestWorst = std::numeric_limits<double>::max();
     int it = 0;
     for (; it < cap; ++it) {
+        if (phi_->activeVoxelCount() == 0) break; // shrunk away: keep the best
         nb::StepParams sp;
         sp.dt = nb::stableDt(h_, df.maxInterfaceD, 1.0, P(VSI_PARAM_CFL));
         sp.wZhao = 1.0;
@@ -367,12 +373,17 @@ bool Solver::zhaoFlow() {
         if (check) {
             double worst = 0;
             for (const Vec3 &y : points_) worst = std::max(worst, std::fabs(nb::sample(*phi_, y)) / h_);
+            if (worst < bestWorst) {
+                bestWorst = worst;
+                best = phi_->deepCopy();
+            }
             if (worst < 0.5) { ++it; break; }
             if (before && nb::maxInterfaceChange(*before, *phi_) < P(VSI_PARAM_TOLERANCE)) { ++it; break; }
         }
         if (!report(VSI_STAGE_INIT, it, cap)) { ++it; break; }
     }
     sum_.init_iterations = it;
+    if (best) phi_ = best;
     rebuild();
     return true;
 }

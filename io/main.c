@@ -621,8 +621,9 @@ static const cmd_spec COMMANDS[] = {
      "bounds and metadata."},
     {"demo", CMD_DEMO, "vsi demo [-o DIR] [options]",
      "run the shipped example end to end",
-     "Reconstructs the shipped example examples/sphere_octant.txt (an eighth of a sphere, "
-     "as in the paper's Figure 3) with the options given and writes DIR/demo.vdb, demo.ply, "
+     "Reconstructs the shipped example examples/object.txt (an ellipsoid seen through 22 points "
+     "and 25 camera-flash highlights, as in the paper's Figure 2) with the options given and "
+     "writes DIR/demo.vdb, demo.ply, "
      "demo.json and demo.png."},
 };
 enum { NCOMMANDS = (int)(sizeof COMMANDS / sizeof COMMANDS[0]) };
@@ -1751,9 +1752,9 @@ static int cmd_demo(const args *a, int argc, char **argv)
         vsi_problem_free(p);
         return usage_error(a->cmd, err);
     }
-    if (!find_example("sphere_octant.txt", input, sizeof input, tried, sizeof tried)) {
+    if (!find_example("object.txt", input, sizeof input, tried, sizeof tried)) {
         vsi_problem_free(p);
-        fail_msg("cannot find the shipped example sphere_octant.txt (looked for %s)", tried);
+        fail_msg("cannot find the shipped example object.txt (looked for %s)", tried);
         return EXIT_RUN_FAILED;
     }
     struct stat sb;

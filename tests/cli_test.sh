@@ -457,7 +457,7 @@ rm -rf out/* out/.[!.]*
 # ---------------------------------------------------------------------------
 # The demo, when the shipped example is there.
 # ---------------------------------------------------------------------------
-if [ -f "$SRC/examples/sphere_octant.txt" ]; then
+if [ -f "$SRC/examples/object.txt" ]; then
     run 0 "" demo -o "$T/demo/sub" --resolution 24 --iterations 10 -q
     for f in demo.vdb demo.ply demo.json demo.png; do
         [ -s "$T/demo/sub/$f" ] && ok || bad "demo: $f not written"
@@ -466,7 +466,7 @@ if [ -f "$SRC/examples/sphere_octant.txt" ]; then
     touch "$T/notadir"
     run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
 else
-    echo "cli_test: note: $SRC/examples/sphere_octant.txt absent; demo not run"
+    echo "cli_test: note: $SRC/examples/object.txt absent; demo not run"
 fi
 
 echo "cli_test: $checks checks, $failures failures"
