@@ -69,8 +69,10 @@ std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
 
 // ---- shared by the io/ writers (implemented in io/vdb_io.cpp) ----
 // Creates a temporary file beside `path`, runs `write` on its name and renames
-// it onto `path` when `write` returns ""; otherwise (or if it throws) removes
-// it. `write` returns what went wrong. On failure the error is set to
+// it onto `path` when `write` returns ""; otherwise removes it. `write`
+// returns what went wrong; a std::exception it throws counts as a failure
+// with its what() as the reason (std::bad_alloc and non-standard exceptions
+// are rethrown, the temporary removed). On failure the error is set to
 // "cannot write '<path>': <reason>" and VSI_ERR_IO returned.
 vsi_status writeThroughTemp(const std::string &path,
                             const std::function<std::string(const std::string &tmp)> &write);

@@ -18,15 +18,15 @@ thread_local std::string tlsError;
 // One row a parameter: name, bounds, default, integer?, help. The program's
 // --help and the report take names and defaults from here.
 const ParamSpec kParams[VSI_PARAM_COUNT_] = {
-    {"alpha", 1e-6, 1e6, 0.5, false, "smoothing weight alpha of (12)"},
+    {"alpha", 1e-6, 1e6, 0.1, false, "smoothing weight alpha of (12)"},
     {"resolution", 8, 4096, 96, true, "voxels across the domain's longest side"},
     {"voxel_size", 0, 1e12, 0, false, "voxel size h in world units (0: from resolution)"},
     {"band_half_width", 3, 32, 4, true, "narrow-band half-width in voxels"},
-    {"ball_radius", 0.5, 16, 2, false, "radius of the normal balls B_eps, voxels"},
+    {"ball_radius", 0.5, 16, 3, false, "radius of the normal balls B_eps, voxels"},
     {"point_width", 0.5, 8, 1, false, "std. dev. of the point Gaussians, voxels"},
     {"weight_normal", 0, 1e6, 1, false, "weight of E_N in (13)"},
     {"weight_point", 0, 1e6, 1, false, "weight of E_P in (13)"},
-    {"max_iterations", 0, 1e8, 2000, true, "iteration cap of the flow (14)"},
+    {"max_iterations", 0, 1e8, 4000, true, "iteration cap of the flow (14), per level"},
     {"tolerance", 0, 1, 1e-3, false, "equilibrium: interface speed, voxels/iteration"},
     {"init", 0, 5, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
     {"convect", -1, 1, 0, false, "constant c of the passive convection (16)"},
@@ -38,6 +38,7 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"domain_margin", 0, 10, 0.25, false, "domain margin, fraction of the constraints' extent"},
     {"cfl", 0.01, 100, 0.8, false, "fraction of the explicit stability limit (> 1 is unstable)"},
     {"memory_limit_mb", 0, 1e9, 0, false, "refuse problems estimated above this (0: RAM)"},
+    {"coarse_resolution", 0, 4096, 48, true, "coarse-to-fine: coarser levels down to this (0: off)"},
 };
 
 constexpr double kMaxAbs = 1e15;

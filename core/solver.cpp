@@ -65,6 +65,7 @@ private:
 
     FloatGrid::Ptr phi_, lastGood_;
     std::vector<nb::PointKernel> kernels_;
+    nb::Workspace ws_;
     std::vector<nb::Ball> balls_;
     int raysHit_ = 0;
 
@@ -181,6 +182,7 @@ nb::RebuildOptions Solver::rebuildOptions(int extra) const {
 }
 
 void Solver::rebuild(int extra) {
+    ws_.invalidate();
     phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
     nb::applyNeumann(*phi_, interior_);
 }
@@ -350,7 +352,7 @@ bool Solver::zhaoFlow() {
         sp.wZhao = 1.0;
         const bool check = it % 10 == 0;
         FloatGrid::Ptr before = check ? phi_->deepCopy() : nullptr;
-        nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df);
+        nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df, ws_);
         if (!st.finite) {
             fault_ = "NaN or infinity in phi during Zhao's flow at iteration " + std::to_string(it);
             if (before) phi_ = before;
@@ -402,6 +404,7 @@ void Solver::findBalls() {
 }
 
 void Solver::mainFlow() {
+    ws_.invalidate(); // phi_ may have been replaced since (convection, best start)
     const int cap = int(P(VSI_PARAM_MAX_ITERATIONS));
     const int every = int(P(VSI_PARAM_RECORD_EVERY));
     const double alpha = P(VSI_PARAM_ALPHA), wN = P(VSI_PARAM_WEIGHT_NORMAL);
@@ -443,6 +446,11 @@ void Solver::mainFlow() {
     double moved = 0, t = 0;
     int sinceRebuild = 0, calm = 0, it = 0;
     const double rebuildAt = std::max(1.0, W_ - 3.0);
+    // The band is rebuilt when the zero set has really moved a voxel since
+    // the last rebuild (measured against that state every 5 iterations), not
+    // on the sum of per-step maxima: near the normal balls the front jitters
+    // in place as the ray hits move, which the sum mistakes for travel.
+    FloatGrid::Ptr atRebuild = phi_->deepCopy();
     sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
     lastGood_ = phi_->deepCopy();
     for (; it < cap; ++it) {
@@ -451,7 +459,7 @@ void Solver::mainFlow() {
         sp.dt = nb::stableDt(h_, b, a, P(VSI_PARAM_CFL));
         const bool rec = it % every == 0;
         FloatGrid::Ptr before = rec ? phi_->deepCopy() : nullptr;
-        nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get());
+        nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get(), ws_);
         const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
         if (!st.finite || !std::isfinite(etot)) {
             fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
@@ -468,8 +476,8 @@ void Solver::mainFlow() {
             break;
         }
         t += sp.dt;
-        moved += st.maxKernelMove;
         ++sinceRebuild;
+        if (sinceRebuild % 5 == 0) moved = nb::maxInterfaceChange(*phi_, *atRebuild);
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
         double speed = st.maxKernelMove;
         if (rec) {
@@ -494,9 +502,10 @@ void Solver::mainFlow() {
         prog_.e_point = st.ePoint;
         prog_.area = st.area;
         prog_.max_speed = speed;
-        if (moved >= rebuildAt || sinceRebuild >= 100) {
+        if (moved >= rebuildAt || sinceRebuild >= 200) {
             rebuild();
             if (df) *df = nb::distanceField(*phi_, points_);
+            atRebuild = phi_->deepCopy();
             moved = 0;
             sinceRebuild = 0;
         }
@@ -612,9 +621,51 @@ vsi_status Solver::run(vsi_result **out) {
 
 } // namespace
 
+// Coarse-to-fine: the flow is diffusive, so the iterations to equilibrium
+// grow as resolution^2; a coarser level settles the shape cheaply and the
+// finer level only refines it (docs/method.md has the measurements). Levels
+// run at resolution/2, /4, ... while at least VSI_PARAM_COARSE_RESOLUTION;
+// only the coarsest builds the initial surface, each finer level starts from
+// the coarser result resampled. A cancel or a fault at a coarser level
+// returns that level's result.
 vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi_result **out) {
-    Solver s(p, progress, user);
-    return s.run(out);
+    const double coarse = p.params[VSI_PARAM_COARSE_RESOLUTION];
+    const double res = p.params[VSI_PARAM_RESOLUTION];
+    const bool byVoxel = p.params[VSI_PARAM_VOXEL_SIZE] > 0;
+    const bool userInit = p.params[VSI_PARAM_INIT] == VSI_INIT_USER;
+    if (coarse <= 0 || byVoxel || userInit || std::floor(res / 2) < coarse) {
+        Solver s(p, progress, user);
+        return s.run(out);
+    }
+    vsi_problem_s lower = p;
+    lower.params.v[VSI_PARAM_RESOLUTION] = std::floor(res / 2);
+    vsi_result *c = nullptr;
+    vsi_status st = solve(lower, progress, user, &c);
+    if (st != VSI_OK || !c || c->summary.stop_reason == VSI_STOP_CANCELLED) {
+        if (out) *out = c;
+        else delete c;
+        return st;
+    }
+    vsi_problem_s finer = p;
+    finer.initGrid = c->grid;
+    finer.initFn = nullptr;
+    finer.params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
+    vsi_result *f = nullptr;
+    Solver s(finer, progress, user);
+    st = s.run(&f);
+    if (f) {
+        // Report the start as the user asked for it, and the levels below.
+        f->params = p.params;
+        f->summary.init_used = c->summary.init_used;
+        f->summary.init_iterations = c->summary.init_iterations;
+        f->summary.coarse_levels = c->summary.coarse_levels + 1;
+        f->summary.coarse_iterations = c->summary.coarse_iterations + c->summary.iterations;
+        f->summary.seconds_init += c->summary.seconds_init + c->summary.seconds_flow;
+    }
+    delete c;
+    if (out) *out = f;
+    else delete f;
+    return st;
 }
 
 } // namespace vsi

@@ -82,8 +82,10 @@ typedef enum vsi_constraint_kind {
 } vsi_constraint_kind;
 
 /* Every add function validates its input: non-finite numbers, zero-length
- * vectors, |value| > 1e15, a light or tangent (anti)parallel to the ray (within
- * 1e-6 rad) and a normal along the ray's tangent plane are refused with
+ * vectors, |value| > 1e15, a light parallel to the ray (l = r: no highlight; a
+ * light straight behind the camera, l = -r, is a flash and gives N = -r), a
+ * tangent (anti)parallel to the ray (within 1e-6 rad) and a normal in the
+ * plane perpendicular to the ray are refused with
  * VSI_ERR_INVALID_ARGUMENT and a message naming the field. On success the
  * constraint's index (0-based, in order of addition over all kinds) is
  * stored in *index when index is not NULL. */
@@ -119,15 +121,15 @@ vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_inf
  * not change the ABI. Each has bounds and a default (vsi_param_bounds);
  * enumerated parameters take the enum values below, passed as doubles. */
 typedef enum vsi_param {
-    VSI_PARAM_ALPHA = 0,           /* smoothing weight alpha of (12), > 0. default 0.5 */
+    VSI_PARAM_ALPHA = 0,           /* smoothing weight alpha of (12), > 0. default 0.1 */
     VSI_PARAM_RESOLUTION,          /* voxels across the domain's longest side. default 96 */
     VSI_PARAM_VOXEL_SIZE,          /* h in world units; 0 = from RESOLUTION. default 0 */
     VSI_PARAM_BAND_HALF_WIDTH,     /* narrow band half-width, voxels (>= 3). default 4 */
-    VSI_PARAM_BALL_RADIUS,         /* radius eps of the normal balls B_eps(x_i), voxels. default 2 */
+    VSI_PARAM_BALL_RADIUS,         /* radius eps of the normal balls B_eps(x_i), voxels. default 3 */
     VSI_PARAM_POINT_WIDTH,         /* std. dev. of the point Gaussians delta_eps, voxels. default 1 */
     VSI_PARAM_WEIGHT_NORMAL,       /* weight of E_N in (13). default 1 */
     VSI_PARAM_WEIGHT_POINT,        /* weight of E_P in (13). default 1 */
-    VSI_PARAM_MAX_ITERATIONS,      /* iteration cap of the main flow (14). default 2000 */
+    VSI_PARAM_MAX_ITERATIONS,      /* iteration cap of the main flow (14), per level. default 4000 */
     VSI_PARAM_TOLERANCE,           /* equilibrium: largest interface speed, voxels per
                                       iteration, below which the flow has settled. default 1e-3 */
     VSI_PARAM_INIT,                /* vsi_init. default VSI_INIT_AUTO */
@@ -144,6 +146,10 @@ typedef enum vsi_param {
                                       above 1 is unstable, for fault tests). default 0.8 */
     VSI_PARAM_MEMORY_LIMIT_MB,     /* refuse problems estimated above this; 0 = physical
                                       memory. default 0 */
+    VSI_PARAM_COARSE_RESOLUTION,   /* coarse-to-fine: the problem is first solved at half
+                                      the resolution (recursively) while that is at least
+                                      this many voxels across, and each finer level starts
+                                      from the coarser result; 0 = off. default 48 */
     VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
 } vsi_param;
 
@@ -244,6 +250,8 @@ typedef struct vsi_summary {
     int converged;            /* stop_reason == VSI_STOP_CONVERGED */
     int iterations;           /* of the main flow */
     int init_iterations;      /* of Zhao's flow, 0 for other initial surfaces */
+    int coarse_levels;        /* coarser levels solved first (VSI_PARAM_COARSE_RESOLUTION) */
+    int coarse_iterations;    /* flow iterations of those levels, together */
     vsi_init init_used;       /* AUTO resolved */
     vsi_smoothing smoothing_used;
     double voxel_size;
@@ -311,7 +319,7 @@ typedef enum vsi_clip { VSI_CLIP_NONE = 0, VSI_CLIP_HULL = 1 } vsi_clip;
  *  positions (points and ray hits), grown by one voxel. */
 vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip);
 
-/** The JSON report (schema in README.md): inputs, parameters, grid
+/** The JSON report (schema in docs/report.md): inputs, parameters, grid
  *  statistics, energies over time, residuals, timings, stop reason.
  *  extra_json, if not NULL, is a JSON object text merged in as "run". */
 vsi_status vsi_result_write_report(const vsi_result *r, const char *path,

@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 
 namespace vsi {
 namespace nb {
@@ -44,14 +43,38 @@ inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
 // The normal term on the balls: V = n - N on the ball voxels (N of the
 // nearest ball centre where balls overlap), zero elsewhere; the speed
 // div(V)|grad phi| on the balls and their face halo. Also E_N over the balls.
-FloatGrid::Ptr normalSpeed(const FloatGrid &phi, const std::vector<Ball> &balls, double &eN) {
+// Sparse scratch grids with cached accessors (serial: the balls hold a few
+// thousand voxels; visiting order is fixed, so the sums are deterministic).
+// Turns every active voxel of a scratch grid off (back to its background),
+// keeping its nodes allocated.
+template <typename GridT>
+void resetScratch(typename GridT::Ptr &g, const typename GridT::ValueType &bg) {
+    if (!g) {
+        g = GridT::create(bg);
+        return;
+    }
+    for (auto it = g->tree().beginLeaf(); it; ++it) {
+        for (auto v = it->beginValueOn(); v; ++v) it->setValueOff(v.pos(), bg);
+    }
+}
+
+const FloatGrid &normalSpeed(const FloatGrid &phi, const std::vector<Ball> &balls, double &eN,
+                             Workspace::NormalScratch &ws) {
     const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
     eN = 0;
-    FloatGrid::Ptr out = FloatGrid::create(0.0f);
+    resetScratch<FloatGrid>(ws.speed, 0.0f);
+    resetScratch<FloatGrid>(ws.dist, std::numeric_limits<float>::max());
+    resetScratch<openvdb::Int32Grid>(ws.owner, -1);
+    resetScratch<openvdb::Vec3SGrid>(ws.V, openvdb::Vec3s(0.0f));
+    resetScratch<openvdb::BoolGrid>(ws.where, false);
+    FloatGrid &out = *ws.speed;
     if (balls.empty()) return out;
     auto acc = phi.getConstAccessor();
-    struct Owner { size_t ball; double dist; };
-    std::map<Coord, Owner> owner;
+    // Owner: nearest ball centre (distance in voxels, ball index).
+    FloatGrid::Ptr &dist = ws.dist;
+    openvdb::Int32Grid::Ptr &owner = ws.owner;
+    auto dAcc = dist->getAccessor();
+    auto oAcc = owner->getAccessor();
     for (size_t b = 0; b < balls.size(); ++b) {
         const Vec3 c = balls[b].center / h;
         const double r = balls[b].radius / h;
@@ -61,42 +84,45 @@ FloatGrid::Ptr normalSpeed(const FloatGrid &phi, const std::vector<Ball> &balls,
             for (int j = lo.y(); j <= hi.y(); ++j)
                 for (int k = lo.z(); k <= hi.z(); ++k) {
                     const Coord p(i, j, k);
-                    if (!acc.isValueOn(p)) continue;
                     const double d = (Vec3(i, j, k) - c).length();
-                    if (d > r) continue;
-                    auto it = owner.find(p);
-                    if (it == owner.end()) owner.emplace(p, Owner{b, d});
-                    else if (d < it->second.dist) it->second = Owner{b, d};
+                    if (d > r || !acc.isValueOn(p)) continue;
+                    if (d < dAcc.getValue(p)) {
+                        dAcc.setValueOn(p, float(d));
+                        oAcc.setValueOn(p, int(b));
+                    }
                 }
     }
-    std::map<Coord, Vec3> V;
-    for (const auto &o : owner) {
-        const Vec3 g = centralGrad(acc, o.first, h);
+    // V = n - N on the owned voxels; E_N.
+    openvdb::Vec3SGrid::Ptr &V = ws.V;
+    auto vAcc = V->getAccessor();
+    for (auto it = owner->tree().cbeginValueOn(); it; ++it) {
+        const Coord p = it.getCoord();
+        const Vec3 g = centralGrad(acc, p, h);
         const double gl = g.length();
         if (!(gl > 1e-12)) continue;
         const Vec3 n = g / gl;
-        const Vec3 &N = balls[o.second.ball].N;
-        V.emplace(o.first, n - N);
-        eN += (1.0 - N.dot(n)) * smearedDelta(acc.getValue(o.first), w) * gl * h3;
+        const Vec3 &N = balls[size_t(*it)].N;
+        vAcc.setValueOn(p, openvdb::Vec3s(n - N));
+        eN += (1.0 - N.dot(n)) * smearedDelta(acc.getValue(p), w) * gl * h3;
     }
-    static const Coord kFace[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
-                                   Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
-    std::map<Coord, char> where;
-    for (const auto &v : V) {
-        where.emplace(v.first, 1);
-        for (const Coord &d : kFace) where.emplace(v.first + d, 1);
+    // div V |grad phi| on V's voxels and their face halo.
+    // (A hand-written face dilation: tools::dilateActiveValues costs more
+    // than the whole flow step on a few thousand voxels.)
+    openvdb::BoolGrid::Ptr &where = ws.where;
+    {
+        auto wAcc = where->getAccessor();
+        static const Coord kFace[7] = {Coord(0, 0, 0), Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
+                                       Coord(0, -1, 0), Coord(0, 0, 1), Coord(0, 0, -1)};
+        for (auto it = V->tree().cbeginValueOn(); it; ++it)
+            for (const Coord &d : kFace) wAcc.setValueOn(it.getCoord() + d, true);
     }
-    auto outAcc = out->getAccessor();
-    auto getV = [&](const Coord &p) {
-        auto it = V.find(p);
-        return it == V.end() ? Vec3(0.0) : it->second;
-    };
-    for (const auto &u : where) {
-        const Coord &p = u.first;
+    auto outAcc = out.getAccessor();
+    for (auto it = where->tree().cbeginValueOn(); it; ++it) {
+        const Coord p = it.getCoord();
         if (!acc.isValueOn(p)) continue;
-        const double div = (getV(p.offsetBy(1, 0, 0))[0] - getV(p.offsetBy(-1, 0, 0))[0] +
-                            getV(p.offsetBy(0, 1, 0))[1] - getV(p.offsetBy(0, -1, 0))[1] +
-                            getV(p.offsetBy(0, 0, 1))[2] - getV(p.offsetBy(0, 0, -1))[2]) /
+        const double div = (vAcc.getValue(p.offsetBy(1, 0, 0))[0] - vAcc.getValue(p.offsetBy(-1, 0, 0))[0] +
+                            vAcc.getValue(p.offsetBy(0, 1, 0))[1] - vAcc.getValue(p.offsetBy(0, -1, 0))[1] +
+                            vAcc.getValue(p.offsetBy(0, 0, 1))[2] - vAcc.getValue(p.offsetBy(0, 0, -1))[2]) /
                            (2.0 * h);
         const double gl = centralGrad(acc, p, h).length();
         outAcc.setValueOn(p, float(div * gl));
@@ -177,15 +203,24 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
     return df;
 }
 
+openvdb::BoolGrid::Ptr pointMask(const std::vector<PointKernel> &points) {
+    openvdb::BoolGrid::Ptr m = openvdb::BoolGrid::create(false);
+    auto acc = m->getAccessor();
+    for (const PointKernel &k : points)
+        for (const Coord &c : k.ijk) acc.setValueOn(c, true);
+    return m;
+}
+
 StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
-                   const std::vector<PointKernel> &points, const DistanceField *dist) {
+                   const std::vector<PointKernel> &points, const DistanceField *dist,
+                   Workspace &ws) {
     StepStats st;
     const double h = phi.voxelSize()[0], h3 = h * h * h, invH2 = 1.0 / (h * h), w = 1.5 * h;
     const double dt = p.dt;
 
     double eN = 0;
-    FloatGrid::Ptr ns;
-    if (p.wNormal > 0 && !balls.empty()) ns = normalSpeed(phi, balls, eN);
+    const FloatGrid *ns = nullptr;
+    if (p.wNormal > 0 && !balls.empty()) ns = &normalSpeed(phi, balls, eN, ws.normal);
     st.eNormal = eN;
 
     // Energy of the point term before the update (all variants).
@@ -219,16 +254,12 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // curvature and the point pull balance at rest, and the pull lies well
     // inside the band (captured points only), so it never needs a rebuild;
     // a rebuild while the pull has not yet made a zero crossing would erase it.
-    openvdb::BoolGrid::Ptr supp;
-    if (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) {
-        supp = openvdb::BoolGrid::create(false);
-        auto sacc = supp->getAccessor();
-        for (const PointKernel &k : points)
-            for (const Coord &c : k.ijk) sacc.setValueOn(c, true);
-    }
-    const openvdb::BoolTree *suppTree = supp ? &supp->tree() : nullptr;
+    if (!points.empty() && !ws.pointMask) ws.pointMask = pointMask(points);
+    const openvdb::BoolTree *suppTree =
+        (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) ? &ws.pointMask->tree() : nullptr;
 
-    openvdb::tree::LeafManager<TreeT> lm(phi.tree(), 1);
+    if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree(), 1));
+    openvdb::tree::LeafManager<TreeT> &lm = *ws.lm;
     const size_t nLeaves = lm.leafCount();
     std::vector<double> area(nLeaves, 0.0), karea(nLeaves, 0.0), zE(nLeaves, 0.0),
         move(nLeaves, 0.0);
@@ -379,7 +410,8 @@ StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vecto
                            const std::vector<PointKernel> &points, const DistanceField *dist) {
     StepParams q = p;
     q.dt = 0; // phi + 0*speed: no change, only the sums
-    return flowStep(phi, q, balls, points, dist);
+    Workspace ws;
+    return flowStep(phi, q, balls, points, dist, ws);
 }
 
 double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b) {

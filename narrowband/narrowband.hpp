@@ -8,6 +8,9 @@
 #pragma once
 
 #include <openvdb/openvdb.h>
+#include <openvdb/tree/LeafManager.h>
+
+#include <memory>
 
 #include <functional>
 #include <limits>
@@ -138,6 +141,26 @@ struct StepStats {
     bool finite = true;     // no NaN / inf produced
 };
 
+/// Reused across steps (no allocation in the loop): the leaf manager of the
+/// current phi tree with its auxiliary buffer, and the mask of the point
+/// supports. Call invalidate() whenever phi is replaced or its topology
+/// changes (a band rebuild).
+struct Workspace {
+    std::unique_ptr<openvdb::tree::LeafManager<FloatGrid::TreeType>> lm;
+    openvdb::BoolGrid::Ptr pointMask; // supports of the point kernels (fixed points)
+    /// Scratch of the normal term, kept allocated between steps: a grid
+    /// straddling the origin allocates eight 32^3-entry top nodes, whose
+    /// zeroing cost more than the flow step when made anew each step.
+    struct NormalScratch {
+        FloatGrid::Ptr dist, speed;
+        openvdb::Int32Grid::Ptr owner;
+        openvdb::Vec3SGrid::Ptr V;
+        openvdb::BoolGrid::Ptr where;
+    } normal;
+    void invalidate() { lm.reset(); }
+};
+openvdb::BoolGrid::Ptr pointMask(const std::vector<PointKernel> &points);
+
 /// One explicit step of (14) (or (15) with wZhao > 0) on every active voxel:
 /// leaf by leaf on a dense 10^3 copy of each leaf and its halo, new values in
 /// the leaf manager's auxiliary buffer, then swapped. The normal term acts
@@ -145,7 +168,8 @@ struct StepStats {
 /// exactly after the explicit part. Partial sums are per leaf and added in
 /// leaf order, so the result does not depend on the thread count.
 StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
-                   const std::vector<PointKernel> &points, const DistanceField *dist);
+                   const std::vector<PointKernel> &points, const DistanceField *dist,
+                   Workspace &ws);
 
 /// Largest |phi_a - phi_b| over voxels with |phi_b| < h, in voxels (the
 /// interface speed used for the equilibrium test).

@@ -1,48 +1,355 @@
-// Band rebuild: grow, fast-sweep (tools::sdfToSdf), keep the zero set, trim.
+// Band rebuild: grow, fast-sweep, keep the zero set, trim.
+//
+// The Eikonal solve is Zhao's fast sweeping (Zhao 2005, "A fast sweeping
+// method for Eikonal equations"; Godunov upwind update, 2^3 alternating
+// sweeps) exactly as openvdb::tools::sdfToSdf(grid, 0, 1) computes it, but
+// done leaf by leaf on dense copies of the band instead of through
+// accessors on voxel slices: the same numbers, about 25x sooner
+// (docs/bench.md; tests/test_perf_equiv.cpp compares it with the sdfToSdf
+// path bit for bit).
+//
+// Why the order can change and the result not: an update of voxel p reads
+// p's six face neighbours and writes p only. In a sweep with directions
+// (sx, sy, sz), sdfToSdf processes the diagonal planes sx*i + sy*j + sz*k in
+// turn; each voxel then sees the new values of its three "upwind"
+// neighbours and the old values of the three others. Any order with that
+// property gives the same numbers: here, leaves in wavefronts of the same
+// sx*I + sy*J + sz*K (leaf indices; face-adjacent leaves are in different
+// wavefronts, so a wavefront runs in parallel), and voxels in a leaf
+// lexicographically along (sx, sy, sz). The result does not depend on the
+// thread count.
+//
+// One deliberate difference: sdfToSdf skips a voxel when none of its
+// neighbours is below 1000 (world units), which truncates the band of a
+// scene in large units (a band half-width 4h above 1000). Here only the
+// "not yet reached" marker (+-FLT_MAX) counts as no value, so the rebuild
+// is invariant under a change of units; below 1000 the two are identical.
 #include "narrowband.hpp"
 
-#include <openvdb/tools/ChangeBackground.h>
-#include <openvdb/tools/FastSweeping.h>
-#include <openvdb/tools/Morphology.h>
 #include <openvdb/tools/Prune.h>
 #include <openvdb/tree/LeafManager.h>
+#include <openvdb/tree/NodeManager.h>
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 namespace vsi {
 namespace nb {
 
-using LeafT = FloatGrid::TreeType::LeafNodeType;
+using TreeT = FloatGrid::TreeType;
+using LeafT = TreeT::LeafNodeType;
+using MaskT = LeafT::NodeMaskType;
 
 namespace {
 
-// True when voxel p (value v) has one of its 26 neighbours across the zero
-// set: every corner of a cell that the zero set crosses, so that trilinear
-// phi keeps its zero set exactly where it was.
-template <typename Acc>
-inline bool atInterface(const Acc &acc, const Coord &p, float v) {
-    for (int i = -1; i <= 1; ++i)
-        for (int j = -1; j <= 1; ++j)
-            for (int k = -1; k <= 1; ++k) {
-                const float w = acc.getValue(p.offsetBy(i, j, k));
-                if ((w < 0) != (v < 0)) return true;
+constexpr float kFar = std::numeric_limits<float>::max(); // "not reached yet" (sdfToSdf's marker)
+
+inline int localOffset(int x, int y, int z) { return (x << 6) | (y << 3) | z; }
+
+// A leaf's values and its one-voxel halo (all 26 neighbours): v[x+1][y+1][z+1]
+// for local x, y, z in [-1, 8], read from `acc` (leaf buffers, or the tile
+// value where there is no leaf).
+struct Block {
+    float v[10][10][10];
+};
+
+template <typename AccT>
+void loadBlock(AccT &acc, const Coord &o, Block &B) {
+    for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dz = -1; dz <= 1; ++dz) {
+                const Coord q = o.offsetBy(8 * dx, 8 * dy, 8 * dz);
+                // The part of neighbour block (dx,dy,dz) inside the halo.
+                const int x0 = dx < 0 ? 7 : 0, x1 = dx > 0 ? 0 : 7;
+                const int y0 = dy < 0 ? 7 : 0, y1 = dy > 0 ? 0 : 7;
+                const int z0 = dz < 0 ? 7 : 0, z1 = dz > 0 ? 0 : 7;
+                const LeafT *leaf = acc.probeConstLeaf(q);
+                if (leaf) {
+                    const float *d = leaf->buffer().data();
+                    for (int x = x0; x <= x1; ++x)
+                        for (int y = y0; y <= y1; ++y)
+                            for (int z = z0; z <= z1; ++z)
+                                B.v[x + 1 + 8 * dx][y + 1 + 8 * dy][z + 1 + 8 * dz] =
+                                    d[localOffset(x, y, z)];
+                } else {
+                    const float t = acc.getValue(q);
+                    for (int x = x0; x <= x1; ++x)
+                        for (int y = y0; y <= y1; ++y)
+                            for (int z = z0; z <= z1; ++z)
+                                B.v[x + 1 + 8 * dx][y + 1 + 8 * dy][z + 1 + 8 * dz] = t;
+                }
             }
-    return false;
 }
+
+// The pinned value of voxel (x,y,z) of block B (local coordinates), or false
+// when it is not next to the zero set. A voxel with one of its 26 neighbours
+// across the zero set is a corner of a cell that the zero set crosses; all
+// such corners keep v/|grad v| (central differences), the identity on a
+// signed distance function up to O(h^2 kappa^2), so that trilinear phi keeps
+// its zero set where it was however often the band is rebuilt. sdfToSdf's
+// own estimate (per-axis crossings) shrinks a sphere of radius 30 voxels by
+// 0.09 voxel in 100 rebuilds; this moves it by 0.016 (tests/test_engine.cpp).
+// A kink (|grad| far from 1) keeps its value.
+inline bool pinnedValue(const Block &B, int x, int y, int z, double h, float &out) {
+    const float v = B.v[x + 1][y + 1][z + 1];
+    bool cross = false;
+    for (int i = 0; i <= 2 && !cross; ++i)
+        for (int j = 0; j <= 2 && !cross; ++j)
+            for (int k = 0; k <= 2; ++k)
+                if ((B.v[x + i][y + j][z + k] < 0) != (v < 0)) { cross = true; break; }
+    if (!cross) return false;
+    const double gx = B.v[x + 2][y + 1][z + 1] - B.v[x][y + 1][z + 1];
+    const double gy = B.v[x + 1][y + 2][z + 1] - B.v[x + 1][y][z + 1];
+    const double gz = B.v[x + 1][y + 1][z + 2] - B.v[x + 1][y + 1][z];
+    const double gl = std::sqrt(gx * gx + gy * gy + gz * gz) / (2 * h);
+    out = (gl > 0.2 && gl < 5) ? float(v / gl) : v;
+    return true;
+}
+
+// sdfToSdf's initial value of an active voxel (FastSweeping::InitSdf): the
+// distance to the zero set estimated from the per-axis crossings for a voxel
+// with a face neighbour across it ("boundary", not swept), else +-kFar.
+inline float initialValue(const Block &B, int x, int y, int z, float h, bool &boundary) {
+    const float value = B.v[x + 1][y + 1][z + 1];
+    const float n[6] = {B.v[x][y + 1][z + 1], B.v[x + 2][y + 1][z + 1],
+                        B.v[x + 1][y][z + 1], B.v[x + 1][y + 2][z + 1],
+                        B.v[x + 1][y + 1][z], B.v[x + 1][y + 1][z + 2]};
+    const bool less = value < 0, above = value > 0;
+    bool m[6];
+    boundary = false;
+    for (int i = 0; i < 6; ++i) {
+        m[i] = less != (n[i] < 0);
+        boundary = boundary || m[i];
+    }
+    if (!boundary) return above ? kFar : -kFar;
+    const float tol = 1e-8f; // math::isApproxZero for float
+    if (!(value > tol) && !(value < -tol)) return 0.0f;
+    float sum = 0;
+    for (int a = 0; a < 3; ++a) {
+        float d = kFar;
+        if (m[2 * a]) d = std::fabs(value / (value - n[2 * a]));
+        if (m[2 * a + 1]) {
+            const float d2 = std::fabs(value / (value - n[2 * a + 1]));
+            if (d2 < d) d = d2;
+        }
+        if (d < kFar) sum += 1 / (d * d);
+    }
+    return above ? h / std::sqrt(sum) : -h / std::sqrt(sum);
+}
+
+// Godunov's update of |grad u| = 1 at a voxel from its face neighbours
+// (FastSweeping::SweepingKernel, float arithmetic in the same order).
+inline void godunov(float &value, float a0, float a1, float b0, float b1, float c0, float c1,
+                    float h, float sqrt2h) {
+    float d1 = std::min(std::fabs(a0), std::fabs(a1));
+    float d2 = std::min(std::fabs(b0), std::fabs(b1));
+    float d3 = std::min(std::fabs(c0), std::fabs(c1));
+    if (d1 == kFar && d2 == kFar && d3 == kFar) return; // nothing reached yet
+    const float sign = value >= 0.0f ? 1.0f : -1.0f;
+    const float absV = std::fabs(value);
+    if (d2 < d1) std::swap(d1, d2);
+    if (d3 < d2) std::swap(d2, d3);
+    if (d2 < d1) std::swap(d1, d2);
+    // One neighbour: (x - d1)^2 = h^2.
+    float update = d1 + h;
+    if (update <= d2) {
+        if (update < absV) value = sign * update;
+        return;
+    }
+    // Two: (x - d1)^2 + (x - d2)^2 = h^2.
+    if (d2 <= sqrt2h + d1) {
+        const float D = 2.0f * h * h - (d1 - d2) * (d1 - d2);
+        update = 0.5f * (d1 + d2 + std::sqrt(D));
+        if (update > d2 && update <= d3) {
+            if (update < absV) value = sign * update;
+            return;
+        }
+    }
+    // Three: 3x^2 - 2(d1 + d2 + d3)x + d1^2 + d2^2 + d3^2 - h^2 = 0.
+    const float d123 = d1 + d2 + d3;
+    const float D = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
+    if (D >= 0.0f) {
+        update = float(1.0 / 3.0) * (d123 + std::sqrt(D));
+        if (update < absV) value = sign * update;
+    }
+}
+
+// One directional sweep over one leaf. P: the leaf's values with their face
+// halo (upwind neighbours already swept, the others not), flat 10^3
+// (x*100 + y*10 + z, padded), updated in place in lexicographic order
+// along (SX, SY, SZ). Only "dirty" voxels are evaluated: those with a face
+// neighbour that changed since their last evaluation (all, at the start).
+// A skipped evaluation would recompute the candidate it computed before from
+// the same neighbours, which did not lower the value then and cannot now,
+// so skipping it changes nothing. A change marks the six neighbours dirty:
+// in the leaf in D (words as in MaskT), across a face in F[face][word] (the
+// neighbour leaf's layout), which the caller ORs into the neighbour.
+template <int SX, int SY, int SZ>
+bool sweepLeaf(float *P, const uint64_t *S, uint64_t *D, uint64_t (&F)[6][8], float h,
+               float sqrt2h) {
+    bool changed = false;
+    for (int ix = 0; ix < 8; ++ix) {
+        const int x = SX > 0 ? ix : 7 - ix;
+        for (int iy = 0; iy < 8; ++iy) {
+            const int y = SY > 0 ? iy : 7 - iy;
+            if (((S[x] & D[x]) >> (8 * y) & 0xFF) == 0) continue;
+            for (int iz = 0; iz < 8; ++iz) {
+                const int z = SZ > 0 ? iz : 7 - iz;
+                const int b = 8 * y + z;
+                const uint64_t bit = uint64_t(1) << b;
+                if (!(S[x] & D[x] & bit)) continue;
+                D[x] &= ~bit;
+                const int i = (x + 1) * 100 + (y + 1) * 10 + (z + 1);
+                const float old = P[i];
+                godunov(P[i], P[i - 100], P[i + 100], P[i - 10], P[i + 10], P[i - 1], P[i + 1], h,
+                        sqrt2h);
+                if (P[i] == old) continue;
+                changed = true;
+                if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
+                if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
+                if (y > 0) D[x] |= bit >> 8; else F[2][x] |= uint64_t(1) << (56 + z);
+                if (y < 7) D[x] |= bit << 8; else F[3][x] |= uint64_t(1) << z;
+                if (z > 0) D[x] |= bit >> 1; else F[4][x] |= uint64_t(1) << (8 * y + 7);
+                if (z < 7) D[x] |= bit << 1; else F[5][x] |= uint64_t(1) << (8 * y);
+            }
+        }
+    }
+    return changed;
+}
+
+using SweepFn = bool (*)(float *, const uint64_t *, uint64_t *, uint64_t (&)[6][8], float, float);
+SweepFn sweepFn(int sx, int sy, int sz) {
+    static const SweepFn fns[8] = {sweepLeaf<-1, -1, -1>, sweepLeaf<-1, -1, 1>, sweepLeaf<-1, 1, -1>,
+                                   sweepLeaf<-1, 1, 1>,   sweepLeaf<1, -1, -1>, sweepLeaf<1, -1, 1>,
+                                   sweepLeaf<1, 1, -1>,   sweepLeaf<1, 1, 1>};
+    return fns[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)];
+}
+
+// ---- Dilation of the active set by its 18 face and edge neighbours ----------
+// (tools::dilateActiveValues(NN_FACE_EDGE), which takes ~30 ms on a 400-leaf
+// band: it copies the topology into a mask tree; here on the leaves' 64-bit
+// mask words directly. Word x of a leaf mask holds bit y*8+z.)
+constexpr uint64_t kZ0 = 0x0101010101010101ull, kZ7 = 0x8080808080808080ull;
+constexpr uint64_t kY0 = 0x00000000000000FFull, kY7 = 0xFF00000000000000ull;
+// bit (y,z) of the result = A(y, z-1) (below: the block at z-1), A(y, z+1),
+// A(y-1, z), A(y+1, z).
+inline uint64_t zUp(uint64_t a, uint64_t below) { return ((a << 1) & ~kZ0) | ((below >> 7) & kZ0); }
+inline uint64_t zDown(uint64_t a, uint64_t above) { return ((a >> 1) & ~kZ7) | ((above << 7) & kZ7); }
+inline uint64_t yUp(uint64_t a, uint64_t below) { return (a << 8) | (below >> 56); }
+inline uint64_t yDown(uint64_t a, uint64_t above) { return (a >> 8) | (above << 56); }
+
+void dilateFaceEdge(TreeT &tree) {
+    openvdb::tree::LeafManager<TreeT> lm(tree);
+    const size_t n = lm.leafCount();
+    // Candidate leaves: the existing ones and the neighbours their border
+    // voxels reach (the 18 face and edge directions).
+    std::vector<Coord> cand;
+    cand.reserve(4 * n);
+    for (size_t i = 0; i < n; ++i) {
+        const LeafT &leaf = lm.leaf(i);
+        const MaskT &m = leaf.getValueMask();
+        const Coord o = leaf.origin();
+        cand.push_back(o);
+        uint64_t all = 0;
+        for (int x = 0; x < 8; ++x) all |= m.getWord<uint64_t>(x);
+        if (all == 0) continue;
+        for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dz = -1; dz <= 1; ++dz) {
+                    const int nz = (dx != 0) + (dy != 0) + (dz != 0);
+                    if (nz == 0 || nz == 3) continue;
+                    const uint64_t w = dx < 0 ? m.getWord<uint64_t>(0) : dx > 0 ? m.getWord<uint64_t>(7) : all;
+                    const uint64_t ym = dy < 0 ? kY0 : dy > 0 ? kY7 : ~0ull;
+                    const uint64_t zm = dz < 0 ? kZ0 : dz > 0 ? kZ7 : ~0ull;
+                    if (w & ym & zm) cand.push_back(o.offsetBy(8 * dx, 8 * dy, 8 * dz));
+                }
+    }
+    std::sort(cand.begin(), cand.end());
+    cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+    std::vector<MaskT> out(cand.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, cand.size(), 16), [&](const tbb::blocked_range<size_t> &r) {
+        auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
+        for (size_t c = r.begin(); c != r.end(); ++c) {
+            const MaskT *M[3][3][3];
+            for (int bx = 0; bx < 3; ++bx)
+                for (int by = 0; by < 3; ++by)
+                    for (int bz = 0; bz < 3; ++bz) {
+                        const LeafT *l = acc.probeConstLeaf(cand[c].offsetBy(8 * (bx - 1), 8 * (by - 1), 8 * (bz - 1)));
+                        M[bx][by][bz] = l ? &l->getValueMask() : nullptr;
+                    }
+            // word(bx, by, bz, row): row `row` of block (bx, by, bz) in -1..1.
+            auto word = [&](int bx, int by, int bz, int row) -> uint64_t {
+                const MaskT *m = M[bx + 1][by + 1][bz + 1];
+                return m ? m->getWord<uint64_t>(row) : 0;
+            };
+            // The 5-point cross in (y,z) of source row x' (-1..8), and the
+            // 3x3 box of row x (0..7): the 18-neighbourhood is
+            // box(x) | cross(x-1) | cross(x+1).
+            auto cross = [&](int xp) {
+                const int bx = xp < 0 ? -1 : xp > 7 ? 1 : 0, row = (xp + 8) & 7;
+                const uint64_t a = word(bx, 0, 0, row);
+                return a | zUp(a, word(bx, 0, -1, row)) | zDown(a, word(bx, 0, 1, row)) |
+                       yUp(a, word(bx, -1, 0, row)) | yDown(a, word(bx, 1, 0, row));
+            };
+            auto dz = [&](int by, int x) {
+                const uint64_t a = word(0, by, 0, x);
+                return a | zUp(a, word(0, by, -1, x)) | zDown(a, word(0, by, 1, x));
+            };
+            MaskT &R = out[c];
+            for (int x = 0; x < 8; ++x) {
+                const uint64_t d0 = dz(0, x);
+                R.getWord<uint64_t>(x) = d0 | yUp(d0, dz(-1, x)) | yDown(d0, dz(1, x)) |
+                                         cross(x - 1) | cross(x + 1);
+            }
+        }
+    });
+    // New leaves take the tile value they replace (values are untouched).
+    auto acc = openvdb::tree::ValueAccessor<TreeT>(tree);
+    for (size_t c = 0; c < cand.size(); ++c) {
+        LeafT *leaf = acc.probeLeaf(cand[c]);
+        if (!leaf) {
+            if (out[c].isOff()) continue;
+            leaf = acc.touchLeaf(cand[c]);
+        }
+        leaf->setValueMask(out[c]);
+    }
+}
+
+// Inactive tiles to +-bg by sign (sdfToSdf's rule: above zero is outside).
+struct TileOp {
+    float bg;
+    void operator()(TreeT::RootNodeType &root) const {
+        for (auto it = root.beginValueOff(); it; ++it) it.setValue(*it > 0 ? bg : -bg);
+        root.setBackground(bg, false);
+    }
+    // Internal nodes: the tiles (child mask off; the value mask is also off
+    // where a child is, so beginValueOff() would visit children too).
+    template <typename NodeT> void operator()(NodeT &node) const {
+        for (typename NodeT::ValueOffIter it(node.getChildMask().beginOff(), &node); it; ++it)
+            it.setValue(*it > 0 ? bg : -bg);
+    }
+    void operator()(LeafT &) const {}
+};
 
 } // namespace
 
 FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
     const double h = phi.voxelSize()[0];
+    const float hf = float(h), sqrt2h = std::sqrt(2.0f) * hf;
     const float bg = float(opt.halfWidth * h);
     FloatGrid::Ptr g = phi.deepCopy();
     auto &tree = g->tree();
 
     // 1. Grow the band: a front that moved up to a voxel or two, or a larger
-    //    requested half-width, must find active voxels to land on.
+    //    requested half-width, must find active voxels to land on. Values
+    //    are untouched: g holds phi's value everywhere (new leaves take the
+    //    tile value they replace), only the active set grows.
     const int grow = 1 + opt.extraDilation;
-    openvdb::tools::dilateActiveValues(tree, grow, openvdb::tools::NN_FACE_EDGE,
-                                       openvdb::tools::IGNORE_TILES);
+    for (int i = 0; i < grow; ++i) dilateFaceEdge(tree);
     {
         auto acc = g->getAccessor();
         for (const auto &kb : opt.keep) {
@@ -59,89 +366,253 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
                     }
         }
     }
+    openvdb::tree::LeafManager<TreeT> lm(tree);
+    const size_t nLeaves = lm.leafCount();
+    const CoordBBox box = opt.box;
     // Keep the active set inside the box.
-    {
-        openvdb::tree::LeafManager<FloatGrid::TreeType> lm(tree);
-        const CoordBBox box = opt.box;
-        lm.foreach([box](LeafT &leaf, size_t) {
-            if (box.isInside(leaf.getNodeBoundingBox())) return;
-            for (auto it = leaf.beginValueOn(); it; ++it)
-                if (!box.isInside(it.getCoord())) it.setValueOff();
-        });
-    }
+    lm.foreach([box](LeafT &leaf, size_t) {
+        if (box.isInside(leaf.getNodeBoundingBox())) return;
+        for (auto it = leaf.beginValueOn(); it; ++it)
+            if (!box.isInside(it.getCoord())) it.setValueOff();
+    });
 
-    // 2. Remember the zero crossings: the values of the voxels next to the
-    //    zero set, normalised by their central-difference gradient. For a
-    //    signed distance input this is the identity, so the zero set does
-    //    not drift however often the band is rebuilt (tests/test_reinit).
-    struct Pin { Coord ijk; float v; };
-    std::vector<std::vector<Pin>> pins;
-    {
-        openvdb::tree::LeafManager<const FloatGrid::TreeType> lm(phi.tree());
-        pins.resize(lm.leafCount());
-        lm.foreach([&](const LeafT &leaf, size_t n) {
-            auto acc = phi.getConstAccessor();
-            for (auto it = leaf.cbeginValueOn(); it; ++it) {
-                const Coord p = it.getCoord();
-                const float v = *it;
-                if (!opt.box.isInside(p) || !atInterface(acc, p, v)) continue;
-                // v/|grad v| (central differences): the identity on a signed
-                // distance function up to O(h^2 kappa^2), so the zero set does
-                // not drift however often the band is rebuilt. sdfToSdf's own
-                // estimate (per-axis crossings) shrinks a sphere of radius 30
-                // voxels by 0.09 voxel in 100 rebuilds (tests/test_engine.cpp).
-                const double gx = acc.getValue(p.offsetBy(1, 0, 0)) - acc.getValue(p.offsetBy(-1, 0, 0));
-                const double gy = acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0));
-                const double gz = acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1));
-                const double gl = std::sqrt(gx * gx + gy * gy + gz * gz) / (2 * h);
-                // A kink (|grad| far from 1) keeps its value.
-                const float pinned = (gl > 0.2 && gl < 5) ? float(v / gl) : v;
-                pins[n].push_back({p, pinned});
-            }
-        });
-    }
-
-    // 3. Fast sweeping on the grown active set.
-    FloatGrid::Ptr s = openvdb::tools::sdfToSdf(*g, 0.0f, 1);
-    s->setTransform(phi.transform().copy());
-    s->setGridClass(openvdb::GRID_LEVEL_SET);
-    s->setName(phi.getName());
-    auto &st = s->tree();
-    {
-        auto acc = s->getAccessor();
-        for (const auto &leafPins : pins)
-            for (const Pin &p : leafPins) acc.setValueOn(p.ijk, p.v);
-    }
-
-    // 4. Trim beyond the half-width, except the keep balls; values that the
-    //    sweep could not reach (disconnected bits) are treated as far.
-    {
-        std::vector<std::pair<Vec3, double>> keep = opt.keep;
-        openvdb::tree::LeafManager<FloatGrid::TreeType> lm(st);
-        lm.foreach([&](LeafT &leaf, size_t) {
-            for (auto it = leaf.beginValueOn(); it; ++it) {
-                const float v = *it;
-                if (std::fabs(v) <= bg) continue;
-                bool kept = false;
-                if (std::fabs(v) < 1e30f) {
-                    const Coord p = it.getCoord();
-                    const Vec3 q(p.x(), p.y(), p.z());
-                    for (const auto &kb : keep)
-                        if ((q - kb.first).length() <= kb.second) { kept = true; break; }
+    // 2. Initial values (sdfToSdf's InitSdf), read from phi (= g's values,
+    //    and const, so leaves can be written in parallel): the voxels with a
+    //    face neighbour across the zero set get their per-axis distance
+    //    estimate and are not swept; the other active voxels and all
+    //    inactive ones start at +-kFar by sign.
+    std::vector<MaskT> swept(nLeaves);
+    std::vector<size_t> nSwept(nLeaves, 0), nBoundary(nLeaves, 0);
+    lm.foreach([&](LeafT &leaf, size_t n) {
+        auto pacc = phi.getConstAccessor();
+        const Coord o = leaf.origin();
+        Block B;
+        loadBlock(pacc, o, B);
+        float *dst = leaf.buffer().data();
+        const MaskT &act = leaf.getValueMask();
+        MaskT &sw = swept[n];
+        size_t ns = 0, nb = 0;
+        for (int x = 0; x < 8; ++x)
+            for (int y = 0; y < 8; ++y)
+                for (int z = 0; z < 8; ++z) {
+                    const int off = localOffset(x, y, z);
+                    if (!act.isOn(off)) {
+                        dst[off] = B.v[x + 1][y + 1][z + 1] > 0 ? kFar : -kFar;
+                        continue;
+                    }
+                    bool boundary;
+                    dst[off] = initialValue(B, x, y, z, hf, boundary);
+                    if (boundary) ++nb;
+                    else {
+                        sw.setOn(off);
+                        ++ns;
+                    }
                 }
-                if (!kept) leaf.setValueOff(it.pos(), v < 0 ? -bg : bg);
+        nSwept[n] = ns;
+        nBoundary[n] = nb;
+    });
+    size_t totalSwept = 0, totalBoundary = 0;
+    for (size_t n = 0; n < nLeaves; ++n) {
+        totalSwept += nSwept[n];
+        totalBoundary += nBoundary[n];
+    }
+    const bool valid = totalSwept > 0 && totalBoundary > 0; // FastSweeping::isValid
+
+    // 3. The 2^3 sweeps, in sdfToSdf's order: diagonals i+j+k, i+j-k, i-j+k,
+    //    i-j-k, each forwards then backwards; leaves in wavefronts.
+    float mn = kFar, mx = -kFar;
+    if (valid) {
+        // Face neighbours (leaf index, -1 = none) and the dirty masks.
+        std::vector<std::pair<Coord, size_t>> byOrigin(nLeaves);
+        for (size_t n = 0; n < nLeaves; ++n) byOrigin[n] = {lm.leaf(n).origin(), n};
+        std::sort(byOrigin.begin(), byOrigin.end());
+        std::vector<std::array<int64_t, 6>> nbrIdx(nLeaves);
+        std::vector<std::array<const LeafT *, 6>> nbr(nLeaves);
+        std::vector<std::array<uint64_t, 8>> dirty(nLeaves);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
+            static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0), Coord(0, -8, 0),
+                                           Coord(0, 8, 0),  Coord(0, 0, -8), Coord(0, 0, 8)};
+            for (size_t n = r.begin(); n != r.end(); ++n) {
+                for (int f = 0; f < 6; ++f) {
+                    const Coord q = lm.leaf(n).origin() + kFace[f];
+                    auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(), std::make_pair(q, size_t(0)));
+                    const bool found = it != byOrigin.end() && it->first == q;
+                    nbrIdx[n][f] = found ? int64_t(it->second) : -1;
+                    nbr[n][f] = found ? &lm.leaf(it->second) : nullptr;
+                }
+                for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
             }
         });
+        std::vector<Coord> leafIdx(nLeaves);
+        for (size_t n = 0; n < nLeaves; ++n) {
+            const Coord o = lm.leaf(n).origin();
+            leafIdx[n] = Coord(o.x() >> 3, o.y() >> 3, o.z() >> 3);
+        }
+        std::vector<size_t> order(nLeaves), starts;
+        static const int kDiag[4][3] = {{1, 1, 1}, {1, 1, -1}, {1, -1, 1}, {1, -1, -1}};
+        for (const auto &dg : kDiag) {
+            auto key = [&](size_t n) {
+                return int64_t(dg[0]) * leafIdx[n].x() + int64_t(dg[1]) * leafIdx[n].y() +
+                       int64_t(dg[2]) * leafIdx[n].z();
+            };
+            for (size_t n = 0; n < nLeaves; ++n) order[n] = n;
+            std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+                const int64_t ka = key(a), kb = key(b);
+                return ka != kb ? ka < kb : a < b;
+            });
+            starts.clear();
+            for (size_t i = 0; i < nLeaves; ++i)
+                if (i == 0 || key(order[i]) != key(order[i - 1])) starts.push_back(i);
+            starts.push_back(nLeaves);
+            const size_t nFronts = starts.size() - 1;
+            for (int dir = 1; dir >= -1; dir -= 2) {
+                const SweepFn fn = sweepFn(dir * dg[0], dir * dg[1], dir * dg[2]);
+                for (size_t w = 0; w < nFronts; ++w) {
+                    const size_t f = dir > 0 ? w : nFronts - 1 - w;
+                    tbb::parallel_for(
+                        tbb::blocked_range<size_t>(starts[f], starts[f + 1], 4),
+                        [&](const tbb::blocked_range<size_t> &r) {
+                            float P[1000];
+                            for (size_t i = r.begin(); i != r.end(); ++i) {
+                                const size_t n = order[i];
+                                uint64_t D[8], S[8], any = 0;
+                                for (int x = 0; x < 8; ++x) {
+                                    S[x] = swept[n].getWord<uint64_t>(x);
+                                    D[x] = dirty[n][x];
+                                    any |= S[x] & D[x];
+                                }
+                                if (!any) continue;
+                                float *d = lm.leaf(n).buffer().data();
+                                for (int x = 0; x < 8; ++x)
+                                    for (int y = 0; y < 8; ++y)
+                                        for (int z = 0; z < 8; ++z)
+                                            P[(x + 1) * 100 + (y + 1) * 10 + z + 1] = d[localOffset(x, y, z)];
+                                // Face halo: neighbour leaves' current values;
+                                // no leaf = nothing reached there.
+                                const float *nb[6];
+                                for (int k = 0; k < 6; ++k)
+                                    nb[k] = nbr[n][k] ? nbr[n][k]->buffer().data() : nullptr;
+                                for (int a = 0; a < 8; ++a)
+                                    for (int b = 0; b < 8; ++b) {
+                                        const int A = a + 1, B = b + 1;
+                                        P[0 * 100 + A * 10 + B] = nb[0] ? nb[0][localOffset(7, a, b)] : kFar;
+                                        P[9 * 100 + A * 10 + B] = nb[1] ? nb[1][localOffset(0, a, b)] : kFar;
+                                        P[A * 100 + 0 * 10 + B] = nb[2] ? nb[2][localOffset(a, 7, b)] : kFar;
+                                        P[A * 100 + 9 * 10 + B] = nb[3] ? nb[3][localOffset(a, 0, b)] : kFar;
+                                        P[A * 100 + B * 10 + 0] = nb[4] ? nb[4][localOffset(a, b, 7)] : kFar;
+                                        P[A * 100 + B * 10 + 9] = nb[5] ? nb[5][localOffset(a, b, 0)] : kFar;
+                                    }
+                                uint64_t F[6][8] = {};
+                                const bool changed = fn(P, S, D, F, hf, sqrt2h);
+                                for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
+                                if (!changed) continue;
+                                for (int x = 0; x < 8; ++x)
+                                    for (int y = 0; y < 8; ++y)
+                                        for (int z = 0; z < 8; ++z)
+                                            d[localOffset(x, y, z)] = P[(x + 1) * 100 + (y + 1) * 10 + z + 1];
+                                // Neighbours in this wavefront's neighbours:
+                                // other leaves of the wavefront may mark the
+                                // same one, so OR atomically (OR commutes:
+                                // the result does not depend on the order).
+                                for (int k = 0; k < 6; ++k) {
+                                    const int64_t m = nbrIdx[n][k];
+                                    if (m < 0) continue;
+                                    for (int x = 0; x < 8; ++x)
+                                        if (F[k][x]) __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x], __ATOMIC_RELAXED);
+                                }
+                            }
+                        });
+                }
+            }
+        }
+        // Voxels the sweep did not reach take the extreme reached values
+        // (sdfToSdf's finalisation); min/max do not depend on the order.
+        std::vector<float> lmn(nLeaves, kFar), lmx(nLeaves, -kFar);
+        lm.foreach([&](const LeafT &leaf, size_t n) {
+            float a = kFar, b = -kFar;
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const float v = *it;
+                if (v < a && v != -kFar) a = v;
+                if (v > b && v != kFar) b = v;
+            }
+            lmn[n] = a;
+            lmx[n] = b;
+        });
+        for (size_t n = 0; n < nLeaves; ++n) {
+            mn = std::min(mn, lmn[n]);
+            mx = std::max(mx, lmx[n]);
+        }
     }
-    // Background and inactive values back to +-bg (sdfToSdf used +-FLT_MAX).
-    openvdb::tools::changeLevelSetBackground(st, bg);
-    openvdb::tools::pruneLevelSet(st);
-    return s;
+
+    // 4. Pin the zero crossings (from phi), trim beyond the half-width except
+    //    the keep balls, and set every inactive value to +-bg by sign; values
+    //    the sweep could not reach (disconnected bits) are treated as far.
+    lm.foreach([&](LeafT &leaf, size_t) {
+        auto pacc = phi.getConstAccessor();
+        const Coord o = leaf.origin();
+        const LeafT *pl = pacc.probeConstLeaf(o);
+        Block B;
+        if (pl) loadBlock(pacc, o, B);
+        // Keep balls that can reach this leaf.
+        std::vector<std::pair<Vec3, double>> keep;
+        const CoordBBox lb = leaf.getNodeBoundingBox();
+        for (const auto &kb : opt.keep) {
+            double d2 = 0;
+            for (int a = 0; a < 3; ++a) {
+                const double c = kb.first[a];
+                const double e = c < lb.min()[a] ? lb.min()[a] - c : c > lb.max()[a] ? c - lb.max()[a] : 0.0;
+                d2 += e * e;
+            }
+            if (std::sqrt(d2) <= kb.second + 1e-6 * (1.0 + kb.second)) keep.push_back(kb);
+        }
+        const bool inBox = box.isInside(lb);
+        float *d = leaf.buffer().data();
+        for (int x = 0; x < 8; ++x)
+            for (int y = 0; y < 8; ++y)
+                for (int z = 0; z < 8; ++z) {
+                    const int off = localOffset(x, y, z);
+                    float v = d[off];
+                    if (!leaf.isValueOn(off)) {
+                        d[off] = v < 0 ? -bg : bg;
+                        continue;
+                    }
+                    if (valid) {
+                        if (v == -kFar) v = mn;
+                        else if (v == kFar) v = mx;
+                    }
+                    if (pl && pl->isValueOn(off)) {
+                        const Coord p = o.offsetBy(x, y, z);
+                        float pin;
+                        if ((inBox || box.isInside(p)) && pinnedValue(B, x, y, z, h, pin)) v = pin;
+                    }
+                    if (std::fabs(v) > bg) {
+                        bool kept = false;
+                        if (std::fabs(v) < 1e30f) {
+                            const Vec3 q(o.x() + x, o.y() + y, o.z() + z);
+                            for (const auto &kb : keep)
+                                if ((q - kb.first).length() <= kb.second) { kept = true; break; }
+                        }
+                        if (!kept) {
+                            leaf.setValueOff(off, v < 0 ? -bg : bg);
+                            continue;
+                        }
+                    }
+                    d[off] = v;
+                }
+    });
+    // Tiles: +-bg by sign (sdfToSdf's rule: above zero is outside).
+    openvdb::tree::NodeManager<TreeT> nm(tree);
+    nm.foreachTopDown(TileOp{bg});
+    openvdb::tools::pruneLevelSet(tree);
+    g->setTransform(phi.transform().copy());
+    g->setGridClass(openvdb::GRID_LEVEL_SET);
+    g->setName(phi.getName());
+    return g;
 }
 
 void applyNeumann(FloatGrid &phi, const CoordBBox &interior) {
     auto &tree = phi.tree();
-    openvdb::tree::LeafManager<FloatGrid::TreeType> lm(tree);
+    openvdb::tree::LeafManager<TreeT> lm(tree);
     // Collect first (values read from the interior only), then write.
     std::vector<std::vector<std::pair<Coord, float>>> out(lm.leafCount());
     lm.foreach([&](const LeafT &leaf, size_t n) {
