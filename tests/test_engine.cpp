@@ -72,7 +72,8 @@ TEST(Conventions, CurvatureIsTwoOverR) {
     StepParams sp;
     sp.alpha = 1;
     sp.dt = 1e-4 * h * h;
-    StepStats st = flowStep(*phi, sp, {}, {}, nullptr);
+    Workspace ws;
+    StepStats st = flowStep(*phi, sp, {}, {}, nullptr, ws);
     EXPECT_NEAR(st.kappaArea / st.area, 2.0 / R, 0.01 * 2.0 / R);
     EXPECT_NEAR(st.area, 4 * M_PI * R * R, 0.005 * 4 * M_PI * R * R);
     auto acc = before->getConstAccessor();
@@ -157,15 +158,20 @@ int record(const vsi_progress *pr, void *u) {
 
 } // namespace
 
-// Dense points on a sphere, started from a larger sphere, area smoothing:
-// the surface shrinks onto the points and holds them (measured at 64 across,
-// 3000 iterations: RMS 0.94 voxel, max |phi(y)| 0.33 voxel).
+// Dense points on a sphere, started from a larger sphere, area smoothing
+// with alpha 0.5: the surface shrinks onto the points and holds them
+// (measured at 64 across, 3000 iterations: RMS 0.94 voxel, max |phi(y)|
+// 0.33 voxel).
 TEST(Flow, DensePointsReachTheSphere) {
     vsi_problem *p = pointsProblem(spherePoints(200, 1.0, 7));
     gR = 1.25;
     ASSERT_EQ(vsi_set_init_function(p, largerSphere, nullptr), VSI_OK);
     vsi_set_param(p, VSI_PARAM_RESOLUTION, 64);
     vsi_set_param(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_AREA);
+    // alpha 0.5: area flow is what brings the start down to the points here
+    // (with the default 0.1 it is 5x slower: after 3000 iterations one point
+    // is still 1.7 voxels off).
+    vsi_set_param(p, VSI_PARAM_ALPHA, 0.5);
     vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 3000);
     vsi_result *r = nullptr;
     ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
@@ -252,3 +258,167 @@ TEST(Flow, ThreadCountIndependentAndCancellable) {
     vsi_problem_free(p);
 }
 
+
+namespace {
+
+// The ellipsoid x^2 + (y/0.7)^2 + (z/0.5)^2 = 1 with 22 points and 25
+// camera-flash highlights (the paper's Fig. 2 analogue), seeded.
+const double kA = 1, kB = 0.7, kC = 0.5;
+double ellipsoidDistance(const Vec3 &x) {
+    const double F = x[0] * x[0] / (kA * kA) + x[1] * x[1] / (kB * kB) + x[2] * x[2] / (kC * kC) - 1;
+    const Vec3 g(2 * x[0] / (kA * kA), 2 * x[1] / (kB * kB), 2 * x[2] / (kC * kC));
+    return F / g.length(); // first order: exact on the surface, fine within voxels of it
+}
+
+vsi_problem *ellipsoidProblem(int nNormals) {
+    std::mt19937 g(5);
+    std::uniform_real_distribution<double> U(0, 1);
+    vsi_problem *p = vsi_problem_new();
+    for (int i = 0; i < 22; ++i) {
+        const double u = 2 * M_PI * U(g), v = std::asin(-0.95 + 1.9 * U(g));
+        const double x[3] = {kA * std::cos(u) * std::cos(v), kB * std::sin(u) * std::cos(v), kC * std::sin(v)};
+        vsi_add_point(p, x, nullptr);
+    }
+    for (int i = 0; i < nNormals; ++i) {
+        const double u = 2 * M_PI * U(g), v = std::asin(-0.9 + 1.8 * U(g));
+        const Vec3 q(kA * std::cos(u) * std::cos(v), kB * std::sin(u) * std::cos(v), kC * std::sin(v));
+        Vec3 n(q[0] / (kA * kA), q[1] / (kB * kB), q[2] / (kC * kC));
+        n.normalize();
+        const Vec3 O = q + 3 * n;
+        const double o[3] = {O[0], O[1], O[2]}, d[3] = {-n[0], -n[1], -n[2]}, l[3] = {n[0], n[1], n[2]};
+        vsi_add_specular(p, o, d, l, nullptr);
+    }
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 64);
+    return p;
+}
+
+double ellipsoidRms(const FloatGrid &phi) {
+    const double h = phi.voxelSize()[0];
+    openvdb::BBoxd box(Vec3(-5), Vec3(5));
+    double s2 = 0;
+    int n = 0;
+    for (int i = 0; i < 800; ++i) {
+        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 800.0;
+        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
+        RayHit hit = firstCrossing(phi, 3 * d, -d, box);
+        if (!hit.hit) return 1e9;
+        const double e = ellipsoidDistance(hit.position) / h;
+        s2 += e * e;
+        ++n;
+    }
+    return std::sqrt(s2 / n);
+}
+
+} // namespace
+
+// The paper's claim: points and normals reconstruct better than the points
+// alone, and the constraints hold. Measured at 64 across with the defaults
+// (alpha 0.1, balls of 3 voxels): RMS 0.710 voxel with the normals against
+// 0.959 without (ratio 0.74; asserted < 0.85); normals: 25/25 rays hit,
+// angle error mean 1.99 deg, max 4.44 (the bounds 2 and 5: thin
+// margin, docs/method.md); points within 0.063 voxel.
+TEST(Flow, NormalsImproveOnPointsAlone) {
+    double rms[2];
+    for (int withNormals = 0; withNormals < 2; ++withNormals) {
+        vsi_problem *p = ellipsoidProblem(withNormals ? 25 : 0);
+        vsi_result *r = nullptr;
+        ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+        vsi_summary s;
+        vsi_result_summary(r, &s);
+        rms[withNormals] = ellipsoidRms(*r->grid);
+        EXPECT_LT(s.max_point_residual_voxels, 0.5);
+        if (withNormals) {
+            EXPECT_EQ(s.rays_hit, 25);
+            EXPECT_LT(s.mean_angle_deg, 2.0);
+            EXPECT_LT(s.max_angle_deg, 5.0);
+        }
+        vsi_result_free(r);
+        vsi_problem_free(p);
+    }
+    RecordProperty("rms_points_only", std::to_string(rms[0]));
+    RecordProperty("rms_points_normals", std::to_string(rms[1]));
+    EXPECT_LT(rms[1], 0.85 * rms[0]);
+}
+
+namespace {
+double unitSphere(double x, double y, double z, void *) { return std::sqrt(x * x + y * y + z * z) - 1.0; }
+
+struct OctantResult {
+    double meanAngle = 0, maxAngle = 0, rmsSurface = 0;
+};
+
+// 15 points on 1/8 of the unit sphere, 300 iterations of the flow from the
+// sphere through them, with the given point term; angles between the
+// surface normal at each point and the true normal, and the surface error
+// over the octant, in voxels.
+OctantResult octant(int pointTerm) {
+    vsi_problem *p = vsi_problem_new();
+    std::vector<Vec3> pts;
+    const int n = 4;
+    for (int i = 0; i <= n; ++i)
+        for (int j = 0; j <= n - i; ++j) {
+            Vec3 q(i + 0.15, j + 0.15, n - i - j + 0.15);
+            q.normalize();
+            pts.push_back(q);
+            const double x[3] = {q[0], q[1], q[2]};
+            vsi_add_point(p, x, nullptr);
+        }
+    const double mn[3] = {-0.3, -0.3, -0.3}, mx[3] = {1.3, 1.3, 1.3};
+    vsi_set_domain(p, mn, mx);
+    vsi_set_init_function(p, unitSphere, nullptr);
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 64);
+    vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 300);
+    vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
+    vsi_set_param(p, VSI_PARAM_POINT_TERM, pointTerm);
+    vsi_result *r = nullptr;
+    OctantResult o;
+    EXPECT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+    if (!r) return o;
+    const double h = r->grid->voxelSize()[0];
+    for (const Vec3 &q : pts) {
+        Vec3 g = gradient(*r->grid, q);
+        g.normalize();
+        const double a = std::acos(std::min(1.0, g.dot(q))) * 180 / M_PI;
+        o.meanAngle += a / pts.size();
+        o.maxAngle = std::max(o.maxAngle, a);
+    }
+    openvdb::BBoxd box(Vec3(-0.3), Vec3(1.3));
+    double s2 = 0;
+    int cnt = 0;
+    for (int i = 0; i < 200; ++i) {
+        const double u = (i % 20 + 0.5) / 20 * M_PI / 2, v = (i / 20 + 0.5) / 10 * M_PI / 2;
+        const Vec3 d(std::cos(u) * std::sin(v), std::sin(u) * std::sin(v), std::cos(v));
+        RayHit hit = firstCrossing(*r->grid, 1.29 * d, -d, box);
+        if (!hit.hit) continue;
+        const double e = (hit.position.length() - 1) / h;
+        s2 += e * e;
+        ++cnt;
+    }
+    o.rmsSurface = cnt ? std::sqrt(s2 / cnt) : 1e9;
+    vsi_result_free(r);
+    vsi_problem_free(p);
+    return o;
+}
+} // namespace
+
+// The paper's Fig. 3: Zhao's distance term (8) against the point term (10)
+// on an octant, 300 iterations from the same start (the sphere through the
+// points). Measured (64 across, alpha 0.1): normal deviation at the points,
+// mean / max (deg), and surface RMS (voxels):
+//   (8) Zhao  1.90 / 2.97, 0.371      sample (default)  1.05 / 2.41, 0.181
+//   kernel    0.99 / 3.02, 0.176      (11) as written  11.38 / 33.0, 0.201
+// The paper's claim, (10) better than (8), holds for the kernel and sample
+// regularisations; (11) as written is far worse than (8) (its pinning makes
+// a kink at each point). Asserted as measured, with margins.
+TEST(Flow, Fig3PointTermAgainstZhao) {
+    const OctantResult zhao = octant(VSI_POINT_ZHAO), sample = octant(VSI_POINT_SAMPLE);
+    const OctantResult kernel = octant(VSI_POINT_KERNEL), paper = octant(VSI_POINT_PAPER);
+    RecordProperty("zhao_mean_angle", std::to_string(zhao.meanAngle));
+    RecordProperty("sample_mean_angle", std::to_string(sample.meanAngle));
+    RecordProperty("kernel_mean_angle", std::to_string(kernel.meanAngle));
+    RecordProperty("paper_mean_angle", std::to_string(paper.meanAngle));
+    EXPECT_LT(sample.meanAngle, 0.75 * zhao.meanAngle);
+    EXPECT_LT(kernel.meanAngle, 0.75 * zhao.meanAngle);
+    EXPECT_LT(sample.rmsSurface, 0.75 * zhao.rmsSurface);
+    EXPECT_GT(paper.meanAngle, 3.0 * zhao.meanAngle);
+}
