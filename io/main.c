@@ -454,7 +454,7 @@ typedef enum opt_kind {
 
 typedef enum opt_id {
     O_OUTPUT_VDB, O_OUTPUT_IMAGE, O_OUTPUT_DIR, O_MESH, O_REPORT, O_RENDER, O_CONSTRAINTS,
-    O_RESOLUTION, O_VOXEL_SIZE, O_BAND, O_MARGIN, O_MEMORY_LIMIT,
+    O_RESOLUTION, O_VOXEL_SIZE, O_BAND, O_MARGIN, O_MEMORY_LIMIT, O_COARSE,
     O_INIT, O_INIT_ITERATIONS, O_CONVECT,
     O_ALPHA, O_ITERATIONS, O_TOLERANCE, O_SMOOTHING, O_POINT_TERM, O_BALL_RADIUS,
     O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_RECORD_EVERY,
@@ -521,6 +521,10 @@ static const opt_spec OPTIONS[] = {
     {O_MEMORY_LIMIT, "--memory-limit", NULL, "MB", R | D, S_GRID, K_PARAM_REAL,
      VSI_PARAM_MEMORY_LIMIT_MB, NULL, NULL, "physical memory", NULL,
      "refuse problems estimated to need more memory than this"},
+    {O_COARSE, "--coarse", NULL, "N", R | D, S_GRID, K_PARAM_INT, VSI_PARAM_COARSE_RESOLUTION,
+     NULL, NULL, NULL, NULL,
+     "coarse-to-fine: solve first at half the resolution, recursively, while that is at least "
+     "N voxels across, each level starting from the coarser one (0: off)"},
 
     {O_INIT, "--init", NULL, "auto|zhao|sphere|box|plane|FILE.vdb", R | D, S_INIT, K_INIT,
      VSI_PARAM_INIT, INIT_CHOICES, NULL, NULL, NULL,

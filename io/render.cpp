@@ -321,7 +321,7 @@ void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double
     Painter paint{img, s.cam, 1e-6 * (centre - s.cam.eye).length(), 2.0 * s.h + 1e-4 * radius};
     const RGB red{0.90, 0.04, 0.03}, green{0.10, 0.80, 0.15}, orange{1.0, 0.42, 0.0},
         dark{0.02, 0.02, 0.02}, paleGreen{0.55, 0.95, 0.60}, paleOrange{1.0, 0.75, 0.45};
-    const double normalLength = 0.1 * radius;
+    const double normalLength = 0.15 * radius;
     // Rays first, then the dots on top of them.
     for (size_t i = 0; i < r.constraints.size(); ++i) {
         const Constraint &c = r.constraints[i];
@@ -330,7 +330,7 @@ void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double
         if (res.hit) {
             const V3 hp(res.hit_position[0], res.hit_position[1], res.hit_position[2]);
             paint.segment(c.position, hp, 1.0 * k, paleGreen, 0.35);
-            paint.segment(hp, hp + c.normal * normalLength, 2.0 * k, green, 1.0);
+            paint.segment(hp, hp + c.normal * normalLength, 2.5 * k, green, 1.0);
         } else {
             const V3 q = missMarker(c, centre);
             paint.segment(c.position, q, 1.0 * k, paleOrange, 0.35);

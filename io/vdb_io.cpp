@@ -4,9 +4,10 @@
 // temporary file, the exception guard, extension and enum names.
 //
 // The file holds one FloatGrid "surface", class level set, with the grid's
-// linear uniform voxel-size transform, ZIP + active-mask compression (what
-// every OpenVDB build reads: Houdini, Blender, vdb_print) and plain metadata
-// types only (string, int32, double, vec3d). Keys (docs/report.md):
+// linear uniform voxel-size transform, active-mask + Blosc compression (as
+// Houdini writes level sets; Houdini, Blender and vdb_print read it) and
+// plain metadata types only (string, int32, double, vec3d). Keys
+// (docs/report.md):
 //   vsi_version                       string
 //   vsi_param_<name>                  int32 for integer parameters, else double
 //   vsi_stop_reason, vsi_init_used, vsi_smoothing_used, vsi_fault   string
@@ -450,7 +451,10 @@ vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
         return writeThroughTemp(path, [&](const std::string &tmp) -> std::string {
             openvdb::io::File file(tmp);
             uint32_t comp = openvdb::io::COMPRESS_ACTIVE_MASK;
-            if (openvdb::io::Archive::hasZLibCompression()) comp |= openvdb::io::COMPRESS_ZIP;
+            // OpenVDB never zips level sets (Archive::setGridCompression drops
+            // ZIP for them): Blosc, as Houdini writes them, when available.
+            if (openvdb::io::Archive::hasBloscCompression()) comp |= openvdb::io::COMPRESS_BLOSC;
+            else if (openvdb::io::Archive::hasZLibCompression()) comp |= openvdb::io::COMPRESS_ZIP;
             file.setCompression(comp);
             file.write(grids, fileMeta);
             file.close();

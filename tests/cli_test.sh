@@ -236,12 +236,12 @@ for opt in -o --mesh --report --render --resolution --voxel-size --alpha --itera
     --threads --quiet --verbose --help; do
     grep -qE -- "(^|[ ,])$opt([ ,=]|$)" help_reconstruct.txt && ok || bad "reconstruct --help lacks $opt"
 done
-grep -qF -- "--alpha A" help_reconstruct.txt && grep -qF "default 0.5" help_reconstruct.txt && ok ||
-    bad "reconstruct --help does not show alpha's default 0.5 (from vsi_param_bounds)"
+grep -qF -- "--alpha A" help_reconstruct.txt && grep -qF "default 0.1" help_reconstruct.txt && ok ||
+    bad "reconstruct --help does not show alpha's default 0.1 (from vsi_param_bounds)"
 # Every enumerated parameter's default is one of the names the table knows.
 grep -qF "default ?" help_reconstruct.txt && bad "reconstruct --help shows an unnamed default:" \
     "$(grep -B3 -F 'default ?' help_reconstruct.txt)" || ok
-grep -qF "default 2000" help_reconstruct.txt && grep -qF "default 96" help_reconstruct.txt && ok ||
+grep -qF "default 4000" help_reconstruct.txt && grep -qF "default 96" help_reconstruct.txt && ok ||
     bad "reconstruct --help lacks the library defaults of --iterations / --resolution"
 for c in reconstruct render info demo; do
     "$VSI" "$c" --help >"help_$c.txt" 2>/dev/null || bad "vsi $c --help failed"
@@ -342,7 +342,7 @@ assert run["command"] == "reconstruct" and run["input"] == "good.txt", run
 assert run["interrupted"] is False, run
 assert run["constraint_lines"] == [2, 3, 4, 5, 6, 7, 8, 9, 10], run
 assert d["parameters"]["voxel_size"] == 0.0625, d["parameters"]
-assert d["parameters"]["alpha"] == 0.5  # the default --help shows
+assert d["parameters"]["alpha"] == 0.1  # the default --help shows
 EOF
 else
     for k in '"kind": "point"' '"kind": "normal"' '"kind": "specular"' '"run"' '"interrupted": false'; do
@@ -455,19 +455,16 @@ set +m
 rm -rf out/* out/.[!.]*
 
 # ---------------------------------------------------------------------------
-# The demo, when the shipped example is there.
+# The demo: the shipped example, end to end, into a directory it creates.
 # ---------------------------------------------------------------------------
-if [ -f "$SRC/examples/object.txt" ]; then
-    run 0 "" demo -o "$T/demo/sub" --resolution 24 --iterations 10 -q
-    for f in demo.vdb demo.ply demo.json demo.png; do
-        [ -s "$T/demo/sub/$f" ] && ok || bad "demo: $f not written"
-    done
-    check "demo report does not parse" json_ok "$T/demo/sub/demo.json"
-    touch "$T/notadir"
-    run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
-else
-    echo "cli_test: note: $SRC/examples/object.txt absent; demo not run"
-fi
+run 0 "" demo -o "$T/demo/sub" --resolution 24 --iterations 10 -q
+for f in demo.vdb demo.ply demo.json demo.png; do
+    [ -s "$T/demo/sub/$f" ] && ok || bad "demo: $f not written"
+done
+check "demo report does not parse" json_ok "$T/demo/sub/demo.json"
+[ "$(png_size "$T/demo/sub/demo.png")" = "640x480" ] && ok || bad "demo.png is $(png_size "$T/demo/sub/demo.png")"
+touch "$T/notadir"
+run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
 
 echo "cli_test: $checks checks, $failures failures"
 [ "$failures" = 0 ]

@@ -538,6 +538,10 @@ TEST(Vdb, RoundTripKeepsGridAndMetadata)
     EXPECT_TRUE(g->transform().isLinear());
     EXPECT_NEAR(g->voxelSize()[0], 0.05, 1e-12);
     EXPECT_EQ(g->activeVoxelCount(), r->grid->activeVoxelCount());
+    const std::string comp = g->metaValue<std::string>("file_compression");
+    if (openvdb::io::Archive::hasBloscCompression()) {
+        EXPECT_NE(comp.find("blosc"), std::string::npos) << comp;
+    }
     EXPECT_EQ(g->metaValue<std::string>("vsi_version"), VSI_VERSION_STRING);
     EXPECT_EQ(g->metaValue<std::string>("vsi_stop_reason"), "converged");
     EXPECT_EQ(g->metaValue<int32_t>("vsi_iterations"), 123);
