@@ -58,7 +58,7 @@ add_executable(vsi_cli io/main.c io/parse.c)
 set_target_properties(vsi_cli PROPERTIES OUTPUT_NAME vsi)
 target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core ${CMAKE_CURRENT_SOURCE_DIR}/io)
 target_compile_options(vsi_cli PRIVATE ${VSI_WARNINGS})
-target_link_libraries(vsi_cli PRIVATE vsi m)
+target_link_libraries(vsi_cli PRIVATE vsi m Threads::Threads)
 target_compile_definitions(vsi_cli PRIVATE VSI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # ---- the embedding example (C) -------------------------------------------------
@@ -71,3 +71,9 @@ if(VSI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# The benchmark harness over grid sizes (issue 5): vsi_bench, `make bench`.
+add_subdirectory(bench)
+
+
+# Accuracy against analytic ground truth (issue 4): vsi_scene, vsi_score, `make accuracy`.
+add_subdirectory(bench/accuracy)

@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= 2
 
-.PHONY: all setup build demo test clean
+.PHONY: all setup build demo test accuracy clean
 
 all: build
 
@@ -19,6 +19,10 @@ demo: setup build
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure
+
+# Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
+accuracy: build
+	bash bench/accuracy/experiments.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD) out

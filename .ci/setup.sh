@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what vsi needs on Debian 12 (as root, or with sudo), only what is missing.
 set -euo pipefail
-pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev
+pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev libboost-iostreams-dev
       libpng-dev libgtest-dev libopenvdb-tools python3)
 missing=()
 for p in "${pkgs[@]}"; do

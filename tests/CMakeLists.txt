@@ -42,3 +42,13 @@ target_link_libraries(test_io PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB
                       OpenEXR::OpenEXR)
 add_test(NAME io COMMAND test_io)
 set_tests_properties(io PROPERTIES TIMEOUT 300)
+
+# ---- optimised kernels against their unoptimised form (issue 5) ----
+# The leaf-local band rebuild against the tools::sdfToSdf path, bit for bit,
+# for 1 and 2 threads, and under a change of units.
+add_executable(test_perf_equiv test_perf_equiv.cpp)
+target_include_directories(test_perf_equiv PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
+target_compile_options(test_perf_equiv PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+target_link_libraries(test_perf_equiv PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
+add_test(NAME perf_equiv COMMAND test_perf_equiv)
+set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)

@@ -1,0 +1,39 @@
+# Accuracy against analytic ground truth (issue 4): the scene generator, the
+# scorer, and the tests of what docs/accuracy.md claims. `make accuracy`
+# (the top Makefile) runs experiments.sh, which regenerates docs/accuracy.md
+# and its pictures.
+add_library(vsi_acc_shapes STATIC shapes.cpp observe.cpp truth_surface.cpp result_surface.cpp)
+target_include_directories(vsi_acc_shapes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(vsi_acc_shapes PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+target_link_libraries(vsi_acc_shapes PUBLIC OpenVDB::openvdb TBB::tbb)
+
+# vsi_scene: shapes, cameras, lights -> a constraint file and the truth.
+add_executable(vsi_scene scene.cpp)
+target_compile_options(vsi_scene PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+target_link_libraries(vsi_scene PRIVATE vsi_acc_shapes)
+
+# vsi_score: a result (.vdb or mesh) and the records against the truth. It
+# reads the constraint file with the program's own reader (io/parse.c), so
+# every record's normal is the library's (eq. 1, eq. 2), and takes the
+# region of interest from core/hull.
+add_executable(vsi_score score.cpp ${CMAKE_SOURCE_DIR}/io/parse.c)
+target_include_directories(vsi_score PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io)
+target_compile_options(vsi_score PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+target_link_libraries(vsi_score PRIVATE vsi_acc_shapes vsi m)
+
+if(VSI_BUILD_TESTS)
+  set(ACC_ARGS $<TARGET_FILE:vsi_scene> $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_cli>)
+  # The generator's records are exact on noiseless scenes.
+  add_test(NAME accuracy_generator
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_generator.sh ${ACC_ARGS})
+  # The scorer: ~0 on the truth (level set and mesh), the right error on a
+  # shifted sphere.
+  add_test(NAME accuracy_scorer
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_scorer.sh ${ACC_ARGS})
+  # The paper's claims at reduced sizes, thresholds from measured values
+  # (docs/accuracy.md).
+  add_test(NAME accuracy_claims
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/claims.sh test ${ACC_ARGS})
+  set_tests_properties(accuracy_generator accuracy_scorer PROPERTIES TIMEOUT 120 LABELS accuracy)
+  set_tests_properties(accuracy_claims PROPERTIES TIMEOUT 400 LABELS accuracy)
+endif()

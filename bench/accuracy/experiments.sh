@@ -1,0 +1,448 @@
+#!/usr/bin/env bash
+# experiments.sh — regenerates docs/accuracy.md and its pictures (docs/img/acc_*.png).
+#
+#   bash bench/accuracy/experiments.sh BUILD_DIR [SOURCE_DIR]      (`make accuracy`)
+#
+# Every number in docs/accuracy.md comes from this script: it writes the
+# scenes with vsi_scene, reconstructs them with the `vsi` program as a user
+# would, scores them with vsi_score, renders them with `vsi render`, and
+# writes the page. Work files stay in BUILD_DIR/accuracy/ for inspection.
+# ACC_RES (default 64) sets the resolution of the main experiments;
+# ACC_QUICK=1 is a fast smoke run of the script at small sizes.
+set -u
+BUILD=$(cd "${1:?usage: experiments.sh BUILD_DIR [SOURCE_DIR]}" && pwd)
+HERE=$(cd "$(dirname "$0")" && pwd)
+SRC=$(cd "${2:-$HERE/../..}" && pwd)
+SCENE=$BUILD/bench/accuracy/vsi_scene
+SCORE=$BUILD/bench/accuracy/vsi_score
+VSI=$BUILD/vsi
+for p in "$SCENE" "$SCORE" "$VSI"; do [ -x "$p" ] || { echo "experiments: $p is missing; build first" >&2; exit 1; }; done
+. "$HERE/scenes.sh"
+WORK=$BUILD/accuracy
+IMG=$SRC/docs/img
+DOC=$SRC/docs/accuracy.md
+RES=${ACC_RES:-64}
+OCT_RES=100 # the octant's domain [-1.25, 1.25]^3: h = 0.025, the sphere 40 voxels in radius
+PIC=480x360
+RESS="32 48 64 96 128"
+PNOISE="0.005 0.01 0.02 0.04"
+DNOISE="0.5 1 2 4"
+if [ "${ACC_QUICK:-0}" = 1 ]; then # a smoke run of this script, not for the page
+    RES=32 OCT_RES=40 RESS="24 32" PNOISE=0.02 DNOISE=2
+fi
+rm -rf "$WORK"
+mkdir -p "$WORK" "$IMG"
+log() { printf 'experiments: %s\n' "$*" >&2; }
+
+now() { date +%s.%N; }
+# run NAME FILE FULL TRUTH ROI [vsi reconstruct options]: reconstruct FILE,
+# score it against TRUTH with every constraint of FULL, in the region of
+# ROI; the wall time, iterations and stop reason are added to NAME.score.
+run() {
+    local name=$1 file=$2 full=$3 truth=$4 roi=$5; shift 5
+    log "$name: vsi reconstruct $(basename "$file") $*"
+    local t0 t1
+    t0=$(now)
+    if ! "$VSI" reconstruct "$file" -o "$WORK/$name.vdb" -q "$@" 2> "$WORK/$name.err"; then
+        log "$name failed: $(cat "$WORK/$name.err")"
+        echo "failed 1" > "$WORK/$name.score"
+        return
+    fi
+    t1=$(now)
+    "$SCORE" --truth "$truth" --constraints "$full" --roi "$roi" "$WORK/$name.vdb" \
+        --json "$WORK/$name.score.json" > "$WORK/$name.score"
+    awk -v a="$t0" -v b="$t1" 'BEGIN { printf "wall_seconds %.1f\n", b - a }' >> "$WORK/$name.score"
+    "$VSI" info "$WORK/$name.vdb" | awk '
+        $1 == "vsi_iterations" { print "iterations", $4 }
+        $1 == "vsi_init_iterations" { print "init_iterations", $4 }
+        $1 == "vsi_stop_reason" { print "stop_reason", $4 }
+        $1 == "vsi_init_used" { print "init_used", $4 }' >> "$WORK/$name.score"
+}
+# v NAME KEY [FORMAT]: a value of NAME.score, formatted (default %.3g).
+v() {
+    awk -v k="$2" -v f="${3:-%.3g}" '$1 == k {
+        if ($2 == "null" || $2 == "") print "–"; else if ($2 ~ /^[a-z_]+$/) print $2; else printf f "\n", $2 }' \
+        "$WORK/$1.score"
+}
+raw() { awk -v k="$2" '$1 == k { print $2 }' "$WORK/$1.score"; }
+# lt A B: "yes" if A < B (numbers)
+lt() { awk -v a="$1" -v b="$2" 'BEGIN { print (a + 0 < b + 0) ? "yes" : "no" }'; }
+pct() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.0f%%", 100 * (1 - a / b) }'; }
+# picture NAME VDB CONSTRAINTS EYE TARGET: docs/img/acc_NAME.png
+picture() {
+    "$VSI" render "$2" -o "$IMG/acc_$1.png" --constraints "$3" --size $PIC --eye "$4" --target "$5" --up 0,0,1 \
+        -q 2> "$WORK/render_$1.err" || log "render $1 failed: $(cat "$WORK/render_$1.err")"
+}
+row() { # NAME LABEL: the common columns
+    printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s/%s | %s / %s | %s | %s |\n' "$2" \
+        "$(v $1 rms_voxels)" "$(v $1 p95_voxels)" "$(v $1 max_voxels)" "$(v $1 rms_size)" \
+        "$(v $1 mean_signed_voxels)" "$(v $1 completeness %.2f)" "$(v $1 points_max_voxels)" \
+        "$(v $1 rays_hit %d)" "$(v $1 rays %d)" "$(v $1 rays_angle_mean_deg %.1f)" "$(v $1 rays_angle_max_deg %.1f)" \
+        "$(v $1 iterations %d) $(v $1 stop_reason | sed 's/max_iterations/(cap)/; s/converged/(conv.)/')" \
+        "$(v $1 wall_seconds %.1f)"
+}
+HEAD_ROW='| run | RMS (vox) | p95 (vox) | max (vox) | RMS (size) | mean signed (vox) | complete | points max (vox) | rays hit | angle to N_i mean / max (°) | iterations | wall (s) |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |'
+
+# ---- Fig. 3: the octant ---------------------------------------------------------
+D=$WORK/octant; mkdir -p "$D"
+scene_octant "$D" --truth-vdb "$D/truth.vdb" --resolution $OCT_RES
+OCT=$D/octant.txt
+for pt in zhao paper kernel sample; do
+    run oct_true_$pt "$OCT" "$OCT" "$D/octant.truth" "$OCT" --resolution $OCT_RES --iterations 300 \
+        --point-term $pt --init "$D/truth.vdb"
+done
+for pt in zhao paper sample; do
+    run oct_auto_$pt "$OCT" "$OCT" "$D/octant.truth" "$OCT" --resolution $OCT_RES --iterations 300 --point-term $pt
+done
+run oct_true_zhao3000 "$OCT" "$OCT" "$D/octant.truth" "$OCT" --resolution $OCT_RES --iterations 3000 \
+    --point-term zhao --init "$D/truth.vdb"
+OE=2.4,1.9,2.1 OT=0.35,0.35,0.35
+picture octant_truth "$D/truth.vdb" "$OCT" $OE $OT
+picture octant_auto_zhao "$WORK/oct_auto_zhao.vdb" "$OCT" $OE $OT
+picture octant_auto_sample "$WORK/oct_auto_sample.vdb" "$OCT" $OE $OT
+picture octant_true_paper "$WORK/oct_true_paper.vdb" "$OCT" $OE $OT
+
+# ---- Fig. 1: the car window -----------------------------------------------------
+D=$WORK/window; mkdir -p "$D"
+scene_window "$D" --truth-vdb "$D/truth.vdb" --resolution $RES
+WIN=$D/window.txt
+points_only "$WIN" > "$D/points.txt"
+run win_normals "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES
+run win_points "$D/points.txt" "$WIN" "$D/window.truth" "$WIN" --resolution $RES
+"$VSI" reconstruct "$WIN" -o "$D/start.vdb" --resolution $RES --iterations 0 -q
+run win_points_start "$D/points.txt" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --init "$D/start.vdb"
+run win_start "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --iterations 0
+run win_normals_8000 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --iterations 8000
+run win_normals_a005 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --alpha 0.05
+run win_normals_b4 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --ball-radius 4
+WE=0.9,-3.4,2.2 WT=0,0,-0.1
+picture window_truth "$D/truth.vdb" "$WIN" $WE $WT
+picture window_normals "$WORK/win_normals.vdb" "$WIN" $WE $WT
+picture window_points "$WORK/win_points.vdb" "$WIN" $WE $WT
+picture window_points_start "$WORK/win_points_start.vdb" "$WIN" $WE $WT
+
+# ---- Fig. 2: the object ---------------------------------------------------------
+D=$WORK/object; mkdir -p "$D"
+scene_object "$D" --truth-vdb "$D/truth.vdb" --resolution $RES
+OBJ=$D/object.txt
+points_only "$OBJ" > "$D/points.txt"
+run obj_normals "$OBJ" "$OBJ" "$D/object.truth" "$OBJ" --resolution $RES
+run obj_points "$D/points.txt" "$OBJ" "$D/object.truth" "$OBJ" --resolution $RES
+EE=2.3,-2.9,2.0 ET=0,0,0
+picture object_truth "$D/truth.vdb" "$OBJ" $EE $ET
+picture object_normals "$WORK/obj_normals.vdb" "$OBJ" $EE $ET
+picture object_points "$WORK/obj_points.vdb" "$OBJ" $EE $ET
+
+# ---- Noise on the object --------------------------------------------------------
+for s in $PNOISE; do
+    D=$WORK/pnoise_$s; mkdir -p "$D"
+    scene_object "$D" --point-noise $s
+    run pn_$s "$D/object.txt" "$D/object.txt" "$D/object.truth" "$OBJ" --resolution $RES
+done
+for s in $DNOISE; do
+    D=$WORK/dnoise_$s; mkdir -p "$D"
+    scene_object "$D" --ray-noise $s
+    run dn_$s "$D/object.txt" "$D/object.txt" "$D/object.truth" "$OBJ" --resolution $RES
+done
+PMAX=${PNOISE##* } DMAX=${DNOISE##* }
+picture object_pnoise "$WORK/pn_$PMAX.vdb" "$WORK/pnoise_$PMAX/object.txt" $EE $ET
+picture object_dnoise "$WORK/dn_$DMAX.vdb" "$WORK/dnoise_$DMAX/object.txt" $EE $ET
+
+# ---- Resolution -----------------------------------------------------------------
+for r in $RESS; do
+    if [ "$r" = "$RES" ]; then cp "$WORK/obj_normals.score" "$WORK/res_$r.score"; continue; fi
+    run res_$r "$OBJ" "$OBJ" "$WORK/object/object.truth" "$OBJ" --resolution $r
+done
+for r in $RESS; do
+    if [ "$r" = "$RES" ]; then cp "$WORK/obj_points.score" "$WORK/resp_$r.score"; continue; fi
+    run resp_$r "$WORK/object/points.txt" "$OBJ" "$WORK/object/object.truth" "$OBJ" --resolution $r
+done
+
+# ---- Apparent contours ----------------------------------------------------------
+D=$WORK/contour; mkdir -p "$D"
+scene_contour "$D" --truth-vdb "$D/truth.vdb" --resolution $RES
+CON=$D/contour.txt
+points_only "$CON" > "$D/points.txt"
+run con_contours "$CON" "$CON" "$D/contour.truth" "$CON" --resolution $RES
+run con_points "$D/points.txt" "$CON" "$D/contour.truth" "$CON" --resolution $RES
+picture contour_truth "$D/truth.vdb" "$CON" $EE $ET
+picture contour_contours "$WORK/con_contours.vdb" "$CON" $EE $ET
+picture contour_points "$WORK/con_points.vdb" "$CON" $EE $ET
+
+# ---- the claims at reduced sizes (the ctest accuracy_claims) ---------------------
+log "claims.sh report"
+CLAIMS=$(bash "$HERE/claims.sh" report "$SCENE" "$SCORE" "$VSI")
+
+# ---- the page -------------------------------------------------------------------
+log "writing $DOC"
+REV=$(git -C "$SRC" rev-parse --short HEAD 2> /dev/null || echo unknown)
+DIRTY=$(git -C "$SRC" status --porcelain -- core narrowband io 2> /dev/null | head -1)
+[ -n "$DIRTY" ] && REV="$REV with uncommitted engine changes"
+CPU=$(awk -F: '/model name/ { sub(/^ /, "", $2); print $2; exit }' /proc/cpuinfo 2> /dev/null)
+NCPU=$(nproc 2> /dev/null || echo "?")
+LOAD=$(cut -d' ' -f1-3 /proc/loadavg 2> /dev/null)
+
+# verdict helpers for the text
+wn=$(raw win_normals rms_voxels) wp=$(raw win_points rms_voxels) wps=$(raw win_points_start rms_voxels)
+on=$(raw obj_normals rms_voxels) op=$(raw obj_points rms_voxels)
+cn=$(raw con_contours rms_voxels) cp=$(raw con_points rms_voxels)
+ozn=$(raw oct_true_zhao points_normal_mean_deg) opn=$(raw oct_true_paper points_normal_mean_deg)
+osn=$(raw oct_true_sample points_normal_mean_deg)
+ozr=$(raw oct_true_zhao rms_voxels) opr=$(raw oct_true_paper rms_voxels) osr=$(raw oct_true_sample rms_voxels)
+ws=$(raw win_start rms_voxels) w8=$(raw win_normals_8000 rms_voxels)
+
+{
+cat << EOF
+# Accuracy against analytic ground truth
+
+The paper validates on photographs we do not have (a car window, a vacuum
+cleaner) and on synthetic data. This page measures, on synthetic scenes of
+the same kind, what vsi reconstructs and where it fails. Every number and
+picture here is regenerated by one command:
+
+\`\`\`sh
+make accuracy        # builds, then runs bench/accuracy/experiments.sh (about 10 minutes on 2 cores)
+\`\`\`
+
+Last run: engine \`$REV\`, $NCPU cores ($CPU), load average $LOAD at the end.
+Wall times are of the whole \`vsi reconstruct\` command on that machine, shared
+with other work, so they are indicative only (the paper: 1 s and 18 s for its
+two real examples on a 2.8 GHz Pentium).
+
+## How the numbers are made
+
+- **Scenes** (\`vsi_scene\`, [bench/accuracy/scene.cpp](../bench/accuracy/scene.cpp)):
+  an analytic shape (sphere, axis-aligned ellipsoid, the top of a cylinder
+  cut to a car-window patch, a torus), points drawn uniformly by area,
+  virtual cameras and a light. A **specular** record is emitted for every
+  surface point a camera sees where the normal bisects the directions to the
+  camera and to the light (eq. 1): for the sun, the stationary points of
+  \|x − C\| − l·x on the surface; for a flash at the camera (N = −r), those
+  of \|x − C\|. They are found by Newton's method in tangent charts from a
+  parameter-grid search, kept if they face camera and light, are not hidden
+  (the ray's first crossing is the point), are not in the sun's shadow and
+  lie on the patch. A **contour** record is the outermost ray that still
+  meets the surface in a half-plane through the camera (bisection to 1e-15
+  rad), with the image tangent t = r × n so that eq. 2 gives the outward
+  normal. Noise: Gaussian on the points (world units, per coordinate); a
+  direction is turned by a Gaussian of σ degrees along each of two
+  perpendicular axes (mean turn 1.25σ). The ground truth is the shape's
+  one-line record. Scenes: [bench/accuracy/scenes.sh](../bench/accuracy/scenes.sh).
+- **Scores** (\`vsi_score\`, [bench/accuracy/score.cpp](../bench/accuracy/score.cpp)).
+  *Region of interest*: the part of the true surface inside the convex hull
+  of the constraint positions (the points and the rays' true hits), as in
+  the paper's figures. A convex surface bulges out of the hull of points on
+  it, so "inside" is taken along the inward direction: a true point belongs
+  to the region when the segment from it to the shape's core (centre, axis,
+  tube circle) meets the hull. *Accuracy*: the distance to the true surface
+  of the result's zero set (the .vdb meshed at φ = 0, triangles weighted by
+  area) wherever its closest true point lies in the region: RMS, 95th
+  percentile, max, and the mean signed distance (negative: inside the
+  truth). *Completeness*: the fraction of the region's area within 1.5
+  voxels of the result. Per constraint: φ at each point; the normal of the
+  result at each point against the true normal; each ray's first crossing
+  of the result and the angle of the result's normal there to the record's
+  N_i (the engine's own residual, which this reproduces independently).
+  Units: voxels of the result's grid, and "size", the largest extent of the
+  true surface (2 for every shape here). Scenes with noise are scored in the
+  region of their noiseless scene.
+- **Checks of the tools themselves** (ctest \`accuracy_generator\`,
+  \`accuracy_scorer\`): on noiseless scenes every record's normal, recomputed
+  by the library from the record (eq. 1, eq. 2), matches the true normal at
+  the ray's true hit within 0.05° (measured: below 0.001° for specular
+  records, 0.01° for contours); the truth scored as itself gives 0.02 voxel
+  RMS (the meshing), as a mesh 0.001; a sphere shifted by 3 voxels gives max
+  3.0, RMS 1.73 = 3/√3 and completeness 0.50, as geometry says.
+
+Every run below uses the engine's defaults (\`vsi reconstruct FILE --resolution
+N\`: α = 0.5, balls of 2 voxels, point width 1 voxel, the \`sample\` point
+term, the automatic start and smoothing, 2000 iterations at most) unless the
+row says otherwise. Main experiments: $RES voxels across the domain (the
+shape's box grown by a quarter of its size on each side).
+
+## Fig. 3: Zhao's term (8) against the point term (10), on 1/8 of a sphere
+
+15 random points on the octant x, y, z > 0.03 of the unit sphere, 300
+iterations, domain [−1.25, 1.25]³ at $OCT_RES across (the sphere is 40 voxels
+in radius). Two starts: the true sphere (then a point term that leaves a
+sphere through the points alone does nothing, and every change is its own
+doing), and the engine's automatic start (Zhao's flow (15) from the points'
+hull). \`paper\` is (10)/(11) as written (φ ← φ·exp(−dt δ_ε)); \`sample\` (the
+default) and \`kernel\` are the engine's two regularisations of (9), see
+[method.md](method.md).
+
+| start, point term | RMS (vox) | max (vox) | normal deviation at the points, mean / max (°) | points max \|φ\| (vox) | wall (s) |
+| --- | --- | --- | --- | --- | --- |
+EOF
+for n in oct_true_zhao:"true sphere, (8) Zhao" oct_true_paper:"true sphere, (10)/(11) paper" \
+         oct_true_kernel:"true sphere, kernel" oct_true_sample:"true sphere, sample (default)" \
+         oct_true_zhao3000:"true sphere, (8) Zhao, 3000 iterations" \
+         oct_auto_zhao:"automatic, (8) Zhao" oct_auto_paper:"automatic, (10)/(11) paper" \
+         oct_auto_sample:"automatic, sample (default)"; do
+    k=${n%%:*} l=${n#*:}
+    printf '| %s | %s | %s | %s / %s | %s | %s |\n' "$l" "$(v $k rms_voxels)" "$(v $k max_voxels)" \
+        "$(v $k points_normal_mean_deg %.2f)" "$(v $k points_normal_max_deg %.2f)" "$(v $k points_max_voxels)" \
+        "$(v $k wall_seconds %.1f)"
+done
+cat << EOF
+
+| truth | automatic start, (8) Zhao | automatic start, sample | true sphere, (10)/(11) paper |
+| --- | --- | --- | --- |
+| ![](img/acc_octant_truth.png) | ![](img/acc_octant_auto_zhao.png) | ![](img/acc_octant_auto_sample.png) | ![](img/acc_octant_true_paper.png) |
+
+From the true sphere, the paper's claim that (8) tilts the normals at the
+points while (10) does not holds for the default \`sample\` term
+($(printf '%.2f' "$osn")° against $(printf '%.2f' "$ozn")° for (8)) and
+$( [ "$(lt "$opn" "$ozn")" = yes ] && echo "also" || echo "does **not** hold") for (10)/(11) as written ($(printf '%.2f' "$opn")°):
+multiplying φ by exp(−dt δ_ε) drives φ towards 0 on the whole support of
+δ_ε, not only at the point, so the zero set there is decided by tiny values
+and the surface creases (max $(v oct_true_paper max_voxels) voxels off the sphere).
+(8) itself moves the sphere little in 300 iterations (RMS $(printf '%.3g' "$ozr") voxels;
+$(v oct_true_zhao3000 rms_voxels) after 3000): at the engine's time step the flow time
+of 300 iterations is short. From the automatic start every variant ends
+several voxels from the sphere, because Zhao's closed start on points of a
+patch shrinks past the rim points before the main flow begins (the lost rim
+points are the \`points max\` column: a point that stays outside the band
+reads as the band width, 4 voxels).
+
+## Fig. 1: a car window, 2 corners and specular normals of the sun
+
+The top of a cylinder of radius 10/3, cut to 2 × 1.2 (it sags 0.15 at its
+sides); the two sharp corners as points; the sun at (0.3, 0.2, 1); 42
+cameras along a wavy path 3 above, of which $(v win_normals rays %d) see a highlight on the
+glass. $RES voxels across (h = $(v win_normals voxel_size %.4g)).
+
+$HEAD_ROW
+EOF
+row win_normals "points + normals"
+row win_points "points only"
+row win_points_start "points only, from the normals run's start plane"
+row win_start "that start plane itself (0 iterations)"
+row win_normals_8000 "points + normals, 8000 iterations"
+row win_normals_a005 "points + normals, α = 0.05"
+row win_normals_b4 "points + normals, balls of 4 voxels"
+cat << EOF
+
+| truth | points + normals | points only | points only, same start |
+| --- | --- | --- | --- |
+| ![](img/acc_window_truth.png) | ![](img/acc_window_normals.png) | ![](img/acc_window_points.png) | ![](img/acc_window_points_start.png) |
+
+Adding the normals lowers the error against points only
+($(printf '%.3g' "$wn") against $(printf '%.3g' "$wp") voxels RMS) — but mostly
+because two points alone give the engine no orientation: its plane through
+them stands on edge. Against the same start plane without normals
+($(printf '%.3g' "$wps") voxels) the normals gain $(pct "$wn" "$wps"), and the
+start plane itself scores $(printf '%.3g' "$ws"): the normals are met at their hits
+to a few degrees (the angle column), but they tilt the sheet locally inside
+their balls instead of bending it, and area smoothing flattens it further
+with more iterations ($(printf '%.3g' "$w8") voxels after 8000). The
+mean signed distance shows the sheet staying below the true window: the
+curvature "carried by the normals" in the paper's Fig. 1 is mostly not
+recovered. Lowering α or widening the balls helps somewhat (rows 6, 7).
+
+## Fig. 2: an object, 22 points and 25 flash normals
+
+The ellipsoid (1, 0.7, 0.5), 22 random points, a camera flash at each of 25
+cameras on a sphere of radius 3.5 (one highlight each). $RES across.
+
+$HEAD_ROW
+EOF
+row obj_normals "points + normals"
+row obj_points "points only"
+cat << EOF
+
+| truth | points + normals | points only |
+| --- | --- | --- |
+| ![](img/acc_object_truth.png) | ![](img/acc_object_normals.png) | ![](img/acc_object_points.png) |
+
+With the normals the error is $(pct "$on" "$op") lower than with points only
+($(printf '%.3g' "$on") against $(printf '%.3g' "$op") voxels RMS)$( [ "$(lt "$on" "$op")" = yes ] || echo " — the claim does **not** hold here"), and the
+normals at the rays' hits are met much better (the angle column; for points
+only it is the angle the unconstrained surface happens to make). The points
+are held to a fraction of a voxel.
+
+## Noise
+
+The object scene with noise on the points (σ in world units; the object is
+2 across, a voxel $(v obj_normals voxel_size %.3g)) and, separately, on the ray directions
+(σ in degrees per axis; with a flash N = −r turns with the ray). Each noisy
+scene is scored against the truth in the region of the noiseless scene.
+
+| point noise σ | RMS (vox) | p95 (vox) | max (vox) | RMS (size) | complete | points max (vox) | angle to N_i mean (°) | wall (s) |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
+EOF
+nrow() { printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$2" "$(v $1 rms_voxels)" "$(v $1 p95_voxels)" \
+    "$(v $1 max_voxels)" "$(v $1 rms_size)" "$(v $1 completeness %.2f)" "$(v $1 points_max_voxels)" \
+    "$(v $1 rays_angle_mean_deg %.1f)" "$(v $1 wall_seconds %.1f)"; }
+nrow obj_normals 0
+for s in $PNOISE; do nrow pn_$s "$s"; done
+cat << EOF
+
+| direction noise σ (°) | RMS (vox) | p95 (vox) | max (vox) | RMS (size) | complete | points max (vox) | angle to N_i mean (°) | wall (s) |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
+EOF
+nrow obj_normals 0
+for s in $DNOISE; do nrow dn_$s "$s"; done
+cat << EOF
+
+| point noise $PMAX | direction noise $DMAX° |
+| --- | --- |
+| ![](img/acc_object_pnoise.png) | ![](img/acc_object_dnoise.png) |
+
+"points max" under point noise is the distance of the result to the noisy
+points it was given: the result passes near them, so the error against
+the truth grows with σ roughly as the noise itself. Direction noise enters
+through the normals only; a flash normal at 3.5 from a surface of curvature
+up to 4 moves its hit, so its effect on the target normals is several
+times σ (the scene's own records: see \`accuracy_generator\`).
+
+## Resolution
+
+The object scene at several resolutions (points + normals, and points only).
+An error that is a fixed fraction of the object shrinks in voxels as they
+shrink; what must fall is the error in units of size.
+
+| across | h | with normals: RMS (vox) | RMS (size) | max (size) | complete | angle mean (°) | points max (vox) | iterations | wall (s) | points only: RMS (size) | wall (s) |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
+EOF
+for r in $RESS; do
+    printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$r" "$(v res_$r voxel_size %.4g)" \
+        "$(v res_$r rms_voxels)" "$(v res_$r rms_size)" "$(v res_$r max_size)" "$(v res_$r completeness %.2f)" \
+        "$(v res_$r rays_angle_mean_deg %.1f)" "$(v res_$r points_max_voxels)" \
+        "$(v res_$r iterations %d) $(v res_$r stop_reason | sed 's/max_iterations/(cap)/; s/converged/(conv.)/')" \
+        "$(v res_$r wall_seconds %.1f)" "$(v resp_$r rms_size)" "$(v resp_$r wall_seconds %.1f)"
+done
+cat << EOF
+
+## Apparent contours
+
+The same ellipsoid, 8 random points, and 8 contour rays from each of 6
+cameras on a ring (48 rays grazing the true silhouette, eq. 2). $RES across.
+
+$HEAD_ROW
+EOF
+row con_contours "points + contours"
+row con_points "points only"
+cat << EOF
+
+| truth | points + contours | points only |
+| --- | --- | --- |
+| ![](img/acc_contour_truth.png) | ![](img/acc_contour_contours.png) | ![](img/acc_contour_points.png) |
+
+With the contour rays the error is $( [ "$(lt "$cn" "$cp")" = yes ] && echo "$(pct "$cn" "$cp") lower" || echo "**not** lower") than with the points only
+($(printf '%.3g' "$cn") against $(printf '%.3g' "$cp") voxels RMS). A contour ray grazes the true surface, so
+on a result that is slightly too small it misses (the \`rays hit\` column)
+and its constraint does nothing.
+
+## The claims as tests
+
+\`ctest -L accuracy\` runs [claims.sh](../bench/accuracy/claims.sh) on reduced
+sizes (its bounds are measured values with the margin stated beside each in
+the script; where the paper's claim does not hold the test asserts what was
+measured). The same checks, measured in this run:
+
+$CLAIMS
+EOF
+} > "$DOC.tmp" && mv "$DOC.tmp" "$DOC"
+log "done: $DOC"
