@@ -353,8 +353,12 @@ bool Solver::zhaoFlow() {
         const bool check = it % 10 == 0;
         FloatGrid::Ptr before = check ? phi_->deepCopy() : nullptr;
         nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df, ws_);
-        if (!st.finite) {
-            fault_ = "NaN or infinity in phi during Zhao's flow at iteration " + std::to_string(it);
+        if (!st.finite || st.maxKernelMove > 2.0) {
+            fault_ = (st.finite ? "unstable: the front moved " + std::to_string(st.maxKernelMove) +
+                                      " voxels in one step"
+                                : std::string("NaN or infinity in phi")) +
+                     " during Zhao's flow at iteration " + std::to_string(it) +
+                     " (cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
             if (before) phi_ = before;
             return false;
         }
@@ -463,6 +467,14 @@ void Solver::mainFlow() {
         const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
         if (!st.finite || !std::isfinite(etot)) {
             fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
+                     " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
+            break;
+        }
+        // A stable explicit step moves the front well under a voxel; more
+        // than two in one step is the time step (or a term) out of bounds.
+        if (st.maxKernelMove > 2.0) {
+            fault_ = "unstable: the front moved " + std::to_string(st.maxKernelMove) +
+                     " voxels in one step at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
             break;
         }

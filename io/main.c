@@ -1577,11 +1577,16 @@ static int run_reconstruct(const run_cfg *cfg, vsi_problem *p)
     if (st != VSI_OK) {
         const char *msg = vsi_last_error();
         vsi_summary s;
-        if (r && vsi_result_summary(r, &s) == VSI_OK && s.fault[0] && st == VSI_ERR_NUMERICAL)
-            fail_msg("the flow failed after %d iterations: %s; nothing written (try a smaller "
-                     "--cfl or a larger --alpha)",
-                     s.iterations, s.fault);
-        else
+        if (r && vsi_result_summary(r, &s) == VSI_OK && s.fault[0] && st == VSI_ERR_NUMERICAL) {
+            /* Keep the last good state: the outputs are written from it and
+             * the report says stop_reason "fault" with the message. */
+            run_json = build_run_json(cfg, p, &info, 0);
+            const int wrote = run_json && write_outputs(cfg, r, run_json);
+            fail_msg("the flow failed after %d iterations: %s; %s (try a smaller --cfl or a "
+                     "larger --alpha)",
+                     s.iterations, s.fault,
+                     wrote ? "the outputs hold the last good state" : "nothing written");
+        } else
             fail_msg("%s", msg && *msg ? msg : vsi_status_string(st));
         code = st == VSI_ERR_INVALID_ARGUMENT ? EXIT_USAGE : EXIT_RUN_FAILED;
         goto done;

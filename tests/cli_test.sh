@@ -466,5 +466,17 @@ check "demo report does not parse" json_ok "$T/demo/sub/demo.json"
 touch "$T/notadir"
 run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
 
+# ---------------------------------------------------------------------------
+# A numerical fault (a deliberately unstable time step): exit 1, a clear
+# message, and the outputs hold the last good state, the report says so.
+# ---------------------------------------------------------------------------
+run 1 "unstable: the front moved" reconstruct good.txt -o out/fault.vdb --report out/fault.json \
+    --resolution 24 --cfl 60
+grep -qF "the outputs hold the last good state" "$T/stderr" && ok || bad "fault: $(cat "$T/stderr")"
+"$VSI" info out/fault.vdb >/dev/null 2>&1 && ok || bad "fault: out/fault.vdb does not re-read"
+check "fault report does not parse" json_ok out/fault.json
+grep -qF '"stop_reason": "fault"' out/fault.json && ok || bad "fault report lacks stop_reason fault"
+rm -rf out/*
+
 echo "cli_test: $checks checks, $failures failures"
 [ "$failures" = 0 ]

@@ -422,3 +422,29 @@ TEST(Flow, Fig3PointTermAgainstZhao) {
     EXPECT_LT(sample.rmsSurface, 0.75 * zhao.rmsSurface);
     EXPECT_GT(paper.meanAngle, 3.0 * zhao.meanAngle);
 }
+
+// A deliberately unstable time step (cfl 60: sixty times the explicit
+// limit) is caught within a few iterations and reported, and the last good
+// state comes back, finite. (NaN alone would not show it: the band rebuild
+// resets the growing checkerboard, so the run only jitters; the fault test
+// is the front moving more than two voxels in one step.)
+TEST(Flow, UnstableStepIsCaught) {
+    vsi_problem *p = pointsProblem(spherePoints(20, 1.0, 3));
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
+    vsi_set_param(p, VSI_PARAM_INIT, VSI_INIT_SPHERE);
+    vsi_set_param(p, VSI_PARAM_CFL, 60);
+    vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 200);
+    vsi_result *r = nullptr;
+    EXPECT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_ERR_NUMERICAL);
+    EXPECT_NE(std::string(vsi_last_error()).find("unstable"), std::string::npos) << vsi_last_error();
+    ASSERT_NE(r, nullptr);
+    vsi_summary s;
+    vsi_result_summary(r, &s);
+    EXPECT_EQ(s.stop_reason, VSI_STOP_FAULT);
+    EXPECT_LT(s.iterations, 10);
+    EXPECT_NE(std::string(s.fault).find("unstable"), std::string::npos);
+    EXPECT_GT(s.active_voxels, 0u);
+    for (auto it = r->grid->tree().cbeginValueOn(); it; ++it) ASSERT_TRUE(std::isfinite(*it));
+    vsi_result_free(r);
+    vsi_problem_free(p);
+}
