@@ -395,6 +395,8 @@ void writeSummary(JsonWriter &j, const vsi_summary &s)
     j.key("converged"); j.boolean(s.converged != 0);
     j.key("iterations"); j.integer(s.iterations);
     j.key("init_iterations"); j.integer(s.init_iterations);
+    j.key("coarse_levels"); j.integer(s.coarse_levels);
+    j.key("coarse_iterations"); j.integer(s.coarse_iterations);
     j.key("init_used"); j.value(initName(s.init_used));
     j.key("smoothing_used"); j.value(smoothingName(s.smoothing_used));
     j.key("e_total"); j.value(s.e_total);

@@ -11,7 +11,8 @@
 //   vsi_version                       string
 //   vsi_param_<name>                  int32 for integer parameters, else double
 //   vsi_stop_reason, vsi_init_used, vsi_smoothing_used, vsi_fault   string
-//   vsi_converged, vsi_iterations, vsi_init_iterations,
+//   vsi_converged, vsi_iterations, vsi_init_iterations, vsi_coarse_levels,
+//   vsi_coarse_iterations,
 //   vsi_rays_hit, vsi_rays_total      int32
 //   vsi_e_total, vsi_e_normal, vsi_e_point, vsi_area, vsi_volume,
 //   vsi_max_point_residual_voxels, vsi_mean_angle_deg, vsi_max_angle_deg,
@@ -313,6 +314,8 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
                                                      : (s.stop_reason == VSI_STOP_CONVERGED);
     if (metaNumber(m, "vsi_iterations", v)) s.iterations = int(v);
     if (metaNumber(m, "vsi_init_iterations", v)) s.init_iterations = int(v);
+    if (metaNumber(m, "vsi_coarse_levels", v)) s.coarse_levels = int(v);
+    if (metaNumber(m, "vsi_coarse_iterations", v)) s.coarse_iterations = int(v);
     if (metaNumber(m, "vsi_rays_hit", v)) s.rays_hit = int(v);
     if (metaNumber(m, "vsi_rays_total", v)) s.rays_total = int(v);
     struct { const char *key; double *dst; } dbl[] = {
@@ -424,6 +427,8 @@ vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
         i32("vsi_converged", s.converged ? 1 : 0);
         i32("vsi_iterations", s.iterations);
         i32("vsi_init_iterations", s.init_iterations);
+        i32("vsi_coarse_levels", s.coarse_levels);
+        i32("vsi_coarse_iterations", s.coarse_iterations);
         str("vsi_init_used", initName(s.init_used));
         str("vsi_smoothing_used", smoothingName(s.smoothing_used));
         dbl("vsi_e_total", s.e_total);

@@ -31,6 +31,7 @@
 #include <openvdb/tree/NodeManager.h>
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_for_each.h>
 
 #include <algorithm>
 #include <array>
@@ -143,12 +144,12 @@ inline float initialValue(const Block &B, int x, int y, int z, float h, bool &bo
 
 // Godunov's update of |grad u| = 1 at a voxel from its face neighbours
 // (FastSweeping::SweepingKernel, float arithmetic in the same order).
-inline void godunov(float &value, float a0, float a1, float b0, float b1, float c0, float c1,
+inline bool godunov(float &value, float a0, float a1, float b0, float b1, float c0, float c1,
                     float h, float sqrt2h) {
     float d1 = std::min(std::fabs(a0), std::fabs(a1));
     float d2 = std::min(std::fabs(b0), std::fabs(b1));
     float d3 = std::min(std::fabs(c0), std::fabs(c1));
-    if (d1 == kFar && d2 == kFar && d3 == kFar) return; // nothing reached yet
+    if (d1 == kFar && d2 == kFar && d3 == kFar) return false; // nothing reached yet
     const float sign = value >= 0.0f ? 1.0f : -1.0f;
     const float absV = std::fabs(value);
     if (d2 < d1) std::swap(d1, d2);
@@ -157,16 +158,18 @@ inline void godunov(float &value, float a0, float a1, float b0, float b1, float 
     // One neighbour: (x - d1)^2 = h^2.
     float update = d1 + h;
     if (update <= d2) {
-        if (update < absV) value = sign * update;
-        return;
+        if (!(update < absV)) return false;
+        value = sign * update;
+        return true;
     }
     // Two: (x - d1)^2 + (x - d2)^2 = h^2.
     if (d2 <= sqrt2h + d1) {
         const float D = 2.0f * h * h - (d1 - d2) * (d1 - d2);
         update = 0.5f * (d1 + d2 + std::sqrt(D));
         if (update > d2 && update <= d3) {
-            if (update < absV) value = sign * update;
-            return;
+            if (!(update < absV)) return false;
+            value = sign * update;
+            return true;
         }
     }
     // Three: 3x^2 - 2(d1 + d2 + d3)x + d1^2 + d2^2 + d3^2 - h^2 = 0.
@@ -174,40 +177,50 @@ inline void godunov(float &value, float a0, float a1, float b0, float b1, float 
     const float D = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
     if (D >= 0.0f) {
         update = float(1.0 / 3.0) * (d123 + std::sqrt(D));
-        if (update < absV) value = sign * update;
+        if (update < absV) {
+            value = sign * update;
+            return true;
+        }
     }
+    return false;
 }
 
-// One directional sweep over one leaf. P: the leaf's values with their face
-// halo (upwind neighbours already swept, the others not), flat 10^3
-// (x*100 + y*10 + z, padded), updated in place in lexicographic order
-// along (SX, SY, SZ). Only "dirty" voxels are evaluated: those with a face
-// neighbour that changed since their last evaluation (all, at the start).
-// A skipped evaluation would recompute the candidate it computed before from
-// the same neighbours, which did not lower the value then and cannot now,
-// so skipping it changes nothing. A change marks the six neighbours dirty:
-// in the leaf in D (words as in MaskT), across a face in F[face][word] (the
-// neighbour leaf's layout), which the caller ORs into the neighbour.
+// One directional sweep over one leaf, in place on its buffer d (upwind
+// neighbours already swept, the others not), voxels in lexicographic order
+// along (SX, SY, SZ); nb: the six face neighbours' buffers (-x, +x, -y, +y,
+// -z, +z; kFarLeaf where there is none). Only "dirty" voxels are evaluated:
+// those with a face neighbour that changed since their last evaluation (all,
+// at the start). A skipped evaluation would recompute the candidate it
+// computed before from the same neighbours, which did not lower the value
+// then and cannot now, so skipping it changes nothing. A change marks the six
+// neighbours dirty: in the leaf in D (words as in MaskT), across a face in
+// F[face][word] (the neighbour leaf's layout), which the caller ORs into the
+// neighbour.
 template <int SX, int SY, int SZ>
-bool sweepLeaf(float *P, const uint64_t *S, uint64_t *D, uint64_t (&F)[6][8], float h,
-               float sqrt2h) {
+bool sweepLeaf(float *d, const float *const *nb, const uint64_t *S, uint64_t *D,
+               uint64_t (&F)[6][8], float h, float sqrt2h) {
     bool changed = false;
     for (int ix = 0; ix < 8; ++ix) {
         const int x = SX > 0 ? ix : 7 - ix;
+        const float *xm = x > 0 ? d + (x - 1) * 64 : nb[0] + 7 * 64;
+        const float *xp = x < 7 ? d + (x + 1) * 64 : nb[1];
+        float *slab = d + x * 64;
         for (int iy = 0; iy < 8; ++iy) {
             const int y = SY > 0 ? iy : 7 - iy;
             if (((S[x] & D[x]) >> (8 * y) & 0xFF) == 0) continue;
+            const float *ym = y > 0 ? slab + (y - 1) * 8 : nb[2] + x * 64 + 7 * 8;
+            const float *yp = y < 7 ? slab + (y + 1) * 8 : nb[3] + x * 64;
+            float *row = slab + y * 8;
+            const float zlo = nb[4][x * 64 + y * 8 + 7], zhi = nb[5][x * 64 + y * 8];
             for (int iz = 0; iz < 8; ++iz) {
                 const int z = SZ > 0 ? iz : 7 - iz;
                 const int b = 8 * y + z;
                 const uint64_t bit = uint64_t(1) << b;
                 if (!(S[x] & D[x] & bit)) continue;
                 D[x] &= ~bit;
-                const int i = (x + 1) * 100 + (y + 1) * 10 + (z + 1);
-                const float old = P[i];
-                godunov(P[i], P[i - 100], P[i + 100], P[i - 10], P[i + 10], P[i - 1], P[i + 1], h,
-                        sqrt2h);
-                if (P[i] == old) continue;
+                if (!godunov(row[z], xm[b], xp[b], ym[z], yp[z], z > 0 ? row[z - 1] : zlo,
+                             z < 7 ? row[z + 1] : zhi, h, sqrt2h))
+                    continue;
                 changed = true;
                 if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
                 if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
@@ -221,12 +234,19 @@ bool sweepLeaf(float *P, const uint64_t *S, uint64_t *D, uint64_t (&F)[6][8], fl
     return changed;
 }
 
-using SweepFn = bool (*)(float *, const uint64_t *, uint64_t *, uint64_t (&)[6][8], float, float);
+using SweepFn = bool (*)(float *, const float *const *, const uint64_t *, uint64_t *,
+                         uint64_t (&)[6][8], float, float);
 SweepFn sweepFn(int sx, int sy, int sz) {
     static const SweepFn fns[8] = {sweepLeaf<-1, -1, -1>, sweepLeaf<-1, -1, 1>, sweepLeaf<-1, 1, -1>,
                                    sweepLeaf<-1, 1, 1>,   sweepLeaf<1, -1, -1>, sweepLeaf<1, -1, 1>,
                                    sweepLeaf<1, 1, -1>,   sweepLeaf<1, 1, 1>};
     return fns[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)];
+}
+
+// A leaf's worth of "not reached": the face halo where there is no leaf.
+const float *farLeaf() {
+    static const std::vector<float> far(LeafT::SIZE, kFar);
+    return far.data();
 }
 
 // ---- Dilation of the active set by its 18 face and edge neighbours ----------
@@ -418,8 +438,11 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
     }
     const bool valid = totalSwept > 0 && totalBoundary > 0; // FastSweeping::isValid
 
-    // 3. The 2^3 sweeps, in sdfToSdf's order: diagonals i+j+k, i+j-k, i-j+k,
-    //    i-j-k, each forwards then backwards; leaves in wavefronts.
+    // 3. The 2^3 sweeps, in sdfToSdf's order: directions (+,+,+), (-,-,-),
+    //    (+,+,-), (-,-,+), (+,-,+), (-,+,-), (+,-,-), (-,+,+) (its diagonals
+    //    i+j+k, i+j-k, i-j+k, i-j-k, each forwards then backwards). A leaf
+    //    is swept once its upwind face neighbours are (a dependency count,
+    //    no barrier between wavefronts).
     float mn = kFar, mx = -kFar;
     if (valid) {
         // Face neighbours (leaf index, -1 = none) and the dirty masks.
@@ -427,7 +450,6 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
         for (size_t n = 0; n < nLeaves; ++n) byOrigin[n] = {lm.leaf(n).origin(), n};
         std::sort(byOrigin.begin(), byOrigin.end());
         std::vector<std::array<int64_t, 6>> nbrIdx(nLeaves);
-        std::vector<std::array<const LeafT *, 6>> nbr(nLeaves);
         std::vector<std::array<uint64_t, 8>> dirty(nLeaves);
         tbb::parallel_for(tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
             static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0), Coord(0, -8, 0),
@@ -436,94 +458,64 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
                 for (int f = 0; f < 6; ++f) {
                     const Coord q = lm.leaf(n).origin() + kFace[f];
                     auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(), std::make_pair(q, size_t(0)));
-                    const bool found = it != byOrigin.end() && it->first == q;
-                    nbrIdx[n][f] = found ? int64_t(it->second) : -1;
-                    nbr[n][f] = found ? &lm.leaf(it->second) : nullptr;
+                    nbrIdx[n][f] = it != byOrigin.end() && it->first == q ? int64_t(it->second) : -1;
                 }
                 for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
             }
         });
-        std::vector<Coord> leafIdx(nLeaves);
-        for (size_t n = 0; n < nLeaves; ++n) {
-            const Coord o = lm.leaf(n).origin();
-            leafIdx[n] = Coord(o.x() >> 3, o.y() >> 3, o.z() >> 3);
-        }
-        std::vector<size_t> order(nLeaves), starts;
-        static const int kDiag[4][3] = {{1, 1, 1}, {1, 1, -1}, {1, -1, 1}, {1, -1, -1}};
-        for (const auto &dg : kDiag) {
-            auto key = [&](size_t n) {
-                return int64_t(dg[0]) * leafIdx[n].x() + int64_t(dg[1]) * leafIdx[n].y() +
-                       int64_t(dg[2]) * leafIdx[n].z();
-            };
-            for (size_t n = 0; n < nLeaves; ++n) order[n] = n;
-            std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-                const int64_t ka = key(a), kb = key(b);
-                return ka != kb ? ka < kb : a < b;
-            });
-            starts.clear();
-            for (size_t i = 0; i < nLeaves; ++i)
-                if (i == 0 || key(order[i]) != key(order[i - 1])) starts.push_back(i);
-            starts.push_back(nLeaves);
-            const size_t nFronts = starts.size() - 1;
-            for (int dir = 1; dir >= -1; dir -= 2) {
-                const SweepFn fn = sweepFn(dir * dg[0], dir * dg[1], dir * dg[2]);
-                for (size_t w = 0; w < nFronts; ++w) {
-                    const size_t f = dir > 0 ? w : nFronts - 1 - w;
-                    tbb::parallel_for(
-                        tbb::blocked_range<size_t>(starts[f], starts[f + 1], 4),
-                        [&](const tbb::blocked_range<size_t> &r) {
-                            float P[1000];
-                            for (size_t i = r.begin(); i != r.end(); ++i) {
-                                const size_t n = order[i];
-                                uint64_t D[8], S[8], any = 0;
-                                for (int x = 0; x < 8; ++x) {
-                                    S[x] = swept[n].getWord<uint64_t>(x);
-                                    D[x] = dirty[n][x];
-                                    any |= S[x] & D[x];
-                                }
-                                if (!any) continue;
-                                float *d = lm.leaf(n).buffer().data();
-                                for (int x = 0; x < 8; ++x)
-                                    for (int y = 0; y < 8; ++y)
-                                        for (int z = 0; z < 8; ++z)
-                                            P[(x + 1) * 100 + (y + 1) * 10 + z + 1] = d[localOffset(x, y, z)];
-                                // Face halo: neighbour leaves' current values;
-                                // no leaf = nothing reached there.
-                                const float *nb[6];
-                                for (int k = 0; k < 6; ++k)
-                                    nb[k] = nbr[n][k] ? nbr[n][k]->buffer().data() : nullptr;
-                                for (int a = 0; a < 8; ++a)
-                                    for (int b = 0; b < 8; ++b) {
-                                        const int A = a + 1, B = b + 1;
-                                        P[0 * 100 + A * 10 + B] = nb[0] ? nb[0][localOffset(7, a, b)] : kFar;
-                                        P[9 * 100 + A * 10 + B] = nb[1] ? nb[1][localOffset(0, a, b)] : kFar;
-                                        P[A * 100 + 0 * 10 + B] = nb[2] ? nb[2][localOffset(a, 7, b)] : kFar;
-                                        P[A * 100 + 9 * 10 + B] = nb[3] ? nb[3][localOffset(a, 0, b)] : kFar;
-                                        P[A * 100 + B * 10 + 0] = nb[4] ? nb[4][localOffset(a, b, 7)] : kFar;
-                                        P[A * 100 + B * 10 + 9] = nb[5] ? nb[5][localOffset(a, b, 0)] : kFar;
-                                    }
-                                uint64_t F[6][8] = {};
-                                const bool changed = fn(P, S, D, F, hf, sqrt2h);
-                                for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
-                                if (!changed) continue;
-                                for (int x = 0; x < 8; ++x)
-                                    for (int y = 0; y < 8; ++y)
-                                        for (int z = 0; z < 8; ++z)
-                                            d[localOffset(x, y, z)] = P[(x + 1) * 100 + (y + 1) * 10 + z + 1];
-                                // Neighbours in this wavefront's neighbours:
-                                // other leaves of the wavefront may mark the
-                                // same one, so OR atomically (OR commutes:
-                                // the result does not depend on the order).
-                                for (int k = 0; k < 6; ++k) {
-                                    const int64_t m = nbrIdx[n][k];
-                                    if (m < 0) continue;
-                                    for (int x = 0; x < 8; ++x)
-                                        if (F[k][x]) __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x], __ATOMIC_RELAXED);
-                                }
-                            }
-                        });
-                }
+        std::vector<int> pending(nLeaves);
+        std::vector<size_t> roots;
+        roots.reserve(nLeaves);
+        static const int kDir[8][3] = {{1, 1, 1},  {-1, -1, -1}, {1, 1, -1},  {-1, -1, 1},
+                                       {1, -1, 1}, {-1, 1, -1},  {1, -1, -1}, {-1, 1, 1}};
+        for (const auto &dir : kDir) {
+            // Face k = 2*axis + (0: -, 1: +); upwind along s is face - for s > 0.
+            int up[3], down[3];
+            for (int a = 0; a < 3; ++a) {
+                up[a] = 2 * a + (dir[a] > 0 ? 0 : 1);
+                down[a] = 2 * a + (dir[a] > 0 ? 1 : 0);
             }
+            roots.clear();
+            for (size_t n = 0; n < nLeaves; ++n) {
+                int c = 0;
+                for (int a = 0; a < 3; ++a) c += nbrIdx[n][up[a]] >= 0;
+                pending[n] = c;
+                if (c == 0) roots.push_back(n);
+            }
+            const SweepFn fn = sweepFn(dir[0], dir[1], dir[2]);
+            tbb::parallel_for_each(roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
+                uint64_t D[8], S[8], any = 0;
+                for (int x = 0; x < 8; ++x) {
+                    S[x] = swept[n].getWord<uint64_t>(x);
+                    D[x] = dirty[n][x];
+                    any |= S[x] & D[x];
+                }
+                if (any) {
+                    // Face neighbours' current values: upwind ones swept,
+                    // downwind ones not yet; no leaf = nothing reached there.
+                    const float *nb[6];
+                    for (int k = 0; k < 6; ++k)
+                        nb[k] = nbrIdx[n][k] >= 0 ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data() : farLeaf();
+                    uint64_t F[6][8] = {};
+                    const bool changed = fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
+                    for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
+                    // Marks for the neighbours: leaves running concurrently
+                    // may mark the same one, so OR atomically (OR commutes:
+                    // the result does not depend on the order).
+                    if (changed)
+                        for (int k = 0; k < 6; ++k) {
+                            const int64_t m = nbrIdx[n][k];
+                            if (m < 0) continue;
+                            for (int x = 0; x < 8; ++x)
+                                if (F[k][x]) __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x], __ATOMIC_RELAXED);
+                        }
+                }
+                for (int a = 0; a < 3; ++a) {
+                    const int64_t m = nbrIdx[n][down[a]];
+                    if (m >= 0 && __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
+                        feeder.add(size_t(m));
+                }
+            });
         }
         // Voxels the sweep did not reach take the extreme reached values
         // (sdfToSdf's finalisation); min/max do not depend on the order.

@@ -448,3 +448,44 @@ TEST(Flow, UnstableStepIsCaught) {
     vsi_result_free(r);
     vsi_problem_free(p);
 }
+
+namespace {
+struct SparseRun {
+    double rms = 0, maxP = 0, volume = 0;
+};
+SparseRun sparseRun(int smoothing, double convect) {
+    vsi_problem *p = pointsProblem(spherePoints(30, 1.0, 7));
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 64);
+    vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 400);
+    vsi_set_param(p, VSI_PARAM_SMOOTHING, smoothing);
+    vsi_set_param(p, VSI_PARAM_CONVECT, convect);
+    vsi_result *r = nullptr;
+    SparseRun o;
+    EXPECT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+    if (!r) return o;
+    double mx;
+    sphereError(*r->grid, 1.0, o.rms, mx);
+    o.maxP = r->summary.max_point_residual_voxels;
+    o.volume = r->summary.volume;
+    vsi_result_free(r);
+    vsi_problem_free(p);
+    return o;
+}
+} // namespace
+
+// Area at fixed volume against area, on a closed shape (30 points on the
+// sphere, Zhao's start, 400 iterations, 64 across). Measured RMS: 1.98
+// voxels at fixed volume, 2.35 with area alone (it shrinks between the
+// points). The passive convection (16), c = 0.2, moves the start inwards
+// and keeps the points on it (measured: max |phi(y)| 0.10 voxel, RMS 3.40).
+TEST(Flow, FixedVolumeAndConvection) {
+    const SparseRun vol = sparseRun(VSI_SMOOTH_VOLUME, 0), area = sparseRun(VSI_SMOOTH_AREA, 0);
+    const SparseRun conv = sparseRun(VSI_SMOOTH_VOLUME, 0.2);
+    RecordProperty("rms_volume", std::to_string(vol.rms));
+    RecordProperty("rms_area", std::to_string(area.rms));
+    RecordProperty("rms_convected", std::to_string(conv.rms));
+    EXPECT_LT(vol.rms, 0.95 * area.rms);
+    EXPECT_LT(area.volume, vol.volume);
+    EXPECT_LT(conv.maxP, 0.5);
+    EXPECT_LT(conv.volume, 0.97 * vol.volume);
+}

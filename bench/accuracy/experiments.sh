@@ -43,7 +43,8 @@ run() {
     log "$name: vsi reconstruct $(basename "$file") $*"
     local t0 t1
     t0=$(now)
-    if ! "$VSI" reconstruct "$file" -o "$WORK/$name.vdb" -q "$@" 2> "$WORK/$name.err"; then
+    if ! "$VSI" reconstruct "$file" -o "$WORK/$name.vdb" --report "$WORK/$name.json" -q "$@" \
+        2> "$WORK/$name.err"; then
         log "$name failed: $(cat "$WORK/$name.err")"
         echo "failed 1" > "$WORK/$name.score"
         return
@@ -84,6 +85,17 @@ row() { # NAME LABEL: the common columns
 HEAD_ROW='| run | RMS (vox) | p95 (vox) | max (vox) | RMS (size) | mean signed (vox) | complete | points max (vox) | rays hit | angle to N_i mean / max (°) | iterations | wall (s) |
 | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |'
 
+# ---- the engine's defaults, as a user gets them ---------------------------------
+D=$WORK/defaults; mkdir -p "$D"
+scene_object "$D" 2> /dev/null
+"$VSI" reconstruct "$D/object.txt" -o "$D/zero.vdb" --iterations 0 -q
+"$VSI" info "$D/zero.vdb" | awk '$1 ~ /^vsi_param_/ { sub(/^vsi_param_/, "", $1); print $1, $4 }' > "$WORK/defaults.txt"
+def() { awk -v k="$1" '$1 == k { print $2 }' "$WORK/defaults.txt"; }
+ALPHA=$(def alpha) BALL=$(def ball_radius) PWIDTH=$(def point_width) CAP=$(def max_iterations)
+TOL=$(def tolerance) COARSE=$(def coarse_resolution)
+ALPHA5=$(awk -v a="$ALPHA" 'BEGIN { printf "%g", a / 5 }')
+BALL2=$(awk -v b="$BALL" 'BEGIN { printf "%g", b + 2 }')
+
 # ---- Fig. 3: the octant ---------------------------------------------------------
 D=$WORK/octant; mkdir -p "$D"
 scene_octant "$D" --truth-vdb "$D/truth.vdb" --resolution $OCT_RES
@@ -114,8 +126,8 @@ run win_points "$D/points.txt" "$WIN" "$D/window.truth" "$WIN" --resolution $RES
 run win_points_start "$D/points.txt" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --init "$D/start.vdb"
 run win_start "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --iterations 0
 run win_normals_8000 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --iterations 8000
-run win_normals_a005 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --alpha 0.05
-run win_normals_b4 "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --ball-radius 4
+run win_normals_alpha "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --alpha $ALPHA5
+run win_normals_ball "$WIN" "$WIN" "$D/window.truth" "$WIN" --resolution $RES --ball-radius $BALL2
 WE=0.9,-3.4,2.2 WT=0,0,-0.1
 picture window_truth "$D/truth.vdb" "$WIN" $WE $WT
 picture window_normals "$WORK/win_normals.vdb" "$WIN" $WE $WT
@@ -158,6 +170,8 @@ for r in $RESS; do
     if [ "$r" = "$RES" ]; then cp "$WORK/obj_points.score" "$WORK/resp_$r.score"; continue; fi
     run resp_$r "$WORK/object/points.txt" "$OBJ" "$WORK/object/object.truth" "$OBJ" --resolution $r
 done
+run res_long "$OBJ" "$OBJ" "$WORK/object/object.truth" "$OBJ" --resolution ${RESS##* } --tolerance 0 \
+    --iterations $((2 * CAP))
 
 # ---- Apparent contours ----------------------------------------------------------
 D=$WORK/contour; mkdir -p "$D"
@@ -183,14 +197,43 @@ CPU=$(awk -F: '/model name/ { sub(/^ /, "", $2); print $2; exit }' /proc/cpuinfo
 NCPU=$(nproc 2> /dev/null || echo "?")
 LOAD=$(cut -d' ' -f1-3 /proc/loadavg 2> /dev/null)
 
-# verdict helpers for the text
+g() { printf '%.3g' "${1:-0}"; }          # a number for the text
+f2() { printf '%.2f' "${1:-0}"; }
+gt() { lt "$2" "$1"; }
+max() { printf '%s\n' "$@" | awk 'NR == 1 || $1 + 0 > m { m = $1 + 0 } END { print m }'; }
+min() { printf '%s\n' "$@" | awk 'NR == 1 || $1 + 0 < m { m = $1 + 0 } END { print m }'; }
+holds() { [ "$1" = yes ] && echo "holds" || echo "**does not hold**"; }
+
 wn=$(raw win_normals rms_voxels) wp=$(raw win_points rms_voxels) wps=$(raw win_points_start rms_voxels)
+ws=$(raw win_start rms_voxels) w8=$(raw win_normals_8000 rms_voxels)
+wa=$(raw win_normals_alpha rms_voxels) wb=$(raw win_normals_ball rms_voxels)
+wmsn=$(raw win_normals mean_signed_voxels) wmss=$(raw win_start mean_signed_voxels)
+wrec=$(awk -v a="$wmsn" -v b="$wmss" 'BEGIN { printf "%.0f", 100 * (1 - a / b) }')
 on=$(raw obj_normals rms_voxels) op=$(raw obj_points rms_voxels)
 cn=$(raw con_contours rms_voxels) cp=$(raw con_points rms_voxels)
 ozn=$(raw oct_true_zhao points_normal_mean_deg) opn=$(raw oct_true_paper points_normal_mean_deg)
 osn=$(raw oct_true_sample points_normal_mean_deg)
 ozr=$(raw oct_true_zhao rms_voxels) opr=$(raw oct_true_paper rms_voxels) osr=$(raw oct_true_sample rms_voxels)
-ws=$(raw win_start rms_voxels) w8=$(raw win_normals_8000 rms_voxels)
+oz3=$(raw oct_true_zhao3000 rms_voxels) oz3n=$(raw oct_true_zhao3000 points_normal_mean_deg)
+oauto=$(min "$(raw oct_auto_zhao rms_voxels)" "$(raw oct_auto_paper rms_voxels)" "$(raw oct_auto_sample rms_voxels)")
+ptmax=$(max "$(raw win_normals points_max_voxels)" "$(raw obj_normals points_max_voxels)" "$(raw con_contours points_max_voxels)")
+# noise: the worst RMS and completeness over the noisy runs
+pn_list="" dn_list="" pc_list="" dc_list=""
+for s in $PNOISE; do pn_list="$pn_list $(raw pn_$s rms_voxels)"; pc_list="$pc_list $(raw pn_$s completeness)"; done
+for s in $DNOISE; do dn_list="$dn_list $(raw dn_$s rms_voxels)"; dc_list="$dc_list $(raw dn_$s completeness)"; done
+pnw=$(max $pn_list) dnw=$(max $dn_list) ncw=$(min $pc_list $dc_list)
+graceful=$(awk -v a="$pnw" -v b="$dnw" -v c="$ncw" -v z="$on" 'BEGIN { print (a < 3 * z && b < 3 * z && c >= 0.5) ? "yes" : "no" }')
+# resolution: does the error in units of size fall?
+res_sizes="" prev="" falls=yes
+for r in $RESS; do
+    x=$(raw res_$r rms_size)
+    res_sizes="$res_sizes $r: $(g "$x"),"
+    [ -n "$prev" ] && [ "$(lt "$x" "$prev")" = no ] && falls=no
+    prev=$x
+done
+r0=${RESS%% *} r1=${RESS##* }
+rfirst=$(raw res_$r0 rms_size) rlast=$(raw res_$r1 rms_size)
+conhit=$(raw con_contours rays_hit) contot=$(raw con_contours rays)
 
 {
 cat << EOF
@@ -206,9 +249,43 @@ make accuracy        # builds, then runs bench/accuracy/experiments.sh (about 10
 \`\`\`
 
 Last run: engine \`$REV\`, $NCPU cores ($CPU), load average $LOAD at the end.
-Wall times are of the whole \`vsi reconstruct\` command on that machine, shared
-with other work, so they are indicative only (the paper: 1 s and 18 s for its
-two real examples on a 2.8 GHz Pentium).
+Wall times are of the whole \`vsi reconstruct\` command on that machine,
+shared with other work, so they are indicative only (the paper: 1 s and 18 s
+for its two real examples on a 2.8 GHz Pentium).
+
+## Summary: what the paper claims, what we measure
+
+The sentences below are written by the script from this run's numbers.
+
+- **Fig. 1, the normals carry the shape of a car window**: that they lower
+  the error $(holds "$(lt "$wn" "$wps")") — RMS $(g "$wn") voxels with the $(v win_normals rays %d) sun normals and the
+  2 corners, $(g "$wps") with the corners only from the same start plane ($(pct "$wn" "$wps")
+  lower; $(g "$wp") from the engine's own start for two points). That they carry
+  the shape $( [ "$wrec" -ge 80 ] && echo "holds" || echo "holds only in part"): the normals close $wrec% of the offset between
+  the start plane and the true window (mean signed distance $(g "$wmss") → $(g "$wmsn") voxels).
+- **Fig. 2, the normals improve an object over points only**: $(holds "$(lt "$on" "$op")") —
+  RMS $(g "$on") voxels with the 25 flash normals, $(g "$op") without ($(pct "$on" "$op") lower).
+- **The constraints are satisfied**: for the points this $(holds "$(lt "$ptmax" 0.5)") (worst $(g "$ptmax") voxel
+  over the window, object and contour runs; the engine's tests ask 0.5).
+  Normals are met to $(f2 "$(raw obj_normals rays_angle_mean_deg)")° on average, $(f2 "$(raw obj_normals rays_angle_max_deg)")° at worst on
+  the object, and $(f2 "$(raw win_normals rays_angle_mean_deg)")° / $(f2 "$(raw win_normals rays_angle_max_deg)")° on the window: close, not exact.
+- **Fig. 3, (8) tilts the normals at the points, (10) does not**: from the
+  true sphere after 300 iterations this $(holds "$(lt "$osn" "$ozn")") for the engine's default point
+  term ($(f2 "$osn")° against $(f2 "$ozn")° for (8)); for (10)/(11) as written it
+  $(holds "$(lt "$opn" "$ozn")" | sed 's/holds/holds too/') ($(f2 "$opn")°). From the engine's automatic start no
+  variant comes near the sphere (best RMS $(g "$oauto") voxels): Zhao's closed start loses
+  the patch's rim points.
+- **Noise degrades the result gracefully**: this $(holds "$graceful") — the worst RMS is
+  $(g "$pnw") voxels under point noise up to ${PNOISE##* } (the object is 2 across) and $(g "$dnw")
+  under direction noise up to ${DNOISE##* }° (noiseless: $(g "$on")); no run loses the
+  region (completeness ≥ $(f2 "$ncw")).
+- **The error falls as voxels shrink**: this $(holds "$falls") — RMS in units of
+  the object's size, by voxels across:$res_sizes with the engine's stop; $(g "$(raw res_long rms_size)")
+  at $r1 across without it.
+- **Apparent contours**: the 48 contour rays $( [ "$(lt "$cn" "$cp")" = yes ] && echo "lower the RMS from $(g "$cp") to $(g "$cn") voxels ($(pct "$cn" "$cp"))" || echo "do **not** lower the RMS ($(g "$cn") against $(g "$cp") voxels)"); only
+  $conhit of $contot meet the result, and a ray that misses does nothing.
+- **Time**: the object at $RES across takes $(v obj_normals wall_seconds %.1f) s, the window $(v win_normals wall_seconds %.1f) s
+  (the paper: 18 s and 1 s).
 
 ## How the numbers are made
 
@@ -228,7 +305,7 @@ two real examples on a 2.8 GHz Pentium).
   normal. Noise: Gaussian on the points (world units, per coordinate); a
   direction is turned by a Gaussian of σ degrees along each of two
   perpendicular axes (mean turn 1.25σ). The ground truth is the shape's
-  one-line record. Scenes: [bench/accuracy/scenes.sh](../bench/accuracy/scenes.sh).
+  one-line record. The scenes: [bench/accuracy/scenes.sh](../bench/accuracy/scenes.sh).
 - **Scores** (\`vsi_score\`, [bench/accuracy/score.cpp](../bench/accuracy/score.cpp)).
   *Region of interest*: the part of the true surface inside the convex hull
   of the constraint positions (the points and the rays' true hits), as in
@@ -246,30 +323,36 @@ two real examples on a 2.8 GHz Pentium).
   N_i (the engine's own residual, which this reproduces independently).
   Units: voxels of the result's grid, and "size", the largest extent of the
   true surface (2 for every shape here). Scenes with noise are scored in the
-  region of their noiseless scene.
+  region of their noiseless scene. Every run is scored against every
+  constraint of its full scene: for a "points only" run the angle columns
+  are the angles its surface happens to make with the normals it was not
+  given.
 - **Checks of the tools themselves** (ctest \`accuracy_generator\`,
   \`accuracy_scorer\`): on noiseless scenes every record's normal, recomputed
-  by the library from the record (eq. 1, eq. 2), matches the true normal at
-  the ray's true hit within 0.05° (measured: below 0.001° for specular
-  records, 0.01° for contours); the truth scored as itself gives 0.02 voxel
-  RMS (the meshing), as a mesh 0.001; a sphere shifted by 3 voxels gives max
-  3.0, RMS 1.73 = 3/√3 and completeness 0.50, as geometry says.
+  by the library from the record (eq. 1, eq. 2), matches the true normal
+  (the gradient of the exact distance) at the ray's true hit within 0.05°
+  (measured: below 1e-5° for specular records, 0.01° for contours); the
+  truth scored as itself gives 0.02 voxel RMS (the meshing), as a mesh
+  0.001; a sphere shifted by 3 voxels gives max 3.0, RMS 1.73 = 3/√3 and
+  completeness 0.50, as geometry says; flash rays turned by 1° give the
+  4.4° mean normal error the geometry predicts.
 
-Every run below uses the engine's defaults (\`vsi reconstruct FILE --resolution
-N\`: α = 0.5, balls of 2 voxels, point width 1 voxel, the \`sample\` point
-term, the automatic start and smoothing, 2000 iterations at most) unless the
+Every run uses the engine's defaults as \`vsi reconstruct FILE --resolution N\`
+gives them (this run: α = $ALPHA, balls of $BALL voxels, point width $PWIDTH voxel,
+the \`sample\` point term, the automatic start and smoothing, at most $CAP
+iterations, stop below $TOL voxels per iteration$( [ -n "$COARSE" ] && echo ", coarse start at $COARSE across")) unless the
 row says otherwise. Main experiments: $RES voxels across the domain (the
 shape's box grown by a quarter of its size on each side).
 
 ## Fig. 3: Zhao's term (8) against the point term (10), on 1/8 of a sphere
 
 15 random points on the octant x, y, z > 0.03 of the unit sphere, 300
-iterations, domain [−1.25, 1.25]³ at $OCT_RES across (the sphere is 40 voxels
-in radius). Two starts: the true sphere (then a point term that leaves a
-sphere through the points alone does nothing, and every change is its own
-doing), and the engine's automatic start (Zhao's flow (15) from the points'
-hull). \`paper\` is (10)/(11) as written (φ ← φ·exp(−dt δ_ε)); \`sample\` (the
-default) and \`kernel\` are the engine's two regularisations of (9), see
+iterations, domain [−1.25, 1.25]³ at $OCT_RES across (h = $(v oct_true_sample voxel_size %.4g)). Two starts:
+the true sphere (then a point term that leaves a sphere through the points
+alone does nothing, and every change is its own doing), and the engine's
+automatic start (Zhao's flow (15) from the points' hull). \`paper\` is
+(10)/(11) as written (φ ← φ·exp(−dt δ_ε)); \`sample\` (the default) and
+\`kernel\` are the engine's two regularisations of (9), see
 [method.md](method.md).
 
 | start, point term | RMS (vox) | max (vox) | normal deviation at the points, mean / max (°) | points max \|φ\| (vox) | wall (s) |
@@ -291,20 +374,18 @@ cat << EOF
 | --- | --- | --- | --- |
 | ![](img/acc_octant_truth.png) | ![](img/acc_octant_auto_zhao.png) | ![](img/acc_octant_auto_sample.png) | ![](img/acc_octant_true_paper.png) |
 
-From the true sphere, the paper's claim that (8) tilts the normals at the
-points while (10) does not holds for the default \`sample\` term
-($(printf '%.2f' "$osn")° against $(printf '%.2f' "$ozn")° for (8)) and
-$( [ "$(lt "$opn" "$ozn")" = yes ] && echo "also" || echo "does **not** hold") for (10)/(11) as written ($(printf '%.2f' "$opn")°):
-multiplying φ by exp(−dt δ_ε) drives φ towards 0 on the whole support of
-δ_ε, not only at the point, so the zero set there is decided by tiny values
-and the surface creases (max $(v oct_true_paper max_voxels) voxels off the sphere).
-(8) itself moves the sphere little in 300 iterations (RMS $(printf '%.3g' "$ozr") voxels;
-$(v oct_true_zhao3000 rms_voxels) after 3000): at the engine's time step the flow time
-of 300 iterations is short. From the automatic start every variant ends
-several voxels from the sphere, because Zhao's closed start on points of a
-patch shrinks past the rim points before the main flow begins (the lost rim
-points are the \`points max\` column: a point that stays outside the band
-reads as the band width, 4 voxels).
+From the true sphere, (8) moves the surface $( [ "$(lt "$ozr" 0.5)" = yes ] && echo "little" || echo "visibly") in 300
+iterations (RMS $(g "$ozr") voxels, normals at the points off by $(f2 "$ozn")°; after 3000
+iterations $(g "$oz3") voxels and $(f2 "$oz3n")°): its pull towards the points
+acts as the paper says, but at the engine's time step 300 iterations are a
+short flow time. The default \`sample\` term leaves the sphere where it is
+(RMS $(g "$osr") voxels). (10)/(11) as written $( [ "$(lt "$opr" "$ozr")" = yes ] && echo "also keeps it" || echo "does worse than (8)") (RMS
+$(g "$opr"), normals $(f2 "$opn")°): multiplying φ by exp(−dt δ_ε) drives φ towards 0 on
+the whole support of δ_ε, not only at the point, so the zero set there is
+decided by tiny values and the surface creases around each point. From the
+automatic start every variant ends far from the sphere (a point that
+stays outside the band reads as the band width, 4 voxels, in the last
+column).
 
 ## Fig. 1: a car window, 2 corners and specular normals of the sun
 
@@ -320,26 +401,22 @@ row win_points "points only"
 row win_points_start "points only, from the normals run's start plane"
 row win_start "that start plane itself (0 iterations)"
 row win_normals_8000 "points + normals, 8000 iterations"
-row win_normals_a005 "points + normals, α = 0.05"
-row win_normals_b4 "points + normals, balls of 4 voxels"
+row win_normals_alpha "points + normals, α = $ALPHA5"
+row win_normals_ball "points + normals, balls of $BALL2 voxels"
 cat << EOF
 
 | truth | points + normals | points only | points only, same start |
 | --- | --- | --- | --- |
 | ![](img/acc_window_truth.png) | ![](img/acc_window_normals.png) | ![](img/acc_window_points.png) | ![](img/acc_window_points_start.png) |
 
-Adding the normals lowers the error against points only
-($(printf '%.3g' "$wn") against $(printf '%.3g' "$wp") voxels RMS) — but mostly
-because two points alone give the engine no orientation: its plane through
-them stands on edge. Against the same start plane without normals
-($(printf '%.3g' "$wps") voxels) the normals gain $(pct "$wn" "$wps"), and the
-start plane itself scores $(printf '%.3g' "$ws"): the normals are met at their hits
-to a few degrees (the angle column), but they tilt the sheet locally inside
-their balls instead of bending it, and area smoothing flattens it further
-with more iterations ($(printf '%.3g' "$w8") voxels after 8000). The
-mean signed distance shows the sheet staying below the true window: the
-curvature "carried by the normals" in the paper's Fig. 1 is mostly not
-recovered. Lowering α or widening the balls helps somewhat (rows 6, 7).
+Two points alone give the engine no orientation: its plane through them
+stands on edge, hence the large error of "points only". The fair comparison
+is the third row, the same start plane as the normals run without its
+normals: there the normals gain $(pct "$wn" "$wps"). They are met at their hits to
+a few degrees, but the sheet stays below the true window: the mean signed
+distance goes from $(g "$wmss") (the start plane) to $(g "$wmsn") voxels, $wrec% of the way.
+More iterations $( [ "$(lt "$w8" "$wn")" = yes ] && echo "help a little" || echo "do not help") ($(g "$w8") voxels after 8000); a smaller α
+$( [ "$(lt "$wa" "$wn")" = yes ] && echo "helps" || echo "does not help") ($(g "$wa")), wider balls $( [ "$(lt "$wb" "$wn")" = yes ] && echo "help" || echo "do not help") ($(g "$wb")).
 
 ## Fig. 2: an object, 22 points and 25 flash normals
 
@@ -356,18 +433,15 @@ cat << EOF
 | --- | --- | --- |
 | ![](img/acc_object_truth.png) | ![](img/acc_object_normals.png) | ![](img/acc_object_points.png) |
 
-With the normals the error is $(pct "$on" "$op") lower than with points only
-($(printf '%.3g' "$on") against $(printf '%.3g' "$op") voxels RMS)$( [ "$(lt "$on" "$op")" = yes ] || echo " — the claim does **not** hold here"), and the
-normals at the rays' hits are met much better (the angle column; for points
-only it is the angle the unconstrained surface happens to make). The points
-are held to a fraction of a voxel.
-
 ## Noise
 
 The object scene with noise on the points (σ in world units; the object is
 2 across, a voxel $(v obj_normals voxel_size %.3g)) and, separately, on the ray directions
-(σ in degrees per axis; with a flash N = −r turns with the ray). Each noisy
-scene is scored against the truth in the region of the noiseless scene.
+(σ in degrees per axis; with a flash N = −r turns with the ray, and its hit
+moves: on this ellipsoid 1° of ray noise turns the target normals by
+several degrees). Each noisy scene is scored against the truth in the
+region of the noiseless scene. "points max" is the distance of the result
+to the (noisy) points it was given.
 
 | point noise σ | RMS (vox) | p95 (vox) | max (vox) | RMS (size) | complete | points max (vox) | angle to N_i mean (°) | wall (s) |
 | --- | --- | --- | --- | --- | --- | --- | --- | --- |
@@ -390,18 +464,11 @@ cat << EOF
 | --- | --- |
 | ![](img/acc_object_pnoise.png) | ![](img/acc_object_dnoise.png) |
 
-"points max" under point noise is the distance of the result to the noisy
-points it was given: the result passes near them, so the error against
-the truth grows with σ roughly as the noise itself. Direction noise enters
-through the normals only; a flash normal at 3.5 from a surface of curvature
-up to 4 moves its hit, so its effect on the target normals is several
-times σ (the scene's own records: see \`accuracy_generator\`).
-
 ## Resolution
 
 The object scene at several resolutions (points + normals, and points only).
-An error that is a fixed fraction of the object shrinks in voxels as they
-shrink; what must fall is the error in units of size.
+An error that is a fixed fraction of the object grows in voxels as they
+shrink; what should fall is the error in units of size.
 
 | across | h | with normals: RMS (vox) | RMS (size) | max (size) | complete | angle mean (°) | points max (vox) | iterations | wall (s) | points only: RMS (size) | wall (s) |
 | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |
@@ -415,9 +482,21 @@ for r in $RESS; do
 done
 cat << EOF
 
+"(conv.)" is the engine's own stop: the largest interface speed fell below
+$TOL voxels per iteration (with the time step ∝ h², a given speed in world
+units is fewer voxels per iteration the finer the grid). The row below runs
+the finest grid without that stop (\`--tolerance 0\`) for twice the default
+iteration cap:
+
+EOF
+printf '| across | RMS (vox) | RMS (size) | complete | iterations | wall (s) |\n| --- | --- | --- | --- | --- | --- |\n'
+printf '| %s, --tolerance 0 | %s | %s | %s | %s | %s |\n' "$r1" "$(v res_long rms_voxels)" "$(v res_long rms_size)" \
+    "$(v res_long completeness %.2f)" "$(v res_long iterations %d)" "$(v res_long wall_seconds %.1f)"
+cat << EOF
+
 ## Apparent contours
 
-The same ellipsoid, 8 random points, and 8 contour rays from each of 6
+The same ellipsoid, 22 random points, and 8 contour rays from each of 6
 cameras on a ring (48 rays grazing the true silhouette, eq. 2). $RES across.
 
 $HEAD_ROW
@@ -430,17 +509,16 @@ cat << EOF
 | --- | --- | --- |
 | ![](img/acc_contour_truth.png) | ![](img/acc_contour_contours.png) | ![](img/acc_contour_points.png) |
 
-With the contour rays the error is $( [ "$(lt "$cn" "$cp")" = yes ] && echo "$(pct "$cn" "$cp") lower" || echo "**not** lower") than with the points only
-($(printf '%.3g' "$cn") against $(printf '%.3g' "$cp") voxels RMS). A contour ray grazes the true surface, so
-on a result that is slightly too small it misses (the \`rays hit\` column)
-and its constraint does nothing.
+A contour ray grazes the true surface, so on a result that lies slightly
+inside the truth (mean signed distance $(g "$(raw con_contours mean_signed_voxels)") voxels) it misses, and a ray
+that misses leaves its constraint inactive: $conhit of $contot meet this result.
 
 ## The claims as tests
 
 \`ctest -L accuracy\` runs [claims.sh](../bench/accuracy/claims.sh) on reduced
-sizes (its bounds are measured values with the margin stated beside each in
-the script; where the paper's claim does not hold the test asserts what was
-measured). The same checks, measured in this run:
+sizes; its bounds are measured values with the margin stated beside each in
+the script, and where the paper's claim does not hold the test asserts what
+was measured. The same checks, measured in this run:
 
 $CLAIMS
 EOF
