@@ -37,6 +37,8 @@ public:
         : prob_(p), par_(p.params), progress_(fn), user_(user) {}
 
     vsi_status run(vsi_result **out);
+    /// Validation, domain and the memory estimate only: no grid is made.
+    vsi_status check() { return setup(); }
 
 private:
     double P(vsi_param k) const { return par_[k]; }
@@ -648,6 +650,13 @@ vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi
     if (coarse <= 0 || byVoxel || userInit || std::floor(res / 2) < coarse) {
         Solver s(p, progress, user);
         return s.run(out);
+    }
+    // The finest level is validated (and its memory estimated) before any
+    // coarser level runs: a refusal comes at once, not after the coarse work.
+    {
+        Solver finest(p, nullptr, nullptr);
+        const vsi_status c0 = finest.check();
+        if (c0 != VSI_OK) return c0;
     }
     vsi_problem_s lower = p;
     lower.params.v[VSI_PARAM_RESOLUTION] = std::floor(res / 2);

@@ -1588,7 +1588,11 @@ static int run_reconstruct(const run_cfg *cfg, vsi_problem *p)
                      wrote ? "the outputs hold the last good state" : "nothing written");
         } else
             fail_msg("%s", msg && *msg ? msg : vsi_status_string(st));
-        code = st == VSI_ERR_INVALID_ARGUMENT ? EXIT_USAGE : EXIT_RUN_FAILED;
+        /* A problem refused before any work (bad input, or a grid whose
+         * memory estimate exceeds the limit) is an input error. */
+        code = (st == VSI_ERR_INVALID_ARGUMENT || (st == VSI_ERR_OUT_OF_MEMORY && !r))
+                   ? EXIT_USAGE
+                   : EXIT_RUN_FAILED;
         goto done;
     }
     vsi_summary sum;

@@ -466,6 +466,11 @@ check "demo report does not parse" json_ok "$T/demo/sub/demo.json"
 touch "$T/notadir"
 run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
 
+# A grid too large for the memory limit is refused before allocating, with
+# the estimate; exit 2, nothing written.
+run 2 "MiB" reconstruct good.txt -o out/big.vdb --resolution 4096 --memory-limit 64
+[ ! -e out/big.vdb ] && ok || bad "a refused problem left out/big.vdb"
+
 # ---------------------------------------------------------------------------
 # A numerical fault (a deliberately unstable time step): exit 1, a clear
 # message, and the outputs hold the last good state, the report says so.
