@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= 2
 
-.PHONY: all setup build demo test accuracy clean
+.PHONY: all setup build demo test accuracy bench clean
 
 all: build
 
@@ -23,6 +23,13 @@ test: build
 # Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
 accuracy: build
 	bash bench/accuracy/experiments.sh $(BUILD)
+
+# Regenerates docs/bench.md, bench/results.csv, bench/examples.csv and
+# docs/bench.png (bench/, issue 5): grid sizes 64..512, the OpenVDB anchors,
+# time to solution. More options: BENCH_ARGS="--sizes 64,128,256,512,1024"
+# (build/bench/vsi_bench --help).
+bench: build
+	$(BUILD)/bench/vsi_bench $(BENCH_ARGS)
 
 clean:
 	rm -rf $(BUILD) out

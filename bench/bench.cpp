@@ -203,6 +203,26 @@ double medianMs(double minSeconds, const std::function<void()> &f,
     return t[t.size() / 2];
 }
 
+// The cost of what `with` adds to `base` (milliseconds): the two alternate,
+// so that both see the same load, and the median of the paired differences
+// is taken (at least 5 pairs and 2 * minSeconds, at most 60); not below 0.
+double pairedDiffMs(double minSeconds, const std::function<void()> &base,
+                    const std::function<void()> &with) {
+    std::vector<double> d;
+    double total = 0;
+    while (d.size() < 5 || (total < 2 * minSeconds && d.size() < 60)) {
+        const double t0 = now();
+        base();
+        const double t1 = now();
+        with();
+        const double t2 = now();
+        d.push_back(((t2 - t1) - (t1 - t0)) * 1e3);
+        total += t2 - t0;
+    }
+    std::sort(d.begin(), d.end());
+    return std::max(0.0, d[d.size() / 2]);
+}
+
 long statusKb(const char *key) {
     std::ifstream f("/proc/self/status");
     std::string line;
@@ -405,13 +425,8 @@ Row measureSize(const Options &o, int N) {
     row["rays_hit"] = double(balls0.size());
     row["points"] = double(s.kernels.size());
 
-    // Stages, each on its own copy of the solved grid.
-    auto stepMs = [&](const nb::StepParams &sp, const std::vector<nb::Ball> &balls,
-                      const std::vector<nb::PointKernel> &kern) {
-        FloatGrid::Ptr c = grid.deepCopy();
-        nb::Workspace ws;
-        return medianMs(o.minSeconds, [&] { nb::flowStep(*c, sp, balls, kern, nullptr, ws); });
-    };
+    // Stages, each on its own copy of the solved grid: smoothing alone, and
+    // what the normal and the point terms add to it (paired differences).
     nb::StepParams smooth = s.sp;
     smooth.wNormal = 0;
     smooth.wPoint = 0;
@@ -419,14 +434,31 @@ Row measureSize(const Options &o, int N) {
     normal.wPoint = 0;
     nb::StepParams point = s.sp;
     point.wNormal = 0;
-    const double msSmooth = stepMs(smooth, {}, {});
-    const double msNormalStep = stepMs(normal, balls0, {});
-    const double msPointStep = stepMs(point, {}, s.kernels);
-    const double msStep = stepMs(s.sp, balls0, s.kernels);
-    row["ms_smoothing"] = msSmooth;
-    row["ms_normal_term"] = std::max(0.0, msNormalStep - msSmooth);
-    row["ms_point_term"] = std::max(0.0, msPointStep - msSmooth);
-    row["ms_flow_step"] = msStep;
+    struct Stepper {
+        FloatGrid::Ptr g;
+        nb::Workspace ws;
+    };
+    auto stepper = [&]() {
+        std::unique_ptr<Stepper> st(new Stepper);
+        st->g = grid.deepCopy();
+        return st;
+    };
+    auto base = stepper(), withN = stepper(), withP = stepper(), all = stepper();
+    const std::vector<nb::Ball> none;
+    const std::vector<nb::PointKernel> noPoints;
+    auto stepSmooth = [&] { nb::flowStep(*base->g, smooth, none, noPoints, nullptr, base->ws); };
+    row["ms_smoothing"] = medianMs(o.minSeconds, stepSmooth);
+    row["ms_normal_term"] = pairedDiffMs(o.minSeconds, stepSmooth, [&] {
+        nb::flowStep(*withN->g, normal, balls0, noPoints, nullptr, withN->ws);
+    });
+    row["ms_point_term"] = pairedDiffMs(o.minSeconds, stepSmooth, [&] {
+        nb::flowStep(*withP->g, point, none, s.kernels, nullptr, withP->ws);
+    });
+    row["ms_flow_step"] = medianMs(o.minSeconds, [&] { nb::flowStep(*all->g, s.sp, balls0, s.kernels, nullptr, all->ws); });
+    base.reset();
+    withN.reset();
+    withP.reset();
+    all.reset();
     row["ms_rays"] = medianMs(o.minSeconds, [&] { findBalls(grid, s); });
     const nb::RebuildOptions ro = rebuildOptions(s);
     row["ms_rebuild"] = medianMs(o.minSeconds, [&] {

@@ -53,10 +53,14 @@ struct RebuildOptions {
     int extraDilation = 0;    // grow the band by this much before sweeping
 };
 /// Restores |grad phi| = 1 on a rebuilt band: grows the active set, solves
-/// the Eikonal equation by fast sweeping (openvdb::tools::sdfToSdf), keeps
-/// the zero crossings where they were, trims beyond the half-width (except
+/// the Eikonal equation by fast sweeping (tools::sdfToSdf's numbers, computed leaf by leaf:
+/// reinit.cpp), keeps the zero crossings where they were, trims beyond the half-width (except
 /// the keep balls) and resets the background to halfWidth*h.
 FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt);
+/// The same rebuild in place: phi becomes the rebuilt band (bit for bit
+/// rebuildBand's result), without a second copy of the grid (peak memory
+/// about 1.3 x the band instead of 2.2 x).
+void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt);
 
 /// Zero-flux (Neumann) condition at the faces of `interior`: active voxels
 /// outside it take the value of the nearest voxel inside. A surface that

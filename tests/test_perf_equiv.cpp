@@ -264,12 +264,16 @@ std::vector<Case> cases() {
 
 } // namespace
 
-// The leaf-local fast sweeping gives the sdfToSdf path's grid, bit for bit.
+// The leaf-local fast sweeping gives the sdfToSdf path's grid, bit for bit,
+// as a new grid and in place.
 TEST(PerfEquiv, RebuildMatchesTheSdfToSdfPath) {
     for (const Case &c : cases()) {
         FloatGrid::Ptr ref = referenceRebuild(*c.grid, c.opt);
         FloatGrid::Ptr fast = rebuildBand(*c.grid, c.opt);
         expectIdentical(*ref, *fast, c.name);
+        FloatGrid::Ptr inPlace = c.grid->deepCopy();
+        rebuildBandInPlace(*inPlace, c.opt);
+        expectIdentical(*ref, *inPlace, c.name);
         // And again from the rebuilt band (the solver's steady state).
         expectIdentical(*referenceRebuild(*ref, c.opt), *rebuildBand(*fast, c.opt), c.name);
     }

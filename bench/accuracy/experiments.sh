@@ -91,8 +91,11 @@ scene_object "$D" 2> /dev/null
 "$VSI" reconstruct "$D/object.txt" -o "$D/zero.vdb" --iterations 0 -q
 "$VSI" info "$D/zero.vdb" | awk '$1 ~ /^vsi_param_/ { sub(/^vsi_param_/, "", $1); print $1, $4 }' > "$WORK/defaults.txt"
 def() { awk -v k="$1" '$1 == k { print $2 }' "$WORK/defaults.txt"; }
-ALPHA=$(def alpha) BALL=$(def ball_radius) PWIDTH=$(def point_width) CAP=$(def max_iterations)
+ALPHA=$(def alpha) BALL=$(def ball_radius) PWIDTH=$(def point_width)
 TOL=$(def tolerance) COARSE=$(def coarse_resolution)
+# (the probe ran 0 iterations: the cap's default is read from --help)
+CAP=$("$VSI" reconstruct --help | awk '/--iterations N/ { f = 1 } f && /default/ {
+    sub(/.*default /, ""); sub(/[^0-9].*/, ""); print; exit }')
 ALPHA5=$(awk -v a="$ALPHA" 'BEGIN { printf "%g", a / 5 }')
 BALL2=$(awk -v b="$BALL" 'BEGIN { printf "%g", b + 2 }')
 
