@@ -142,105 +142,102 @@ inline float initialValue(const Block &B, int x, int y, int z, float h, bool &bo
     return above ? h / std::sqrt(sum) : -h / std::sqrt(sum);
 }
 
-// Godunov's update of |grad u| = 1 at a voxel from its face neighbours
-// (FastSweeping::SweepingKernel, float arithmetic in the same order).
+// Godunov's update of |grad u| = 1 at a voxel from its face neighbours: the
+// numbers of FastSweeping::SweepingKernel (float arithmetic in the same
+// order, the same case analysis), computed without branches: the three
+// candidates are all formed and one is selected, which gives the same bits
+// (its square roots of negative discriminants are NaN and never selected;
+// here they are clamped to 0 and excluded by the discriminant's sign).
+// True when it lowered |value|.
 inline bool godunov(float &value, float a0, float a1, float b0, float b1, float c0, float c1,
                     float h, float sqrt2h) {
-    float d1 = std::min(std::fabs(a0), std::fabs(a1));
-    float d2 = std::min(std::fabs(b0), std::fabs(b1));
-    float d3 = std::min(std::fabs(c0), std::fabs(c1));
-    if (d1 == kFar && d2 == kFar && d3 == kFar) return false; // nothing reached yet
-    const float sign = value >= 0.0f ? 1.0f : -1.0f;
-    const float absV = std::fabs(value);
-    if (d2 < d1) std::swap(d1, d2);
-    if (d3 < d2) std::swap(d2, d3);
-    if (d2 < d1) std::swap(d1, d2);
+    const float a = std::min(std::fabs(a0), std::fabs(a1));
+    const float b = std::min(std::fabs(b0), std::fabs(b1));
+    const float c = std::min(std::fabs(c0), std::fabs(c1));
+    // Sorted: d1 <= d2 <= d3 (selection, exact).
+    const float d1 = std::min(a, std::min(b, c)), d3 = std::max(a, std::max(b, c));
+    const float d2 = std::max(std::min(a, b), std::min(std::max(a, b), c));
     // One neighbour: (x - d1)^2 = h^2.
-    float update = d1 + h;
-    if (update <= d2) {
-        if (!(update < absV)) return false;
-        value = sign * update;
-        return true;
-    }
+    const float u1 = d1 + h;
     // Two: (x - d1)^2 + (x - d2)^2 = h^2.
-    if (d2 <= sqrt2h + d1) {
-        const float D = 2.0f * h * h - (d1 - d2) * (d1 - d2);
-        update = 0.5f * (d1 + d2 + std::sqrt(D));
-        if (update > d2 && update <= d3) {
-            if (!(update < absV)) return false;
-            value = sign * update;
-            return true;
-        }
-    }
+    const float D2 = 2.0f * h * h - (d1 - d2) * (d1 - d2);
+    const float u2 = 0.5f * (d1 + d2 + std::sqrt(D2 > 0.0f ? D2 : 0.0f));
     // Three: 3x^2 - 2(d1 + d2 + d3)x + d1^2 + d2^2 + d3^2 - h^2 = 0.
     const float d123 = d1 + d2 + d3;
-    const float D = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
-    if (D >= 0.0f) {
-        update = float(1.0 / 3.0) * (d123 + std::sqrt(D));
-        if (update < absV) {
-            value = sign * update;
-            return true;
-        }
-    }
-    return false;
+    const float D3 = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
+    const float u3 = float(1.0 / 3.0) * (d123 + std::sqrt(D3 > 0.0f ? D3 : 0.0f));
+    const bool one = u1 <= d2;
+    const bool two = D2 >= 0.0f && d2 <= sqrt2h + d1 && u2 > d2 && u2 <= d3;
+    const bool three = D3 >= 0.0f;
+    const float update = one ? u1 : two ? u2 : u3;
+    if (!(one || two || three) || !(update < std::fabs(value))) return false;
+    value = (value >= 0.0f ? 1.0f : -1.0f) * update;
+    return true;
 }
 
-// One directional sweep over one leaf, in place on its buffer d (upwind
-// neighbours already swept, the others not), voxels in lexicographic order
-// along (SX, SY, SZ); nb: the six face neighbours' buffers (-x, +x, -y, +y,
-// -z, +z; kFarLeaf where there is none). Only "dirty" voxels are evaluated:
-// those with a face neighbour that changed since their last evaluation (all,
-// at the start). A skipped evaluation would recompute the candidate it
-// computed before from the same neighbours, which did not lower the value
-// then and cannot now, so skipping it changes nothing. A change marks the six
-// neighbours dirty: in the leaf in D (words as in MaskT), across a face in
-// F[face][word] (the neighbour leaf's layout), which the caller ORs into the
-// neighbour.
-template <int SX, int SY, int SZ>
-bool sweepLeaf(float *d, const float *const *nb, const uint64_t *S, uint64_t *D,
-               uint64_t (&F)[6][8], float h, float sqrt2h) {
-    bool changed = false;
-    for (int ix = 0; ix < 8; ++ix) {
-        const int x = SX > 0 ? ix : 7 - ix;
-        const float *xm = x > 0 ? d + (x - 1) * 64 : nb[0] + 7 * 64;
-        const float *xp = x < 7 ? d + (x + 1) * 64 : nb[1];
-        float *slab = d + x * 64;
-        for (int iy = 0; iy < 8; ++iy) {
-            const int y = SY > 0 ? iy : 7 - iy;
-            if (((S[x] & D[x]) >> (8 * y) & 0xFF) == 0) continue;
-            const float *ym = y > 0 ? slab + (y - 1) * 8 : nb[2] + x * 64 + 7 * 8;
-            const float *yp = y < 7 ? slab + (y + 1) * 8 : nb[3] + x * 64;
-            float *row = slab + y * 8;
-            const float zlo = nb[4][x * 64 + y * 8 + 7], zhi = nb[5][x * 64 + y * 8];
-            for (int iz = 0; iz < 8; ++iz) {
-                const int z = SZ > 0 ? iz : 7 - iz;
-                const int b = 8 * y + z;
-                const uint64_t bit = uint64_t(1) << b;
-                if (!(S[x] & D[x] & bit)) continue;
-                D[x] &= ~bit;
-                if (!godunov(row[z], xm[b], xp[b], ym[z], yp[z], z > 0 ? row[z - 1] : zlo,
-                             z < 7 ? row[z + 1] : zhi, h, sqrt2h))
-                    continue;
-                changed = true;
-                if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
-                if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
-                if (y > 0) D[x] |= bit >> 8; else F[2][x] |= uint64_t(1) << (56 + z);
-                if (y < 7) D[x] |= bit << 8; else F[3][x] |= uint64_t(1) << z;
-                if (z > 0) D[x] |= bit >> 1; else F[4][x] |= uint64_t(1) << (8 * y + 7);
-                if (z < 7) D[x] |= bit << 1; else F[5][x] |= uint64_t(1) << (8 * y);
-            }
+// The visiting order of a leaf's voxels in a sweep along (sx, sy, sz):
+// diagonal planes sx*x + sy*y + sz*z in turn (upwind planes first), so each
+// voxel comes after its three upwind neighbours as lexicographic order
+// would have it, and consecutive voxels of a plane do not depend on each
+// other: their updates overlap in the CPU instead of waiting on each other's
+// square roots. p: the voxel's index in the padded 10^3 block.
+struct Cell {
+    uint16_t p;
+    uint8_t x, y, z;
+};
+const Cell *sweepOrder(int sx, int sy, int sz) {
+    static const std::array<std::array<Cell, 512>, 8> orders = [] {
+        std::array<std::array<Cell, 512>, 8> o;
+        for (int d = 0; d < 8; ++d) {
+            const int s[3] = {d & 4 ? 1 : -1, d & 2 ? 1 : -1, d & 1 ? 1 : -1};
+            int n = 0;
+            for (int k = 0; k <= 21; ++k)
+                for (int x = 0; x < 8; ++x)
+                    for (int y = 0; y < 8; ++y)
+                        for (int z = 0; z < 8; ++z) {
+                            const int u = s[0] > 0 ? x : 7 - x, v = s[1] > 0 ? y : 7 - y,
+                                      w = s[2] > 0 ? z : 7 - z;
+                            if (u + v + w != k) continue;
+                            o[d][n++] = Cell{uint16_t((x + 1) * 100 + (y + 1) * 10 + z + 1),
+                                             uint8_t(x), uint8_t(y), uint8_t(z)};
+                        }
         }
+        return o;
+    }();
+    return orders[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)].data();
+}
+
+// One directional sweep over one leaf: P is the leaf with its face halo
+// (upwind neighbours already swept, the others not), flat 10^3 (x*100 +
+// y*10 + z, padded), updated in place in `order`. Only "dirty" voxels are
+// evaluated: those with a face neighbour that changed since their last
+// evaluation (all, at the start). A skipped evaluation would recompute the
+// candidate it computed before from the same neighbours, which did not lower
+// the value then and cannot now, so skipping it changes nothing. A change
+// marks the six neighbours dirty: in the leaf in D (words as in MaskT),
+// across a face in F[face][word] (the neighbour leaf's layout), which the
+// caller ORs into the neighbour.
+bool sweepLeaf(float *P, const Cell *order, const uint64_t *S, uint64_t *D, uint64_t (&F)[6][8],
+               float h, float sqrt2h) {
+    bool changed = false;
+    for (int i = 0; i < 512; ++i) {
+        const Cell c = order[i];
+        const int x = c.x, y = c.y, z = c.z;
+        const uint64_t bit = uint64_t(1) << (8 * y + z);
+        if (!(S[x] & D[x] & bit)) continue;
+        D[x] &= ~bit;
+        const int p = c.p;
+        if (!godunov(P[p], P[p - 100], P[p + 100], P[p - 10], P[p + 10], P[p - 1], P[p + 1], h, sqrt2h))
+            continue;
+        changed = true;
+        if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
+        if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
+        if (y > 0) D[x] |= bit >> 8; else F[2][x] |= uint64_t(1) << (56 + z);
+        if (y < 7) D[x] |= bit << 8; else F[3][x] |= uint64_t(1) << z;
+        if (z > 0) D[x] |= bit >> 1; else F[4][x] |= uint64_t(1) << (8 * y + 7);
+        if (z < 7) D[x] |= bit << 1; else F[5][x] |= uint64_t(1) << (8 * y);
     }
     return changed;
-}
-
-using SweepFn = bool (*)(float *, const float *const *, const uint64_t *, uint64_t *,
-                         uint64_t (&)[6][8], float, float);
-SweepFn sweepFn(int sx, int sy, int sz) {
-    static const SweepFn fns[8] = {sweepLeaf<-1, -1, -1>, sweepLeaf<-1, -1, 1>, sweepLeaf<-1, 1, -1>,
-                                   sweepLeaf<-1, 1, 1>,   sweepLeaf<1, -1, -1>, sweepLeaf<1, -1, 1>,
-                                   sweepLeaf<1, 1, -1>,   sweepLeaf<1, 1, 1>};
-    return fns[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)];
 }
 
 // A leaf's worth of "not reached": the face halo where there is no leaf.
@@ -358,20 +355,59 @@ struct TileOp {
 } // namespace
 
 FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
+    FloatGrid::Ptr g = phi.deepCopy();
+    rebuildBandInPlace(*g, opt);
+    return g;
+}
+
+void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     const double h = phi.voxelSize()[0];
     const float hf = float(h), sqrt2h = std::sqrt(2.0f) * hf;
     const float bg = float(opt.halfWidth * h);
-    FloatGrid::Ptr g = phi.deepCopy();
-    auto &tree = g->tree();
+    const CoordBBox box = opt.box;
+    auto &tree = phi.tree();
 
-    // 1. Grow the band: a front that moved up to a voxel or two, or a larger
+    // 1. The pins, from phi as given (its active voxels inside the box):
+    //    per leaf, the mask of pinned voxels and their values in offset order.
+    struct Pins {
+        MaskT mask;
+        std::vector<float> v;
+    };
+    std::vector<std::pair<Coord, Pins>> pins;
+    {
+        openvdb::tree::LeafManager<TreeT> lm0(tree);
+        pins.resize(lm0.leafCount());
+        lm0.foreach([&](const LeafT &leaf, size_t n) {
+            const Coord o = leaf.origin();
+            pins[n].first = o;
+            if (leaf.isEmpty()) return;
+            auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
+            Block B;
+            loadBlock(acc, o, B);
+            const bool inBox = box.isInside(leaf.getNodeBoundingBox());
+            Pins &P = pins[n].second;
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const openvdb::Index off = it.pos();
+                const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
+                float pin;
+                if ((inBox || box.isInside(o.offsetBy(x, y, z))) && pinnedValue(B, x, y, z, h, pin)) {
+                    P.mask.setOn(off);
+                    P.v.push_back(pin);
+                }
+            }
+        });
+        std::sort(pins.begin(), pins.end(),
+                  [](const std::pair<Coord, Pins> &a, const std::pair<Coord, Pins> &b) { return a.first < b.first; });
+    }
+
+    // 2. Grow the band: a front that moved up to a voxel or two, or a larger
     //    requested half-width, must find active voxels to land on. Values
-    //    are untouched: g holds phi's value everywhere (new leaves take the
-    //    tile value they replace), only the active set grows.
+    //    are untouched (new leaves take the tile value they replace), only
+    //    the active set grows.
     const int grow = 1 + opt.extraDilation;
     for (int i = 0; i < grow; ++i) dilateFaceEdge(tree);
     {
-        auto acc = g->getAccessor();
+        auto acc = phi.getAccessor();
         for (const auto &kb : opt.keep) {
             const int r = int(std::ceil(kb.second));
             const Coord c(int(std::lround(kb.first.x())), int(std::lround(kb.first.y())),
@@ -380,7 +416,7 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
                 for (int j = -r; j <= r; ++j)
                     for (int k = -r; k <= r; ++k) {
                         const Coord p = c.offsetBy(i, j, k);
-                        if (!opt.box.isInside(p)) continue;
+                        if (!box.isInside(p)) continue;
                         if ((Vec3(p.x(), p.y(), p.z()) - kb.first).length() <= kb.second)
                             acc.setActiveState(p, true);
                     }
@@ -388,7 +424,6 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
     }
     openvdb::tree::LeafManager<TreeT> lm(tree);
     const size_t nLeaves = lm.leafCount();
-    const CoordBBox box = opt.box;
     // Keep the active set inside the box.
     lm.foreach([box](LeafT &leaf, size_t) {
         if (box.isInside(leaf.getNodeBoundingBox())) return;
@@ -396,40 +431,38 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
             if (!box.isInside(it.getCoord())) it.setValueOff();
     });
 
-    // 2. Initial values (sdfToSdf's InitSdf), read from phi (= g's values,
-    //    and const, so leaves can be written in parallel): the voxels with a
-    //    face neighbour across the zero set get their per-axis distance
-    //    estimate and are not swept; the other active voxels and all
-    //    inactive ones start at +-kFar by sign.
+    // 3. Initial values (sdfToSdf's InitSdf): the voxels with a face
+    //    neighbour across the zero set get their per-axis distance estimate
+    //    and are not swept; the other active voxels and all inactive ones
+    //    start at +-kFar by sign. Computed first for all leaves (reading
+    //    neighbours), then written (each leaf its own).
     std::vector<MaskT> swept(nLeaves);
+    std::vector<std::vector<float>> initial(nLeaves);
     std::vector<size_t> nSwept(nLeaves, 0), nBoundary(nLeaves, 0);
-    lm.foreach([&](LeafT &leaf, size_t n) {
-        auto pacc = phi.getConstAccessor();
-        const Coord o = leaf.origin();
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
         Block B;
-        loadBlock(pacc, o, B);
-        float *dst = leaf.buffer().data();
+        loadBlock(acc, leaf.origin(), B);
+        std::vector<float> &iv = initial[n];
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const openvdb::Index off = it.pos();
+            bool boundary;
+            const float v = initialValue(B, int(off >> 6), int((off >> 3) & 7), int(off & 7), hf, boundary);
+            if (boundary) iv.push_back(v);
+            else swept[n].setOn(off);
+        }
+        nBoundary[n] = iv.size();
+        nSwept[n] = swept[n].countOn();
+    });
+    lm.foreach([&](LeafT &leaf, size_t n) {
+        float *d = leaf.buffer().data();
         const MaskT &act = leaf.getValueMask();
-        MaskT &sw = swept[n];
-        size_t ns = 0, nb = 0;
-        for (int x = 0; x < 8; ++x)
-            for (int y = 0; y < 8; ++y)
-                for (int z = 0; z < 8; ++z) {
-                    const int off = localOffset(x, y, z);
-                    if (!act.isOn(off)) {
-                        dst[off] = B.v[x + 1][y + 1][z + 1] > 0 ? kFar : -kFar;
-                        continue;
-                    }
-                    bool boundary;
-                    dst[off] = initialValue(B, x, y, z, hf, boundary);
-                    if (boundary) ++nb;
-                    else {
-                        sw.setOn(off);
-                        ++ns;
-                    }
-                }
-        nSwept[n] = ns;
-        nBoundary[n] = nb;
+        size_t k = 0;
+        for (openvdb::Index off = 0; off < LeafT::SIZE; ++off) {
+            if (act.isOn(off) && !swept[n].isOn(off)) d[off] = initial[n][k++];
+            else d[off] = d[off] > 0 ? kFar : -kFar;
+        }
+        std::vector<float>().swap(initial[n]);
     });
     size_t totalSwept = 0, totalBoundary = 0;
     for (size_t n = 0; n < nLeaves; ++n) {
@@ -482,7 +515,7 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
                 pending[n] = c;
                 if (c == 0) roots.push_back(n);
             }
-            const SweepFn fn = sweepFn(dir[0], dir[1], dir[2]);
+            const Cell *order = sweepOrder(dir[0], dir[1], dir[2]);
             tbb::parallel_for_each(roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
                 uint64_t D[8], S[8], any = 0;
                 for (int x = 0; x < 8; ++x) {
@@ -491,13 +524,33 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
                     any |= S[x] & D[x];
                 }
                 if (any) {
-                    // Face neighbours' current values: upwind ones swept,
-                    // downwind ones not yet; no leaf = nothing reached there.
+                    // The leaf and its face halo: the neighbours' current
+                    // values (upwind ones swept, downwind ones not yet; no
+                    // leaf = nothing reached there).
+                    float P[1000];
+                    float *d = lm.leaf(n).buffer().data();
                     const float *nb[6];
                     for (int k = 0; k < 6; ++k)
                         nb[k] = nbrIdx[n][k] >= 0 ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data() : farLeaf();
+                    for (int x = 0; x < 8; ++x)
+                        for (int y = 0; y < 8; ++y)
+                            for (int z = 0; z < 8; ++z) P[(x + 1) * 100 + (y + 1) * 10 + z + 1] = d[localOffset(x, y, z)];
+                    for (int a = 0; a < 8; ++a)
+                        for (int b = 0; b < 8; ++b) {
+                            const int A = a + 1, B = b + 1;
+                            P[0 * 100 + A * 10 + B] = nb[0][localOffset(7, a, b)];
+                            P[9 * 100 + A * 10 + B] = nb[1][localOffset(0, a, b)];
+                            P[A * 100 + 0 * 10 + B] = nb[2][localOffset(a, 7, b)];
+                            P[A * 100 + 9 * 10 + B] = nb[3][localOffset(a, 0, b)];
+                            P[A * 100 + B * 10 + 0] = nb[4][localOffset(a, b, 7)];
+                            P[A * 100 + B * 10 + 9] = nb[5][localOffset(a, b, 0)];
+                        }
                     uint64_t F[6][8] = {};
-                    const bool changed = fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
+                    const bool changed = sweepLeaf(P, order, S, D, F, hf, sqrt2h);
+                    if (changed)
+                        for (int x = 0; x < 8; ++x)
+                            for (int y = 0; y < 8; ++y)
+                                for (int z = 0; z < 8; ++z) d[localOffset(x, y, z)] = P[(x + 1) * 100 + (y + 1) * 10 + z + 1];
                     for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
                     // Marks for the neighbours: leaves running concurrently
                     // may mark the same one, so OR atomically (OR commutes:
@@ -536,15 +589,15 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
         }
     }
 
-    // 4. Pin the zero crossings (from phi), trim beyond the half-width except
-    //    the keep balls, and set every inactive value to +-bg by sign; values
-    //    the sweep could not reach (disconnected bits) are treated as far.
+    // 4. Pin the zero crossings, trim beyond the half-width except the keep
+    //    balls, and set every inactive value to +-bg by sign; values the
+    //    sweep could not reach (disconnected bits) are treated as far.
     lm.foreach([&](LeafT &leaf, size_t) {
-        auto pacc = phi.getConstAccessor();
         const Coord o = leaf.origin();
-        const LeafT *pl = pacc.probeConstLeaf(o);
-        Block B;
-        if (pl) loadBlock(pacc, o, B);
+        auto pit = std::lower_bound(pins.begin(), pins.end(), o,
+                                    [](const std::pair<Coord, Pins> &a, const Coord &c) { return a.first < c; });
+        const Pins *P = pit != pins.end() && pit->first == o ? &pit->second : nullptr;
+        size_t k = 0;
         // Keep balls that can reach this leaf.
         std::vector<std::pair<Vec3, double>> keep;
         const CoordBBox lb = leaf.getNodeBoundingBox();
@@ -557,49 +610,38 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
             }
             if (std::sqrt(d2) <= kb.second + 1e-6 * (1.0 + kb.second)) keep.push_back(kb);
         }
-        const bool inBox = box.isInside(lb);
         float *d = leaf.buffer().data();
-        for (int x = 0; x < 8; ++x)
-            for (int y = 0; y < 8; ++y)
-                for (int z = 0; z < 8; ++z) {
-                    const int off = localOffset(x, y, z);
-                    float v = d[off];
-                    if (!leaf.isValueOn(off)) {
-                        d[off] = v < 0 ? -bg : bg;
-                        continue;
-                    }
-                    if (valid) {
-                        if (v == -kFar) v = mn;
-                        else if (v == kFar) v = mx;
-                    }
-                    if (pl && pl->isValueOn(off)) {
-                        const Coord p = o.offsetBy(x, y, z);
-                        float pin;
-                        if ((inBox || box.isInside(p)) && pinnedValue(B, x, y, z, h, pin)) v = pin;
-                    }
-                    if (std::fabs(v) > bg) {
-                        bool kept = false;
-                        if (std::fabs(v) < 1e30f) {
-                            const Vec3 q(o.x() + x, o.y() + y, o.z() + z);
-                            for (const auto &kb : keep)
-                                if ((q - kb.first).length() <= kb.second) { kept = true; break; }
-                        }
-                        if (!kept) {
-                            leaf.setValueOff(off, v < 0 ? -bg : bg);
-                            continue;
-                        }
-                    }
-                    d[off] = v;
+        for (openvdb::Index off = 0; off < LeafT::SIZE; ++off) {
+            float v = d[off];
+            if (!leaf.isValueOn(off)) {
+                d[off] = v < 0 ? -bg : bg;
+                continue;
+            }
+            if (valid) {
+                if (v == -kFar) v = mn;
+                else if (v == kFar) v = mx;
+            }
+            if (P && P->mask.isOn(off)) v = P->v[k++];
+            if (std::fabs(v) > bg) {
+                bool kept = false;
+                if (std::fabs(v) < 1e30f) {
+                    const Vec3 q(o.x() + int(off >> 6), o.y() + int((off >> 3) & 7), o.z() + int(off & 7));
+                    for (const auto &kb : keep)
+                        if ((q - kb.first).length() <= kb.second) { kept = true; break; }
                 }
+                if (!kept) {
+                    leaf.setValueOff(off, v < 0 ? -bg : bg);
+                    continue;
+                }
+            }
+            d[off] = v;
+        }
     });
     // Tiles: +-bg by sign (sdfToSdf's rule: above zero is outside).
     openvdb::tree::NodeManager<TreeT> nm(tree);
     nm.foreachTopDown(TileOp{bg});
     openvdb::tools::pruneLevelSet(tree);
-    g->setTransform(phi.transform().copy());
-    g->setGridClass(openvdb::GRID_LEVEL_SET);
-    g->setName(phi.getName());
-    return g;
+    phi.setGridClass(openvdb::GRID_LEVEL_SET);
 }
 
 void applyNeumann(FloatGrid &phi, const CoordBBox &interior) {
