@@ -25,8 +25,9 @@ accuracy: build
 	bash bench/accuracy/experiments.sh $(BUILD)
 
 # Regenerates docs/bench.md, bench/results.csv, bench/examples.csv and
-# docs/bench.png (bench/, issue 5): grid sizes 64..512, the OpenVDB anchors,
-# time to solution. More options: BENCH_ARGS="--sizes 64,128,256,512,1024"
+# docs/bench.png (bench/, issue 5): grid sizes 64..1024 with the OpenVDB
+# anchors, time to solution of the sphere and the examples (~15 minutes on
+# 2 cores, 1.2 GB). Options: BENCH_ARGS="--sizes 64,128,256 --tts none"
 # (build/bench/vsi_bench --help).
 bench: build
 	$(BUILD)/bench/vsi_bench $(BENCH_ARGS)

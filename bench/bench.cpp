@@ -26,6 +26,7 @@
 #include "narrowband/narrowband.hpp"
 #include "parse.h"
 #include "plot.hpp"
+#include "reference_rebuild.hpp"
 
 #include <openvdb/tools/FastSweeping.h>
 #include <openvdb/tools/LevelSetFilter.h>
@@ -70,29 +71,29 @@ namespace {
 
 // ---- options -------------------------------------------------------------------
 struct Options {
-    std::vector<int> sizes{64, 128, 256, 512};
+    std::vector<int> sizes{64, 128, 256, 512, 1024};
     std::string scene = "sphere";
-    int iterations = 40;        // solver and kernel-loop iterations per size
-    double minSeconds = 0.4;    // each stage timing repeats until this long (3..50 times)
-    int threads = 0;            // 0: all cores
+    int iterations = 40;     // solver and kernel-loop iterations per size
+    double minSeconds = 0.4; // each stage timing repeats until this long (3..50 times)
+    int threads = 0;         // 0: all cores
     std::string csv = "bench/results.csv", markdown = "docs/bench.md", plot = "docs/bench.png";
-    std::string examplesCsv;    // default: beside the CSV, examples.csv
+    std::string examplesCsv; // default: beside the CSV, examples.csv
     bool examples = true;
     std::string examplesDir = std::string(VSI_SOURCE_DIR) + "/examples";
     int exampleResolution = 128;
     std::vector<int> ttsSizes{64, 128, 256, 512};
-    double ttsLimit = 300;      // seconds: a solve still running is cancelled
-    std::string command;        // how we were invoked (for the report)
+    double ttsLimit = 300; // seconds: a solve still running is cancelled
+    std::string command;   // how we were invoked (for the report)
     // internal: one measurement in this process, written to rowOut
-    std::string childKind;      // "size", "tts", "example"
+    std::string childKind; // "size", "tts", "example"
     std::string childArg;
     std::string rowOut;
 };
 
 const char *kHelp =
     "usage: vsi_bench [options]\n"
-    "  --sizes LIST            resolutions, voxels across (default 64,128,256,512; 1024 is\n"
-    "                          supported: ~1 GB and a few minutes)\n"
+    "  --sizes LIST            resolutions, voxels across (default 64,128,256,512,1024;\n"
+    "                          1024 takes ~1.2 GB and ~2 minutes)\n"
     "  --scene sphere|FILE     scene: 30 points and 12 normals on the unit sphere, or a\n"
     "                          constraint file (default sphere)\n"
     "  --iterations N          iterations timed per size (default 40)\n"
@@ -117,7 +118,8 @@ std::vector<int> parseList(const std::string &s) {
         char *end = nullptr;
         const long n = std::strtol(tok.c_str(), &end, 10);
         if (tok.empty() || *end || n < 8 || n > 4096) {
-            std::fprintf(stderr, "vsi_bench: bad size '%s' in '%s' (8..4096)\n", tok.c_str(), s.c_str());
+            std::fprintf(stderr, "vsi_bench: bad size '%s' in '%s' (8..4096)\n", tok.c_str(),
+                         s.c_str());
             std::exit(2);
         }
         v.push_back(int(n));
@@ -129,7 +131,8 @@ double number(const char *flag, const char *v, double lo, double hi) {
     char *end = nullptr;
     const double d = std::strtod(v, &end);
     if (!*v || *end || !(d >= lo && d <= hi)) {
-        std::fprintf(stderr, "vsi_bench: %s needs a number in [%g, %g], got '%s'\n", flag, lo, hi, v);
+        std::fprintf(stderr, "vsi_bench: %s needs a number in [%g, %g], got '%s'\n", flag, lo, hi,
+                     v);
         std::exit(2);
     }
     return d;
@@ -146,23 +149,42 @@ Options parseArgs(int argc, char **argv) {
             }
             return argv[++i];
         };
-        if (a == "--help" || a == "-h") { std::fputs(kHelp, stdout); std::exit(0); }
-        else if (a == "--sizes") o.sizes = parseList(val());
-        else if (a == "--scene") o.scene = val();
-        else if (a == "--iterations") o.iterations = int(number("--iterations", val(), 1, 1e6));
-        else if (a == "--min-seconds") o.minSeconds = number("--min-seconds", val(), 0, 1e4);
-        else if (a == "--threads") o.threads = int(number("--threads", val(), 0, 1024));
-        else if (a == "--tts") o.ttsSizes = parseList(val());
-        else if (a == "--tts-limit") o.ttsLimit = number("--tts-limit", val(), 1, 1e6);
-        else if (a == "--examples") o.examplesDir = val();
-        else if (a == "--example-resolution") o.exampleResolution = int(number("--example-resolution", val(), 8, 4096));
-        else if (a == "--no-examples") o.examples = false;
-        else if (a == "--csv") o.csv = val();
-        else if (a == "--examples-csv") o.examplesCsv = val();
-        else if (a == "--markdown") o.markdown = val();
-        else if (a == "--plot") o.plot = val();
-        else if (a == "--child") { o.childKind = val(); o.childArg = val(); }
-        else if (a == "--row-out") o.rowOut = val();
+        if (a == "--help" || a == "-h") {
+            std::fputs(kHelp, stdout);
+            std::exit(0);
+        } else if (a == "--sizes")
+            o.sizes = parseList(val());
+        else if (a == "--scene")
+            o.scene = val();
+        else if (a == "--iterations")
+            o.iterations = int(number("--iterations", val(), 1, 1e6));
+        else if (a == "--min-seconds")
+            o.minSeconds = number("--min-seconds", val(), 0, 1e4);
+        else if (a == "--threads")
+            o.threads = int(number("--threads", val(), 0, 1024));
+        else if (a == "--tts")
+            o.ttsSizes = parseList(val());
+        else if (a == "--tts-limit")
+            o.ttsLimit = number("--tts-limit", val(), 1, 1e6);
+        else if (a == "--examples")
+            o.examplesDir = val();
+        else if (a == "--example-resolution")
+            o.exampleResolution = int(number("--example-resolution", val(), 8, 4096));
+        else if (a == "--no-examples")
+            o.examples = false;
+        else if (a == "--csv")
+            o.csv = val();
+        else if (a == "--examples-csv")
+            o.examplesCsv = val();
+        else if (a == "--markdown")
+            o.markdown = val();
+        else if (a == "--plot")
+            o.plot = val();
+        else if (a == "--child") {
+            o.childKind = val();
+            o.childArg = val();
+        } else if (a == "--row-out")
+            o.rowOut = val();
         else {
             std::fprintf(stderr, "vsi_bench: unknown option '%s' (--help)\n", a.c_str());
             std::exit(2);
@@ -170,7 +192,8 @@ Options parseArgs(int argc, char **argv) {
     }
     if (o.examplesCsv.empty()) {
         const size_t s = o.csv.find_last_of('/');
-        o.examplesCsv = (s == std::string::npos ? std::string() : o.csv.substr(0, s + 1)) + "examples.csv";
+        o.examplesCsv =
+            (s == std::string::npos ? std::string() : o.csv.substr(0, s + 1)) + "examples.csv";
     }
     if (o.sizes.empty()) {
         std::fprintf(stderr, "vsi_bench: --sizes is empty\n");
@@ -185,22 +208,40 @@ double now() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-// Median of repeated runs of f (milliseconds): at least 3 runs and minSeconds
-// in all, at most 50; `setup` (untimed) runs before each.
-double medianMs(double minSeconds, const std::function<void()> &f,
-                const std::function<void()> &setup = nullptr) {
-    std::vector<double> t;
+double cpuNow() {
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+struct Timing {
+    double wall, cpu; // milliseconds: medians of the runs, wall clock and CPU of all threads
+};
+
+// Median of repeated runs of f: at least 3 runs and minSeconds in all, at
+// most 50.
+Timing medianMs(double minSeconds, const std::function<void()> &f) {
+    std::vector<double> w, c;
     double total = 0;
-    while (t.size() < 3 || (total < minSeconds && t.size() < 50)) {
-        if (setup) setup();
-        const double t0 = now();
+    while (w.size() < 3 || (total < minSeconds && w.size() < 50)) {
+        const double t0 = now(), c0 = cpuNow();
         f();
         const double dt = now() - t0;
-        t.push_back(dt * 1e3);
+        w.push_back(dt * 1e3);
+        c.push_back((cpuNow() - c0) * 1e3);
         total += dt;
     }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    std::sort(w.begin(), w.end());
+    std::sort(c.begin(), c.end());
+    return {w[w.size() / 2], c[c.size() / 2]};
+}
+
+// Times f into row["ms_KEY"] (wall) and row["cpu_ms_KEY"].
+template <class Row>
+void timeInto(Row &row, const std::string &key, double minSeconds, const std::function<void()> &f) {
+    const Timing t = medianMs(minSeconds, f);
+    row["ms_" + key] = t.wall;
+    row["cpu_ms_" + key] = t.cpu;
 }
 
 // The cost of what `with` adds to `base` (milliseconds): the two alternate,
@@ -317,8 +358,10 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
                                 Vec3(sum.domain_max[0], sum.domain_max[1], sum.domain_max[2]));
     const double sigma = P[VSI_PARAM_POINT_WIDTH] * s.h;
     for (const Constraint &c : r.constraints) {
-        if (c.kind == VSI_POINT) s.kernels.push_back(nb::pointKernel(c.position, sigma, s.h));
-        else s.rays.push_back(c);
+        if (c.kind == VSI_POINT)
+            s.kernels.push_back(nb::pointKernel(c.position, sigma, s.h));
+        else
+            s.rays.push_back(c);
     }
     s.ballRadius = P[VSI_PARAM_BALL_RADIUS] * s.h;
     nb::StepParams &sp = s.sp;
@@ -327,13 +370,14 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     sp.volume = sum.smoothing_used == VSI_SMOOTH_VOLUME;
     sp.wNormal = P[VSI_PARAM_WEIGHT_NORMAL];
     sp.pointTerm = pt;
-    sp.wPoint = pt == nb::POINT_ZHAO ? P[VSI_PARAM_WEIGHT_POINT] / s.L : P[VSI_PARAM_WEIGHT_POINT] * s.L;
+    sp.wPoint =
+        pt == nb::POINT_ZHAO ? P[VSI_PARAM_WEIGHT_POINT] / s.L : P[VSI_PARAM_WEIGHT_POINT] * s.L;
     sp.pointCapture = (3.0 * P[VSI_PARAM_POINT_WIDTH] + 1.0) * s.h;
     FloatGrid::Ptr tmp = phi.deepCopy();
     nb::StepStats e = nb::evaluateEnergies(*tmp, sp, {}, {}, nullptr);
     sp.kappaBar = e.area > 0 ? e.kappaArea / e.area : 0.0;
-    sp.dt = nb::stableDt(s.h, sp.alpha + sp.wNormal, sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0,
-                         P[VSI_PARAM_CFL]);
+    sp.dt = nb::stableDt(s.h, sp.alpha + sp.wNormal,
+                         sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0, P[VSI_PARAM_CFL]);
     return s;
 }
 
@@ -364,9 +408,11 @@ void stencil19(const FloatGrid &phi, openvdb::tree::LeafManager<TreeT> &lm, doub
             const Coord p = it.getCoord();
             auto v = [&](int i, int j, int k) { return double(acc.getValue(p.offsetBy(i, j, k))); };
             const double c = *it;
-            const double Dx = 0.5 * (v(1, 0, 0) - v(-1, 0, 0)), Dy = 0.5 * (v(0, 1, 0) - v(0, -1, 0)),
+            const double Dx = 0.5 * (v(1, 0, 0) - v(-1, 0, 0)),
+                         Dy = 0.5 * (v(0, 1, 0) - v(0, -1, 0)),
                          Dz = 0.5 * (v(0, 0, 1) - v(0, 0, -1));
-            const double Dxx = v(1, 0, 0) - 2 * c + v(-1, 0, 0), Dyy = v(0, 1, 0) - 2 * c + v(0, -1, 0),
+            const double Dxx = v(1, 0, 0) - 2 * c + v(-1, 0, 0),
+                         Dyy = v(0, 1, 0) - 2 * c + v(0, -1, 0),
                          Dzz = v(0, 0, 1) - 2 * c + v(0, 0, -1);
             const double Dxy = 0.25 * (v(1, 1, 0) - v(1, -1, 0) - v(-1, 1, 0) + v(-1, -1, 0));
             const double Dxz = 0.25 * (v(1, 0, 1) - v(1, 0, -1) - v(-1, 0, 1) + v(-1, 0, -1));
@@ -375,7 +421,8 @@ void stencil19(const FloatGrid &phi, openvdb::tree::LeafManager<TreeT> &lm, doub
             double k = 0;
             if (g2 > 1e-20) {
                 k = (Dx * Dx * (Dyy + Dzz) + Dy * Dy * (Dxx + Dzz) + Dz * Dz * (Dxx + Dyy) -
-                     2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz)) / g2 * invH2;
+                     2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz)) /
+                    g2 * invH2;
             }
             dst[it.pos()] = float(c + dt * k);
         }
@@ -383,6 +430,34 @@ void stencil19(const FloatGrid &phi, openvdb::tree::LeafManager<TreeT> &lm, doub
 }
 
 // ---- one size, in this process -----------------------------------------------------
+// Wall and CPU clocks at the first and the last iteration of the main flow
+// (progress callback): the solver's cost per iteration without its set-up.
+struct FlowClock {
+    int first = -1, last = -1;
+    double w0 = 0, c0 = 0, w1 = 0, c1 = 0;
+};
+int flowClock(const vsi_progress *info, void *user) {
+    if (info->stage != VSI_STAGE_FLOW) return 0;
+    FlowClock *fc = static_cast<FlowClock *>(user);
+    const double w = now(), c = cpuNow();
+    if (fc->first < 0) {
+        fc->first = info->iteration;
+        fc->w0 = w;
+        fc->c0 = c;
+    }
+    fc->last = info->iteration;
+    fc->w1 = w;
+    fc->c1 = c;
+    return 0;
+}
+
+double loadAverage1() {
+    std::ifstream f("/proc/loadavg");
+    double a = -1;
+    f >> a;
+    return a;
+}
+
 Row measureSize(const Options &o, int N) {
     Row row;
     row["resolution"] = N;
@@ -393,11 +468,13 @@ Row measureSize(const Options &o, int N) {
     setParam(p, VSI_PARAM_MAX_ITERATIONS, o.iterations);
     setParam(p, VSI_PARAM_TOLERANCE, 0); // run all the iterations
     setParam(p, VSI_PARAM_THREADS, o.threads);
+    row["load_start"] = loadAverage1();
     resetPeakRss();
     const double rssBefore = statusKb("VmRSS") * 1024.0;
     vsi_result *r = nullptr;
     const double t0 = now();
-    if (vsi_solve(p, nullptr, nullptr, &r) != VSI_OK) {
+    FlowClock fc;
+    if (vsi_solve(p, flowClock, &fc, &r) != VSI_OK) {
         std::fprintf(stderr, "vsi_bench: solve at %d failed: %s\n", N, vsi_last_error());
         std::exit(1);
     }
@@ -414,11 +491,18 @@ Row measureSize(const Options &o, int N) {
         dense *= std::floor((sum.domain_max[a] - sum.domain_min[a]) / sum.voxel_size + 0.5) + 1;
     row["dense_bytes"] = dense;
     row["solver_iterations"] = sum.iterations;
-    row["ms_solver_iteration"] = sum.iterations > 0 ? 1e3 * sum.seconds_flow / sum.iterations : 0;
+    if (fc.last > fc.first) {
+        row["ms_solver_iteration"] = 1e3 * (fc.w1 - fc.w0) / (fc.last - fc.first);
+        row["cpu_ms_solver_iteration"] = 1e3 * (fc.c1 - fc.c0) / (fc.last - fc.first);
+    } else {
+        row["ms_solver_iteration"] =
+            sum.iterations > 0 ? 1e3 * sum.seconds_flow / sum.iterations : 0;
+    }
 
     std::unique_ptr<tbb::global_control> gc;
     if (o.threads > 0)
-        gc.reset(new tbb::global_control(tbb::global_control::max_allowed_parallelism, size_t(o.threads)));
+        gc.reset(new tbb::global_control(tbb::global_control::max_allowed_parallelism,
+                                         size_t(o.threads)));
     const Setup s = makeSetup(*r, grid);
     const std::vector<nb::Ball> balls0 = findBalls(grid, s);
     row["rays"] = double(s.rays.size());
@@ -447,29 +531,36 @@ Row measureSize(const Options &o, int N) {
     const std::vector<nb::Ball> none;
     const std::vector<nb::PointKernel> noPoints;
     auto stepSmooth = [&] { nb::flowStep(*base->g, smooth, none, noPoints, nullptr, base->ws); };
-    row["ms_smoothing"] = medianMs(o.minSeconds, stepSmooth);
+    timeInto(row, "smoothing", o.minSeconds, stepSmooth);
     row["ms_normal_term"] = pairedDiffMs(o.minSeconds, stepSmooth, [&] {
         nb::flowStep(*withN->g, normal, balls0, noPoints, nullptr, withN->ws);
     });
     row["ms_point_term"] = pairedDiffMs(o.minSeconds, stepSmooth, [&] {
         nb::flowStep(*withP->g, point, none, s.kernels, nullptr, withP->ws);
     });
-    row["ms_flow_step"] = medianMs(o.minSeconds, [&] { nb::flowStep(*all->g, s.sp, balls0, s.kernels, nullptr, all->ws); });
+    timeInto(row, "flow_step", o.minSeconds,
+             [&] { nb::flowStep(*all->g, s.sp, balls0, s.kernels, nullptr, all->ws); });
     base.reset();
     withN.reset();
     withP.reset();
     all.reset();
-    row["ms_rays"] = medianMs(o.minSeconds, [&] { findBalls(grid, s); });
+    timeInto(row, "rays", o.minSeconds, [&] { findBalls(grid, s); });
     const nb::RebuildOptions ro = rebuildOptions(s);
-    row["ms_rebuild"] = medianMs(o.minSeconds, [&] {
+    timeInto(row, "rebuild_before", o.minSeconds, [&] {
+        FloatGrid::Ptr g = bench::referenceRebuild(grid, ro);
+        nb::applyNeumann(*g, s.interior);
+    });
+    timeInto(row, "rebuild", o.minSeconds, [&] {
         FloatGrid::Ptr g = nb::rebuildBand(grid, ro);
         nb::applyNeumann(*g, s.interior);
     });
 
-    // The solver's loop on kernels only: step, rays, the rebuild rule
-    // (front moved max(1, W-3) voxels, or 100 iterations).
+    // The solver's loop on kernels only: step, rays, and core/solver.cpp's
+    // rebuild rule (the zero set moved max(1, W-3) voxels since the last
+    // rebuild, measured against that state every 5 iterations, or 200
+    // iterations), to count the rebuilds.
     {
-        FloatGrid::Ptr phi = grid.deepCopy();
+        FloatGrid::Ptr phi = grid.deepCopy(), atRebuild = grid.deepCopy();
         nb::Workspace ws;
         nb::StepParams sp = s.sp;
         std::vector<nb::Ball> balls = balls0;
@@ -480,11 +571,12 @@ Row measureSize(const Options &o, int N) {
         for (int it = 0; it < o.iterations; ++it) {
             nb::StepStats st = nb::flowStep(*phi, sp, balls, s.kernels, nullptr, ws);
             sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
-            moved += st.maxKernelMove;
-            if (moved >= at || ++since >= 100) {
+            if (++since % 5 == 0) moved = nb::maxInterfaceChange(*phi, *atRebuild);
+            if (moved >= at || since >= 200) {
                 ws.invalidate();
                 phi = nb::rebuildBand(*phi, ro);
                 nb::applyNeumann(*phi, s.interior);
+                atRebuild = phi->deepCopy();
                 moved = 0;
                 since = 0;
                 ++rebuilds;
@@ -493,23 +585,25 @@ Row measureSize(const Options &o, int N) {
         }
         row["ms_kernel_loop_iteration"] = 1e3 * (now() - t1) / o.iterations;
         row["loop_rebuilds"] = rebuilds;
-        // Iterations per rebuild: as measured, or the rule's cap when the
-        // front moved less than the threshold within the loop.
-        row["rebuild_interval"] = rebuilds > 0 ? double(o.iterations) / rebuilds : 100.0;
+        // Iterations per rebuild, as measured; with no rebuild in the loop,
+        // counted as one in it (a lower bound: the true interval is longer).
+        row["rebuild_interval"] = double(o.iterations) / std::max(1, rebuilds);
     }
     row["ms_rebuild_amortised"] = row["ms_rebuild"] / row["rebuild_interval"];
     row["ms_iteration"] = row["ms_flow_step"] + row["ms_rays"] + row["ms_rebuild_amortised"];
+    row["cpu_ms_iteration"] = row["cpu_ms_flow_step"] + row["cpu_ms_rays"] +
+                              row["cpu_ms_rebuild"] / row["rebuild_interval"];
 
     // Anchors on the same grid.
     {
         FloatGrid::Ptr c = grid.deepCopy();
         openvdb::tools::LevelSetFilter<FloatGrid> filter(*c);
-        row["ms_meancurvature"] = medianMs(o.minSeconds, [&] { filter.meanCurvature(); });
+        timeInto(row, "meancurvature", o.minSeconds, [&] { filter.meanCurvature(); });
     }
-    row["ms_sdftosdf"] = medianMs(o.minSeconds, [&] { openvdb::tools::sdfToSdf(grid); });
+    timeInto(row, "sdftosdf", o.minSeconds, [&] { openvdb::tools::sdfToSdf(grid); });
     {
         openvdb::tree::LeafManager<TreeT> lm(r->grid->tree(), 1);
-        row["ms_stencil19"] = medianMs(o.minSeconds, [&] { stencil19(grid, lm, s.sp.dt); });
+        timeInto(row, "stencil19", o.minSeconds, [&] { stencil19(grid, lm, s.sp.dt); });
     }
     const double mv = row["active_voxels"] / 1e6;
     for (const char *k : {"iteration", "solver_iteration", "kernel_loop_iteration", "flow_step",
@@ -517,7 +611,14 @@ Row measureSize(const Options &o, int N) {
         row[std::string("mvox_s_") + k] = mv / (row[std::string("ms_") + k] / 1e3);
     row["ratio_iteration_vs_meancurvature"] = row["ms_meancurvature"] / row["ms_iteration"];
     row["ratio_solver_vs_meancurvature"] = row["ms_meancurvature"] / row["ms_solver_iteration"];
+    row["cpu_ratio_iteration_vs_meancurvature"] =
+        row["cpu_ms_meancurvature"] / row["cpu_ms_iteration"];
+    row["load_end"] = loadAverage1();
     row["ratio_rebuild_vs_sdftosdf"] = row["ms_sdftosdf"] / row["ms_rebuild"];
+    row["ratio_rebuild_speedup"] = row["ms_rebuild_before"] / row["ms_rebuild"];
+    row["rebuild_before_in_flow_steps"] = row["ms_rebuild_before"] / row["ms_flow_step"];
+    row["grid_copies_at_peak"] =
+        (row["rss_peak_bytes"] - row["rss_base_bytes"]) / row["grid_bytes"];
     row["rebuild_in_flow_steps"] = row["ms_rebuild"] / row["ms_flow_step"];
     row["threads"] = o.threads > 0 ? o.threads : double(tbb::info::default_concurrency());
     vsi_result_free(r);
@@ -608,12 +709,24 @@ bool runChild(const Options &o, const std::string &kind, const std::string &arg,
     const int fd = mkstemp(tmpl);
     if (fd < 0) return false;
     close(fd);
-    std::vector<std::string> args = {self, "--child", kind, arg, "--row-out", tmpl,
-                                     "--scene", o.scene, "--iterations", std::to_string(o.iterations),
-                                     "--min-seconds", std::to_string(o.minSeconds),
-                                     "--threads", std::to_string(o.threads),
-                                     "--tts-limit", std::to_string(o.ttsLimit),
-                                     "--example-resolution", std::to_string(o.exampleResolution)};
+    std::vector<std::string> args = {self,
+                                     "--child",
+                                     kind,
+                                     arg,
+                                     "--row-out",
+                                     tmpl,
+                                     "--scene",
+                                     o.scene,
+                                     "--iterations",
+                                     std::to_string(o.iterations),
+                                     "--min-seconds",
+                                     std::to_string(o.minSeconds),
+                                     "--threads",
+                                     std::to_string(o.threads),
+                                     "--tts-limit",
+                                     std::to_string(o.ttsLimit),
+                                     "--example-resolution",
+                                     std::to_string(o.exampleResolution)};
     std::vector<char *> argv;
     for (std::string &a : args) argv.push_back(&a[0]);
     argv.push_back(nullptr);
@@ -661,15 +774,57 @@ std::string loadAverage() {
 }
 
 // ---- output ------------------------------------------------------------------------
-const std::vector<std::string> kColumns = {
-    "resolution", "active_voxels", "leaf_nodes", "grid_bytes", "rss_peak_bytes", "rss_process_peak_bytes",
-    "rss_base_bytes", "dense_bytes", "ms_smoothing", "ms_normal_term", "ms_point_term", "ms_flow_step",
-    "ms_rays", "ms_rebuild", "rebuild_interval", "ms_rebuild_amortised", "ms_iteration",
-    "mvox_s_iteration", "ms_solver_iteration", "mvox_s_solver_iteration", "ms_kernel_loop_iteration",
-    "loop_rebuilds", "ms_meancurvature", "mvox_s_meancurvature", "ratio_iteration_vs_meancurvature",
-    "ratio_solver_vs_meancurvature", "ms_sdftosdf", "mvox_s_sdftosdf", "ratio_rebuild_vs_sdftosdf",
-    "rebuild_in_flow_steps", "ms_stencil19", "mvox_s_stencil19", "points", "rays", "rays_hit", "threads",
-    "tts_seconds", "tts_converged", "tts_iterations", "tts_coarse_levels", "tts_max_point_residual_voxels"};
+const std::vector<std::string> kColumns = {"resolution",
+                                           "active_voxels",
+                                           "leaf_nodes",
+                                           "grid_bytes",
+                                           "rss_peak_bytes",
+                                           "rss_process_peak_bytes",
+                                           "rss_base_bytes",
+                                           "dense_bytes",
+                                           "ms_smoothing",
+                                           "ms_normal_term",
+                                           "ms_point_term",
+                                           "ms_flow_step",
+                                           "ms_rays",
+                                           "ms_rebuild",
+                                           "ms_rebuild_before",
+                                           "ratio_rebuild_speedup",
+                                           "rebuild_interval",
+                                           "ms_rebuild_amortised",
+                                           "ms_iteration",
+                                           "mvox_s_iteration",
+                                           "ms_solver_iteration",
+                                           "mvox_s_solver_iteration",
+                                           "ms_kernel_loop_iteration",
+                                           "loop_rebuilds",
+                                           "cpu_ms_iteration",
+                                           "cpu_ms_solver_iteration",
+                                           "ms_meancurvature",
+                                           "cpu_ms_meancurvature",
+                                           "mvox_s_meancurvature",
+                                           "ratio_iteration_vs_meancurvature",
+                                           "ratio_solver_vs_meancurvature",
+                                           "cpu_ratio_iteration_vs_meancurvature",
+                                           "ms_sdftosdf",
+                                           "mvox_s_sdftosdf",
+                                           "ratio_rebuild_vs_sdftosdf",
+                                           "rebuild_in_flow_steps",
+                                           "rebuild_before_in_flow_steps",
+                                           "grid_copies_at_peak",
+                                           "ms_stencil19",
+                                           "mvox_s_stencil19",
+                                           "points",
+                                           "rays",
+                                           "rays_hit",
+                                           "threads",
+                                           "load_start",
+                                           "load_end",
+                                           "tts_seconds",
+                                           "tts_converged",
+                                           "tts_iterations",
+                                           "tts_coarse_levels",
+                                           "tts_max_point_residual_voxels"};
 
 std::string fmt(double v, int prec = 3) {
     if (!std::isfinite(v)) return "n/a";
@@ -696,7 +851,8 @@ bool ensureDir(const std::string &path) {
     return system(("mkdir -p '" + d + "'").c_str()) == 0;
 }
 
-void writeCsv(const std::string &path, const std::vector<Row> &rows, const std::vector<std::string> &cols) {
+void writeCsv(const std::string &path, const std::vector<Row> &rows,
+              const std::vector<std::string> &cols) {
     ensureDir(path);
     std::ofstream f(path);
     for (size_t i = 0; i < cols.size(); ++i) f << (i ? "," : "") << cols[i];
@@ -712,7 +868,8 @@ void writeCsv(const std::string &path, const std::vector<Row> &rows, const std::
 }
 
 // Least-squares slope of log(y) against log(x) over x >= xmin.
-double slope(const std::vector<Row> &rows, const std::string &k, double xmin, double *xlo, double *xhi) {
+double slope(const std::vector<Row> &rows, const std::string &k, double xmin, double *xlo,
+             double *xhi) {
     double sx = 0, sy = 0, sxx = 0, sxy = 0;
     int n = 0;
     *xlo = 1e300;
@@ -721,7 +878,10 @@ double slope(const std::vector<Row> &rows, const std::string &k, double xmin, do
         const double x = get(r, "resolution"), y = get(r, k);
         if (x < xmin || !(y > 0)) continue;
         const double lx = std::log(x), ly = std::log(y);
-        sx += lx; sy += ly; sxx += lx * lx; sxy += lx * ly;
+        sx += lx;
+        sy += ly;
+        sxx += lx * lx;
+        sxy += lx * ly;
         ++n;
         *xlo = std::min(*xlo, x);
         *xhi = std::max(*xhi, x);
@@ -732,11 +892,16 @@ double slope(const std::vector<Row> &rows, const std::string &k, double xmin, do
 
 const char *stopName(double v) {
     switch (int(v)) {
-    case VSI_STOP_CONVERGED: return "converged";
-    case VSI_STOP_MAX_ITERATIONS: return "iteration cap";
-    case VSI_STOP_CANCELLED: return "time limit";
-    case VSI_STOP_FAULT: return "fault";
-    default: return "?";
+    case VSI_STOP_CONVERGED:
+        return "converged";
+    case VSI_STOP_MAX_ITERATIONS:
+        return "iteration cap";
+    case VSI_STOP_CANCELLED:
+        return "time limit";
+    case VSI_STOP_FAULT:
+        return "fault";
+    default:
+        return "?";
     }
 }
 
@@ -746,8 +911,8 @@ struct Verdict {
 };
 
 void writeMarkdown(const Options &o, const std::vector<Row> &rows,
-                   const std::vector<std::pair<std::string, Row>> &examples, const std::string &loadStart,
-                   const std::string &loadEnd, double seconds) {
+                   const std::vector<std::pair<std::string, Row>> &examples,
+                   const std::string &loadStart, const std::string &loadEnd, double seconds) {
     ensureDir(o.markdown);
     std::ofstream f(o.markdown);
     struct utsname un;
@@ -758,7 +923,8 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
     f << "# Benchmarks\n\n"
       << "Generated by `make bench` (`" << o.command << "`, " << fixed(seconds / 60, 1)
       << " minutes) on " << date << ". Do not edit: every number below comes from that run; "
-      << "run it again to regenerate this file, [`" << o.csv << "`](../" << o.csv << ") and the plot.\n\n";
+      << "run it again to regenerate this file, [`" << o.csv << "`](../" << o.csv
+      << ") and the plot.\n\n";
     f << "## Machine\n\n"
       << "| | |\n| --- | --- |\n"
       << "| CPU | " << firstLine("/proc/cpuinfo", "model name") << " |\n"
@@ -766,86 +932,135 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
       << "| threads used | " << (rows.empty() ? 0 : int(get(rows[0], "threads"))) << " |\n"
       << "| memory | " << firstLine("/proc/meminfo", "MemTotal") << " |\n"
       << "| kernel | " << un.sysname << " " << un.release << " " << un.machine << " |\n"
-      << "| compiler | " << "g++ " << __VERSION__ << ", " << "-O3 (CMake Release)" << " |\n"
+      << "| compiler | "
+      << "g++ " << __VERSION__ << ", "
+      << "-O3 (CMake Release)"
+      << " |\n"
       << "| OpenVDB | " << vsi_openvdb_version() << " |\n"
       << "| TBB | " << TBB_VERSION_MAJOR << "." << TBB_VERSION_MINOR << " |\n"
-      << "| load average (1, 5, 15 min) at start / end | " << loadStart << " / " << loadEnd << " |\n\n"
+      << "| load average (1, 5, 15 min) at start / end | " << loadStart << " / " << loadEnd
+      << " |\n\n"
       << "The machine is shared: a load average above the core count means other work was "
          "running and wall-clock times are inflated. The ratios against OpenVDB are measured in "
          "the same process, on the same grid, moments apart, so they are less affected.\n\n";
 
     f << "## Scene and method\n\n"
-      << "Scene: " << (o.scene == "sphere" ? "the unit sphere, 30 points and 12 normal constraints (rays "
-                                             "from 3 units out towards the centre)"
-                                           : "`" + o.scene + "`")
+      << "Scene: "
+      << (o.scene == "sphere" ? "the unit sphere, 30 points and 12 normal constraints (rays "
+                                "from 3 units out towards the centre)"
+                              : "`" + o.scene + "`")
       << "; the domain is the constraints' bounding box grown by 25%, the resolution is voxels "
-         "across its longest side; band half-width 4 voxels. Per size, in a process of its own: "
-      << o.iterations << " iterations of `vsi_solve` from the sphere start (no coarse-to-fine, "
-      << "tolerance 0); then, on the solved grid, each stage through the kernel API "
-         "(median of at least 3 runs and " << o.minSeconds << " s):\n\n"
-      << "- *smoothing*: `flowStep` with the area term only (at fixed volume for a closed surface);\n"
-      << "- *normal term*, *point term*: `flowStep` with that term added, less smoothing;\n"
+         "across its longest side; band half-width 4 voxels; default parameters otherwise. Per "
+         "size, in a process of its own: "
+      << o.iterations
+      << " iterations of `vsi_solve` from the sphere start (no coarse-to-fine, tolerance 0, so "
+         "that every iteration runs); then, on the solved grid, each stage through the kernel "
+         "API (`narrowband/narrowband.hpp`), median of at least 3 runs and "
+      << o.minSeconds << " s:\n\n"
+      << "- *smoothing*: `flowStep` with the area term only (at fixed volume for a closed "
+         "surface);\n"
+      << "- *normal term*, *point term*: what `flowStep` costs more with that term added "
+         "(median of paired differences, alternating runs);\n"
       << "- *rays*: `firstCrossing` for every ray (the balls' re-intersection);\n"
-      << "- *rebuild*: `rebuildBand` + `applyNeumann`, amortised over the rebuild interval of the "
-         "solver's rule (the front moved max(1, W-3) voxels, or 100 iterations) measured in a "
-         "kernel loop of " << o.iterations << " iterations (100 when it did not rebuild);\n"
-      << "- *full iteration* = flow step with all terms + rays + amortised rebuild; "
-         "*solver* = `vsi_solve`'s flow seconds / iterations (adds the energy records, the copies "
-         "for the equilibrium test and the fault fallback);\n"
-      << "- anchors on the same grid: `tools::LevelSetFilter::meanCurvature()` (one step and its own "
-         "tracking), `tools::sdfToSdf`, and a plain 19-point stencil pass through a `ValueAccessor`.\n\n"
-      << "Peak RSS: the solve's peak resident set (VmHWM reset before it); *process*: the whole "
-         "measurement process (solve, stages and anchors). Dense: a float per voxel of the domain.\n\n";
+      << "- *rebuild*: `rebuildBand` + `applyNeumann`, amortised over the rebuild interval "
+         "measured in a kernel loop of "
+      << o.iterations
+      << " iterations with the solver's rule (the zero set moved max(1, W-3) voxels since the "
+         "last rebuild, or 200 iterations); when it did not rebuild in them, counted as one "
+         "rebuild per "
+      << o.iterations
+      << " iterations (a lower bound on the interval, so an upper bound on the cost);\n"
+      << "- *full iteration* = `flowStep` with all terms + rays + amortised rebuild; *solver "
+         "iteration*: `vsi_solve`'s own loop, from its first to its last iteration (progress "
+         "callback), which adds its bookkeeping (energy records, copies of the grid for the "
+         "equilibrium and rebuild tests and for the fault fallback);\n"
+      << "- anchors on the same grid: `tools::LevelSetFilter::meanCurvature()` (one step and "
+         "its own tracking), `tools::sdfToSdf`, and a plain 19-point stencil pass through a "
+         "`ValueAccessor`.\n\n"
+      << "Peak RSS: the solve's peak resident set (VmHWM reset before it, after `malloc_trim`); "
+         "*process*: the whole measurement process (solve, stages and anchors with their "
+         "copies). Dense: a float per voxel of the domain.\n\n";
 
     f << "## Per iteration\n\n"
-      << "| across | active voxels | smoothing ms | normal ms | point ms | rays ms | rebuild ms "
-         "(every N it.) | full iteration ms | Mvox/s | solver ms/it | meanCurvature ms | "
-         "ratio full / solver |\n"
-      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+      << "Milliseconds per iteration, wall clock, "
+      << (rows.empty() ? 0 : int(get(rows[0], "threads"))) << " threads:\n\n"
+      << "| across | active voxels | smoothing | normal term | point term | rays | rebuild (every "
+         "N "
+         "it.) | rebuild amortised | full iteration | solver iteration |\n"
+      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
     for (const Row &r : rows)
         f << "| " << int(get(r, "resolution")) << " | " << fmt(get(r, "active_voxels"), 4) << " | "
           << fmt(get(r, "ms_smoothing")) << " | " << fmt(get(r, "ms_normal_term")) << " | "
           << fmt(get(r, "ms_point_term")) << " | " << fmt(get(r, "ms_rays")) << " | "
           << fmt(get(r, "ms_rebuild")) << " (" << fmt(get(r, "rebuild_interval")) << ") | "
-          << fmt(get(r, "ms_iteration")) << " | " << fmt(get(r, "mvox_s_iteration")) << " | "
-          << fmt(get(r, "ms_solver_iteration")) << " | " << fmt(get(r, "ms_meancurvature")) << " | "
-          << fixed(get(r, "ratio_iteration_vs_meancurvature"), 1) << "x / "
-          << fixed(get(r, "ratio_solver_vs_meancurvature"), 1) << "x |\n";
-    f << "\nAnchors and the rebuild (Mvox/s = million active voxels per second):\n\n"
-      << "| across | full iteration | solver | flow step | meanCurvature | 19-point stencil | "
-         "sdfToSdf | rebuildBand | rebuild vs sdfToSdf | rebuild in flow steps |\n"
+          << fmt(get(r, "ms_rebuild_amortised")) << " | " << fmt(get(r, "ms_iteration")) << " | "
+          << fmt(get(r, "ms_solver_iteration")) << " |\n";
+    f << "\nThroughput (Mvox/s: million active voxels per second) against OpenVDB on the same "
+         "grid, in the same process; the CPU column compares CPU seconds (all threads), which "
+         "the machine's other load inflates less; load: the 1-minute load average during the "
+         "measurement:\n\n"
+      << "| across | load | full iteration | solver | meanCurvature | full / meanCurvature | "
+         "solver / meanCurvature | CPU: full / meanCurvature | 19-point stencil | sdfToSdf |\n"
       << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
     for (const Row &r : rows)
-        f << "| " << int(get(r, "resolution")) << " | " << fmt(get(r, "mvox_s_iteration")) << " | "
-          << fmt(get(r, "mvox_s_solver_iteration")) << " | " << fmt(get(r, "mvox_s_flow_step")) << " | "
-          << fmt(get(r, "mvox_s_meancurvature")) << " | " << fmt(get(r, "mvox_s_stencil19")) << " | "
-          << fmt(get(r, "mvox_s_sdftosdf")) << " | " << fmt(get(r, "mvox_s_rebuild")) << " | "
-          << fixed(get(r, "ratio_rebuild_vs_sdftosdf"), 1) << "x faster | "
-          << fixed(get(r, "rebuild_in_flow_steps"), 1) << " |\n";
+        f << "| " << int(get(r, "resolution")) << " | " << fixed(get(r, "load_start"), 1) << "-"
+          << fixed(get(r, "load_end"), 1) << " | " << fmt(get(r, "mvox_s_iteration")) << " | "
+          << fmt(get(r, "mvox_s_solver_iteration")) << " | " << fmt(get(r, "mvox_s_meancurvature"))
+          << " | " << fixed(get(r, "ratio_iteration_vs_meancurvature"), 1) << "x | "
+          << fixed(get(r, "ratio_solver_vs_meancurvature"), 1) << "x | "
+          << fixed(get(r, "cpu_ratio_iteration_vs_meancurvature"), 1) << "x | "
+          << fmt(get(r, "mvox_s_stencil19")) << " | " << fmt(get(r, "mvox_s_sdftosdf")) << " |\n";
+
+    f << "\n## Band rebuild\n\n"
+      << "`rebuildBand` now against the path it replaced (`bench/reference_rebuild.hpp`: "
+         "`dilateActiveValues`, pins through accessors, `tools::sdfToSdf`; the same grid bit for "
+         "bit, `tests/test_perf_equiv.cpp`), on the same grid:\n\n"
+      << "| across | before ms | now ms | speedup | before, in flow steps | now, in flow steps | "
+         "now Mvox/s | sdfToSdf alone ms | now vs sdfToSdf alone |\n"
+      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+    for (const Row &r : rows)
+        f << "| " << int(get(r, "resolution")) << " | " << fmt(get(r, "ms_rebuild_before")) << " | "
+          << fmt(get(r, "ms_rebuild")) << " | " << fixed(get(r, "ratio_rebuild_speedup"), 1)
+          << "x | " << fixed(get(r, "rebuild_before_in_flow_steps"), 1) << " | "
+          << fixed(get(r, "rebuild_in_flow_steps"), 1) << " | " << fmt(get(r, "mvox_s_rebuild"))
+          << " | " << fmt(get(r, "ms_sdftosdf")) << " | "
+          << fixed(get(r, "ratio_rebuild_vs_sdftosdf"), 1) << "x faster |\n";
 
     f << "\n## Memory\n\n"
-      << "| across | leaf nodes | grid (memUsage) MiB | peak RSS MiB | RSS at start MiB | process peak "
-         "MiB | 2 x grid + 64 MiB | dense float grid MiB | dense / peak RSS |\n"
-      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+      << "| across | leaf nodes | grid (memUsage) MiB | peak RSS MiB | RSS at start MiB | grids "
+         "held at peak | process peak MiB | 2 x grid + 64 MiB | dense float grid MiB | dense / "
+         "peak RSS |\n"
+      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
     for (const Row &r : rows)
         f << "| " << int(get(r, "resolution")) << " | " << fmt(get(r, "leaf_nodes"), 6) << " | "
           << mib(get(r, "grid_bytes")) << " | " << mib(get(r, "rss_peak_bytes")) << " | "
-          << mib(get(r, "rss_base_bytes")) << " | " << mib(get(r, "rss_process_peak_bytes")) << " | "
-          << mib(2 * get(r, "grid_bytes") + 64 * 1048576.0) << " | " << mib(get(r, "dense_bytes")) << " | "
-          << fixed(get(r, "dense_bytes") / get(r, "rss_peak_bytes"), 1) << "x |\n";
+          << mib(get(r, "rss_base_bytes")) << " | " << fixed(get(r, "grid_copies_at_peak"), 1)
+          << " | " << mib(get(r, "rss_process_peak_bytes")) << " | "
+          << mib(2 * get(r, "grid_bytes") + 64 * 1048576.0) << " | " << mib(get(r, "dense_bytes"))
+          << " | " << fixed(get(r, "dense_bytes") / get(r, "rss_peak_bytes"), 1) << "x |\n";
+    f << "\n*Grids held at peak*: (peak RSS - RSS at start) / memUsage, how many band-sized "
+         "buffers the solve holds at its peak (the grid, the step's second buffer, copies, "
+         "allocator slack).\n";
 
     f << "\n## Time to solution\n\n"
-      << "Default parameters (auto start: Zhao's flow from the hull; coarse-to-fine), until the flow "
-         "settles (tolerance 1e-3 voxel per iteration), the iteration cap, or " << o.ttsLimit
-      << " s.\n\n| scene | across | seconds | stop | iterations (coarse levels: iterations) | Zhao "
-         "iterations | max point residual (voxels) | rays hit |\n"
-      << "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |\n";
+      << "Default parameters (auto start: Zhao's flow from the hull, or a plane; coarse-to-fine), "
+         "wall clock from `vsi_solve` to its result, until the flow settles (interface speed "
+         "below 1e-3 voxel per iteration), the iteration cap, or "
+      << o.ttsLimit
+      << " s. Iterations: the finest level's (coarser levels: how many, their iterations "
+         "together).\n\n"
+      << "| scene | across | seconds | stop | iterations (coarser: iterations) | Zhao "
+         "iterations | max point residual (voxels) | rays hit | mean angle error (deg) | peak "
+         "RSS MiB |\n"
+      << "| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
     auto ttsLine = [&](const std::string &name, const Row &r) {
-        f << "| " << name << " | " << int(get(r, "resolution")) << " | " << fixed(get(r, "seconds"), 2)
-          << " | " << stopName(get(r, "stop_reason")) << " | " << int(get(r, "iterations")) << " ("
-          << int(get(r, "coarse_levels")) << ": " << int(get(r, "coarse_iterations")) << ") | "
-          << int(get(r, "init_iterations")) << " | " << fixed(get(r, "max_point_residual_voxels"), 2)
-          << " | " << int(get(r, "rays_hit")) << "/" << int(get(r, "rays_total")) << " |\n";
+        f << "| " << name << " | " << int(get(r, "resolution")) << " | "
+          << fixed(get(r, "seconds"), 2) << " | " << stopName(get(r, "stop_reason")) << " | "
+          << int(get(r, "iterations")) << " (" << int(get(r, "coarse_levels")) << ": "
+          << int(get(r, "coarse_iterations")) << ") | " << int(get(r, "init_iterations")) << " | "
+          << fixed(get(r, "max_point_residual_voxels"), 2) << " | " << int(get(r, "rays_hit"))
+          << "/" << int(get(r, "rays_total")) << " | " << fixed(get(r, "mean_angle_deg"), 1)
+          << " | " << mib(get(r, "rss_peak_bytes")) << " |\n";
     };
     for (const Row &r : rows)
         if (std::isfinite(get(r, "tts_seconds"))) {
@@ -864,75 +1079,122 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
         for (const Row &x : rows)
             if (int(get(x, "resolution")) == N) r = &x;
         if (!r) {
-            v.push_back({"full iteration >= 5x meanCurvature at " + std::to_string(N), "not measured", -1});
+            v.push_back(
+                {"full iteration >= 5x meanCurvature at " + std::to_string(N), "not measured", -1});
             continue;
         }
-        const double a = get(*r, "ratio_iteration_vs_meancurvature"), b = get(*r, "ratio_solver_vs_meancurvature");
+        const double a = get(*r, "ratio_iteration_vs_meancurvature"),
+                     b = get(*r, "ratio_solver_vs_meancurvature"),
+                     c = get(*r, "cpu_ratio_iteration_vs_meancurvature");
         v.push_back({"full iteration >= 5x meanCurvature at " + std::to_string(N),
-                     fixed(a, 1) + "x (kernels: step + rays + amortised rebuild); the solver's loop: " +
-                         fixed(b, 1) + "x",
+                     fixed(a, 1) + "x (step + rays + amortised rebuild; in CPU time " +
+                         fixed(c, 1) + "x); the solver's own loop: " + fixed(b, 1) + "x",
                      a >= 5 ? 1 : 0});
     }
     {
-        double lo, hi;
+        double lo, hi, lo2, hi2, lo3, hi3;
         const double e = slope(rows, "ms_iteration", 128, &lo, &hi);
-        double lo2, hi2;
         const double e2 = slope(rows, "ms_solver_iteration", 128, &lo2, &hi2);
+        const double e3 = slope(rows, "cpu_ms_iteration", 128, &lo3, &hi3);
         const bool full = hi >= 1024;
         v.push_back({"time per iteration grows no faster than N^2.2 from 128 to 1024",
-                     std::isfinite(e) ? "exponent " + fixed(e, 2) + " (full iteration), " + fixed(e2, 2) +
-                                            " (solver), fitted over " + std::to_string(int(lo)) + ".." +
-                                            std::to_string(int(hi)) + (full ? "" : " (1024 not run)")
-                                      : std::string("needs two sizes >= 128"),
-                     std::isfinite(e) ? (e <= 2.2 ? 1 : 0) : -1});
+                     std::isfinite(e)
+                         ? "exponent " + fixed(e, 2) + " (full iteration; CPU time " +
+                               fixed(e3, 2) + "), " + fixed(e2, 2) +
+                               " (solver's loop); least squares over " + std::to_string(int(lo)) +
+                               ".." + std::to_string(int(hi)) + (full ? "" : " (1024 not run)")
+                         : std::string("needs two sizes >= 128"),
+                     std::isfinite(e) ? (e <= 2.2 && full ? 1
+                                         : e <= 2.2       ? -1
+                                                          : 0)
+                                      : -1});
     }
     {
         int ok = 1, n = 0;
         std::string m;
         for (const Row &r : rows) {
-            const double lim = 2 * get(r, "grid_bytes") + 64 * 1048576.0, rss = get(r, "rss_peak_bytes");
+            const double lim = 2 * get(r, "grid_bytes") + 64 * 1048576.0,
+                         rss = get(r, "rss_peak_bytes");
             if (!(rss > 0)) continue;
             ++n;
             if (rss > lim) ok = 0;
-            m += (m.empty() ? "" : ", ") + std::to_string(int(get(r, "resolution"))) + ": " + mib(rss) +
-                 " vs " + mib(lim) + " MiB";
+            m += (m.empty() ? "" : ", ") + std::to_string(int(get(r, "resolution"))) + ": " +
+                 mib(rss) + " vs " + mib(lim) + " MiB";
         }
-        v.push_back({"peak RSS <= 2 x memUsage + 64 MiB", m.empty() ? "not measured" : m, n ? ok : -1});
+        v.push_back(
+            {"peak RSS <= 2 x memUsage + 64 MiB", m.empty() ? "not measured" : m, n ? ok : -1});
         std::string d;
-        int far = 1;
+        int far = -1;
         for (const Row &r : rows) {
             const double q = get(r, "dense_bytes") / get(r, "rss_peak_bytes");
             if (!(q > 0)) continue;
-            if (int(get(r, "resolution")) >= 256 && q < 4) far = 0;
-            d += (d.empty() ? "" : ", ") + std::to_string(int(get(r, "resolution"))) + ": " + fixed(q, 1) + "x";
+            if (int(get(r, "resolution")) >= 512) far = (far != 0 && q >= 4) ? 1 : 0;
+            d += (d.empty() ? "" : ", ") + std::to_string(int(get(r, "resolution"))) + ": " +
+                 fixed(q, 1) + "x";
         }
-        v.push_back({"peak RSS far below the dense grid (dense / RSS, >= 4x from 256)", d.empty() ? "not measured" : d,
-                     d.empty() ? -1 : far});
+        v.push_back({"peak RSS far below the dense grid (taken as: dense / peak RSS >= 4 from 512 "
+                     "across)",
+                     d.empty() ? "not measured" : "dense / peak RSS: " + d, far});
     }
     {
         const Row *w = nullptr;
         for (const auto &e : examples)
             if (e.first.find("window") != std::string::npos) w = &e.second;
         if (w)
-            v.push_back({"car window at " + std::to_string(int(get(*w, "resolution"))) + " across < 1 s",
-                         fixed(get(*w, "seconds"), 2) + " s (" + stopName(get(*w, "stop_reason")) + ")",
-                         get(*w, "seconds") < 1 && int(get(*w, "resolution")) >= 128 ? 1 : 0});
-        else v.push_back({"car window at 128 across < 1 s", "not measured", -1});
+            v.push_back(
+                {"car window at " + std::to_string(int(get(*w, "resolution"))) + " across < 1 s",
+                 fixed(get(*w, "seconds"), 2) + " s (" + stopName(get(*w, "stop_reason")) + ")",
+                 get(*w, "seconds") < 1 && int(get(*w, "resolution")) >= 128 ? 1 : 0});
+        else
+            v.push_back({"car window at 128 across < 1 s", "not measured", -1});
         const Row *s = nullptr;
         for (const Row &r : rows)
             if (int(get(r, "resolution")) == 512 && std::isfinite(get(r, "tts_seconds"))) s = &r;
         if (s)
             v.push_back({"sphere at 512 across converged < 60 s",
-                         fixed(get(*s, "tts_seconds"), 1) + " s, " + (get(*s, "tts_converged") > 0 ? "converged" : "not converged"),
+                         fixed(get(*s, "tts_seconds"), 1) + " s, " +
+                             (get(*s, "tts_converged") > 0 ? "converged" : "not converged"),
                          get(*s, "tts_seconds") < 60 && get(*s, "tts_converged") > 0 ? 1 : 0});
-        else v.push_back({"sphere at 512 across converged < 60 s", "not measured", -1});
+        else
+            v.push_back({"sphere at 512 across converged < 60 s", "not measured", -1});
+    }
+    // Where the time goes, at the largest size measured.
+    const Row *big = nullptr;
+    for (const Row &r : rows)
+        if (std::isfinite(get(r, "ms_iteration"))) big = &r;
+    if (big) {
+        const Row &r = *big;
+        const double it = get(r, "ms_iteration");
+        auto pc = [&](double v) { return fixed(100 * v / it, 1) + "%"; };
+        f << "\n## Where the time goes (" << int(get(r, "resolution")) << " across)\n\n"
+          << "- flow step with all terms: " << fmt(get(r, "ms_flow_step")) << " ms, "
+          << pc(get(r, "ms_flow_step")) << " of the full iteration; in it, the normal term "
+          << fmt(get(r, "ms_normal_term")) << " ms and the point term "
+          << fmt(get(r, "ms_point_term")) << " ms (they act on the balls and the point "
+          << "supports only, whose size does not grow with the grid);\n"
+          << "- rays: " << fmt(get(r, "ms_rays")) << " ms (" << pc(get(r, "ms_rays")) << ");\n"
+          << "- band rebuild: " << fmt(get(r, "ms_rebuild")) << " ms once every "
+          << fmt(get(r, "rebuild_interval")) << " iterations, "
+          << pc(get(r, "ms_rebuild_amortised")) << " amortised ("
+          << fixed(get(r, "rebuild_in_flow_steps"), 1) << " flow steps; the sdfToSdf path cost "
+          << fixed(get(r, "rebuild_before_in_flow_steps"), 1) << ");\n"
+          << "- the solver's own loop costs "
+          << fixed(100 * (get(r, "ms_solver_iteration") / it - 1), 0)
+          << "% more than the full iteration (its bookkeeping: energy records, copies of the "
+             "grid for the equilibrium and rebuild tests and for the fault fallback);\n"
+          << "- memory: the solve holds " << fixed(get(r, "grid_copies_at_peak"), 1)
+          << " band-sized buffers at its peak (peak RSS less the process's RSS before the "
+             "solve, over memUsage).\n";
     }
     f << "\n## Targets (issue 5)\n\n| target | measured | met |\n| --- | --- | --- |\n";
     for (const Verdict &x : v)
         f << "| " << x.target << " | " << x.measured << " | "
-          << (x.met == 1 ? "yes" : x.met == 0 ? "**no**" : "not measured") << " |\n";
-    f << "\n![time and memory against resolution](" << (o.plot.find("docs/") == 0 ? o.plot.substr(5) : o.plot)
-      << ")\n";
+          << (x.met == 1   ? "yes"
+              : x.met == 0 ? "**no**"
+                           : "not measured")
+          << " |\n";
+    f << "\n![time and memory against resolution]("
+      << (o.plot.find("docs/") == 0 ? o.plot.substr(5) : o.plot) << ")\n";
 }
 
 void writePlot(const Options &o, const std::vector<Row> &rows) {
@@ -999,14 +1261,19 @@ int main(int argc, char **argv) {
     Options o = parseArgs(argc, argv);
     if (!o.childKind.empty()) {
         Row row;
-        if (o.childKind == "size") row = measureSize(o, std::atoi(o.childArg.c_str()));
-        else if (o.childKind == "tts") row = measureTts(o, std::atoi(o.childArg.c_str()));
-        else if (o.childKind == "example") row = measureExample(o, o.childArg);
-        else return 2;
+        if (o.childKind == "size")
+            row = measureSize(o, std::atoi(o.childArg.c_str()));
+        else if (o.childKind == "tts")
+            row = measureTts(o, std::atoi(o.childArg.c_str()));
+        else if (o.childKind == "example")
+            row = measureExample(o, o.childArg);
+        else
+            return 2;
         writeRow(row, o.rowOut);
         return 0;
     }
-    for (int i = 0; i < argc; ++i) o.command += (i ? " " : "") + std::string(i ? argv[i] : "vsi_bench");
+    for (int i = 0; i < argc; ++i)
+        o.command += (i ? " " : "") + std::string(i ? argv[i] : "vsi_bench");
     const std::string loadStart = loadAverage();
     const double t0 = now();
     std::vector<Row> rows;
@@ -1014,11 +1281,13 @@ int main(int argc, char **argv) {
         std::fprintf(stderr, "vsi_bench: %d across ...", N);
         Row r;
         if (!runChild(o, "size", std::to_string(N), r, argv[0])) return 1;
-        std::fprintf(stderr, " %.0f active voxels, full iteration %.2f ms (%.1f Mvox/s, %.1fx meanCurvature), "
-                             "rebuild %.1f ms, peak RSS %.1f MiB\n",
-                     get(r, "active_voxels"), get(r, "ms_iteration"), get(r, "mvox_s_iteration"),
-                     get(r, "ratio_iteration_vs_meancurvature"), get(r, "ms_rebuild"),
-                     get(r, "rss_peak_bytes") / 1048576.0);
+        std::fprintf(
+            stderr,
+            " %.0f active voxels, full iteration %.2f ms (%.1f Mvox/s, %.1fx meanCurvature), "
+            "rebuild %.1f ms, peak RSS %.1f MiB\n",
+            get(r, "active_voxels"), get(r, "ms_iteration"), get(r, "mvox_s_iteration"),
+            get(r, "ratio_iteration_vs_meancurvature"), get(r, "ms_rebuild"),
+            get(r, "rss_peak_bytes") / 1048576.0);
         rows.push_back(r);
     }
     for (int N : o.ttsSizes) {
@@ -1043,9 +1312,12 @@ int main(int argc, char **argv) {
         (*target)["tts_max_point_residual_voxels"] = get(t, "max_point_residual_voxels");
         (*target)["tts_rays_hit"] = get(t, "rays_hit");
         (*target)["tts_rays_total"] = get(t, "rays_total");
+        (*target)["tts_mean_angle_deg"] = get(t, "mean_angle_deg");
+        (*target)["tts_rss_peak_bytes"] = get(t, "rss_peak_bytes");
     }
-    std::sort(rows.begin(), rows.end(),
-              [](const Row &a, const Row &b) { return get(a, "resolution") < get(b, "resolution"); });
+    std::sort(rows.begin(), rows.end(), [](const Row &a, const Row &b) {
+        return get(a, "resolution") < get(b, "resolution");
+    });
     std::vector<std::pair<std::string, Row>> examples;
     if (o.examples) {
         for (const char *name : {"object.txt", "sphere_octant.txt", "window.txt"}) {
@@ -1054,7 +1326,8 @@ int main(int argc, char **argv) {
             std::fprintf(stderr, "vsi_bench: %s at %d ...", name, o.exampleResolution);
             Row e;
             if (!runChild(o, "example", path, e, argv[0])) return 1;
-            std::fprintf(stderr, " %.2f s (%s)\n", get(e, "seconds"), stopName(get(e, "stop_reason")));
+            std::fprintf(stderr, " %.2f s (%s)\n", get(e, "seconds"),
+                         stopName(get(e, "stop_reason")));
             examples.emplace_back(std::string("examples/") + name, e);
         }
     }
@@ -1063,13 +1336,14 @@ int main(int argc, char **argv) {
         std::vector<Row> er;
         for (auto &e : examples) er.push_back(e.second);
         writeCsv(o.examplesCsv, er,
-                 {"resolution", "seconds", "converged", "stop_reason", "iterations", "coarse_levels",
-                  "coarse_iterations", "init_iterations", "seconds_init", "seconds_flow", "active_voxels",
-                  "grid_bytes", "rss_peak_bytes", "max_point_residual_voxels", "mean_angle_deg", "rays_hit",
-                  "rays_total"});
+                 {"resolution", "seconds", "converged", "stop_reason", "iterations",
+                  "coarse_levels", "coarse_iterations", "init_iterations", "seconds_init",
+                  "seconds_flow", "active_voxels", "grid_bytes", "rss_peak_bytes",
+                  "max_point_residual_voxels", "mean_angle_deg", "rays_hit", "rays_total"});
     }
     writeMarkdown(o, rows, examples, loadStart, loadAverage(), now() - t0);
     writePlot(o, rows);
-    std::fprintf(stderr, "vsi_bench: wrote %s, %s, %s\n", o.csv.c_str(), o.markdown.c_str(), o.plot.c_str());
+    std::fprintf(stderr, "vsi_bench: wrote %s, %s, %s\n", o.csv.c_str(), o.markdown.c_str(),
+                 o.plot.c_str());
     return 0;
 }

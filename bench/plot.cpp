@@ -78,12 +78,19 @@ struct Canvas {
         for (;;) {
             if (!dashed || (n % 14) < 8)
                 for (int a = 0; a < thick; ++a)
-                    for (int b = 0; b < thick; ++b) set(x0 + a - thick / 2, y0 + b - thick / 2, rgb);
+                    for (int b = 0; b < thick; ++b)
+                        set(x0 + a - thick / 2, y0 + b - thick / 2, rgb);
             ++n;
             if (x0 == x1 && y0 == y1) break;
             const int e2 = 2 * err;
-            if (e2 >= dy) { err += dy; x0 += sx; }
-            if (e2 <= dx) { err += dx; y0 += sy; }
+            if (e2 >= dy) {
+                err += dy;
+                x0 += sx;
+            }
+            if (e2 <= dx) {
+                err += dx;
+                y0 += sy;
+            }
         }
     }
     // Text with its top-left corner at (x, y), glyph pixels scaled by s.
@@ -92,7 +99,8 @@ struct Canvas {
             const char *g = glyph(c);
             for (int r = 0; r < 7; ++r)
                 for (int q = 0; q < 5; ++q)
-                    if (g[r * 5 + q] == '#') rect(x + q * s, y + r * s, x + q * s + s - 1, y + r * s + s - 1, rgb);
+                    if (g[r * 5 + q] == '#')
+                        rect(x + q * s, y + r * s, x + q * s + s - 1, y + r * s + s - 1, rgb);
             x += 6 * s;
         }
     }
@@ -101,9 +109,12 @@ struct Canvas {
 
 std::string tickLabel(double v) {
     char b[32];
-    if (v >= 1e5 || v < 1e-3) std::snprintf(b, sizeof b, "1E%d", int(std::lround(std::log10(v))));
-    else if (v >= 1) std::snprintf(b, sizeof b, "%.0f", v);
-    else std::snprintf(b, sizeof b, "%g", v);
+    if (v >= 1e5 || v < 1e-3)
+        std::snprintf(b, sizeof b, "1E%d", int(std::lround(std::log10(v))));
+    else if (v >= 1)
+        std::snprintf(b, sizeof b, "%.0f", v);
+    else
+        std::snprintf(b, sizeof b, "%g", v);
     return b;
 }
 
@@ -123,15 +134,35 @@ void drawPanel(Canvas &cv, int ox, int W, int H, const Panel &p) {
         xmin = std::min(xmin, t);
         xmax = std::max(xmax, t);
     }
-    if (!(xmax > 0)) { xmin = 1; xmax = 10; }
-    if (!(ymax > 0)) { ymin = 1; ymax = 10; }
-    double lx0 = std::log10(xmin), lx1 = std::log10(xmax), ly0 = std::log10(ymin), ly1 = std::log10(ymax);
-    if (lx1 - lx0 < 1e-9) { lx0 -= 0.5; lx1 += 0.5; }
-    if (ly1 - ly0 < 1e-9) { ly0 -= 0.5; ly1 += 0.5; }
+    if (!(xmax > 0)) {
+        xmin = 1;
+        xmax = 10;
+    }
+    if (!(ymax > 0)) {
+        ymin = 1;
+        ymax = 10;
+    }
+    double lx0 = std::log10(xmin), lx1 = std::log10(xmax), ly0 = std::log10(ymin),
+           ly1 = std::log10(ymax);
+    if (lx1 - lx0 < 1e-9) {
+        lx0 -= 0.5;
+        lx1 += 0.5;
+    }
+    if (ly1 - ly0 < 1e-9) {
+        ly0 -= 0.5;
+        ly1 += 0.5;
+    }
     const double mx = 0.06 * (lx1 - lx0), my = 0.08 * (ly1 - ly0);
-    lx0 -= mx; lx1 += mx; ly0 -= my; ly1 += my;
-    auto X = [&](double v) { return int(std::lround(x0 + (std::log10(v) - lx0) / (lx1 - lx0) * (x1 - x0))); };
-    auto Y = [&](double v) { return int(std::lround(y1 - (std::log10(v) - ly0) / (ly1 - ly0) * (y1 - y0))); };
+    lx0 -= mx;
+    lx1 += mx;
+    ly0 -= my;
+    ly1 += my;
+    auto X = [&](double v) {
+        return int(std::lround(x0 + (std::log10(v) - lx0) / (lx1 - lx0) * (x1 - x0)));
+    };
+    auto Y = [&](double v) {
+        return int(std::lround(y1 - (std::log10(v) - ly0) / (ly1 - ly0) * (y1 - y0)));
+    };
 
     // Grid and ticks: y at 1, 2, 5 x 10^k when the range is short, else 10^k.
     const bool fine = ly1 - ly0 < 2.5;
@@ -165,7 +196,10 @@ void drawPanel(Canvas &cv, int ox, int W, int H, const Panel &p) {
         int px = 0, py = 0;
         bool have = false;
         for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-            if (!(s.x[i] > 0) || !(s.y[i] > 0) || !std::isfinite(s.y[i])) { have = false; continue; }
+            if (!(s.x[i] > 0) || !(s.y[i] > 0) || !std::isfinite(s.y[i])) {
+                have = false;
+                continue;
+            }
             const int x = X(s.x[i]), y = Y(s.y[i]);
             if (have) cv.line(px, py, x, y, s.rgb, 2, s.dashed);
             if (!s.dashed) cv.rect(x - 3, y - 3, x + 3, y + 3, s.rgb);
@@ -191,7 +225,8 @@ std::string writeLogLogPng(const std::string &path, const std::vector<Panel> &pa
                            int height) {
     if (panels.empty()) return "no panel";
     Canvas cv(width * int(panels.size()), height);
-    for (size_t i = 0; i < panels.size(); ++i) drawPanel(cv, int(i) * width, width, height, panels[i]);
+    for (size_t i = 0; i < panels.size(); ++i)
+        drawPanel(cv, int(i) * width, width, height, panels[i]);
 
     FILE *f = std::fopen(path.c_str(), "wb");
     if (!f) return "cannot open " + path + ": " + std::strerror(errno);

@@ -11,15 +11,15 @@ namespace bench {
 
 struct Series {
     std::string label;
-    unsigned rgb = 0x000000;           // line colour, 0xRRGGBB
+    unsigned rgb = 0x000000; // line colour, 0xRRGGBB
     bool dashed = false;
-    std::vector<double> x, y;          // points with y <= 0 are skipped
+    std::vector<double> x, y; // points with y <= 0 are skipped
 };
 
 struct Panel {
     std::string title, xLabel, yLabel;
     std::vector<Series> series;
-    std::vector<double> xTicks;        // labelled x ticks (the resolutions)
+    std::vector<double> xTicks; // labelled x ticks (the resolutions)
 };
 
 /// Panels side by side, each width x height pixels, both axes logarithmic.

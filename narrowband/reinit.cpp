@@ -1,29 +1,36 @@
 // Band rebuild: grow, fast-sweep, keep the zero set, trim.
 //
 // The Eikonal solve is Zhao's fast sweeping (Zhao 2005, "A fast sweeping
-// method for Eikonal equations"; Godunov upwind update, 2^3 alternating
-// sweeps) exactly as openvdb::tools::sdfToSdf(grid, 0, 1) computes it, but
-// done leaf by leaf on dense copies of the band instead of through
-// accessors on voxel slices: the same numbers, about 25x sooner
-// (docs/bench.md; tests/test_perf_equiv.cpp compares it with the sdfToSdf
-// path bit for bit).
+// method for Eikonal equations": Godunov's upwind update, 2^3 alternating
+// sweeps) with exactly the numbers of openvdb::tools::sdfToSdf(grid, 0, 1),
+// which this file used before: its initial values next to the zero set, its
+// update in float in the same order of operations, its 8 sweeps in its
+// order. What changed is how: leaf by leaf on the leaf buffers instead of
+// voxel by voxel through accessors on precomputed diagonal slices, voxels
+// whose neighbours did not change since they were last evaluated skipped,
+// the dilation on the leaves' mask words, and the pins and the initial
+// values computed from one dense copy of each leaf and its halo. On a band
+// of 90k voxels (a sphere of radius 30 voxels) the rebuild went from ~165 ms
+// (~40 flow steps) to ~20 ms (~5 flow steps) on this project's 2-core
+// machine; docs/bench.md has it for each grid size, against sdfToSdf alone.
+// tests/test_perf_equiv.cpp keeps the old path and checks the two give the
+// same grid bit for bit, for 1 and 2 threads.
 //
 // Why the order can change and the result not: an update of voxel p reads
 // p's six face neighbours and writes p only. In a sweep with directions
 // (sx, sy, sz), sdfToSdf processes the diagonal planes sx*i + sy*j + sz*k in
-// turn; each voxel then sees the new values of its three "upwind"
-// neighbours and the old values of the three others. Any order with that
-// property gives the same numbers: here, leaves in wavefronts of the same
-// sx*I + sy*J + sz*K (leaf indices; face-adjacent leaves are in different
-// wavefronts, so a wavefront runs in parallel), and voxels in a leaf
-// lexicographically along (sx, sy, sz). The result does not depend on the
-// thread count.
+// turn; each voxel then sees the new values of its three upwind neighbours
+// and the old values of the three others. Any order with that property
+// gives the same numbers: here a leaf is swept once its upwind face
+// neighbour leaves are (a dependency count per leaf; leaves that do not
+// depend on each other run in parallel) and its voxels lexicographically
+// along (sx, sy, sz). The result does not depend on the thread count.
 //
 // One deliberate difference: sdfToSdf skips a voxel when none of its
-// neighbours is below 1000 (world units), which truncates the band of a
-// scene in large units (a band half-width 4h above 1000). Here only the
-// "not yet reached" marker (+-FLT_MAX) counts as no value, so the rebuild
-// is invariant under a change of units; below 1000 the two are identical.
+// neighbours is below 1000 (world units), which leaves most of the band of
+// a scene in large units unreached (a band half-width 4h above 1000). Here
+// only the "not yet reached" marker (+-FLT_MAX) counts as no value, so the
+// rebuild commutes with a change of units; below 1000 the two are identical.
 #include "narrowband.hpp"
 
 #include <openvdb/tools/Prune.h>
@@ -58,8 +65,7 @@ struct Block {
     float v[10][10][10];
 };
 
-template <typename AccT>
-void loadBlock(AccT &acc, const Coord &o, Block &B) {
+template <typename AccT> void loadBlock(AccT &acc, const Coord &o, Block &B) {
     for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy)
             for (int dz = -1; dz <= 1; ++dz) {
@@ -101,7 +107,10 @@ inline bool pinnedValue(const Block &B, int x, int y, int z, double h, float &ou
     for (int i = 0; i <= 2 && !cross; ++i)
         for (int j = 0; j <= 2 && !cross; ++j)
             for (int k = 0; k <= 2; ++k)
-                if ((B.v[x + i][y + j][z + k] < 0) != (v < 0)) { cross = true; break; }
+                if ((B.v[x + i][y + j][z + k] < 0) != (v < 0)) {
+                    cross = true;
+                    break;
+                }
     if (!cross) return false;
     const double gx = B.v[x + 2][y + 1][z + 1] - B.v[x][y + 1][z + 1];
     const double gy = B.v[x + 1][y + 2][z + 1] - B.v[x + 1][y][z + 1];
@@ -119,7 +128,8 @@ inline float initialValue(const Block &B, int x, int y, int z, float h, bool &bo
     const float n[6] = {B.v[x][y + 1][z + 1], B.v[x + 2][y + 1][z + 1],
                         B.v[x + 1][y][z + 1], B.v[x + 1][y + 2][z + 1],
                         B.v[x + 1][y + 1][z], B.v[x + 1][y + 1][z + 2]};
-    const bool less = value < 0, above = value > 0;
+    const bool less = value < 0;
+    const bool above = value > 0;
     bool m[6];
     boundary = false;
     for (int i = 0; i < 6; ++i) {
@@ -144,72 +154,45 @@ inline float initialValue(const Block &B, int x, int y, int z, float h, bool &bo
 
 // Godunov's update of |grad u| = 1 at a voxel from its face neighbours: the
 // numbers of FastSweeping::SweepingKernel (float arithmetic in the same
-// order, the same case analysis), computed without branches: the three
-// candidates are all formed and one is selected, which gives the same bits
-// (its square roots of negative discriminants are NaN and never selected;
-// here they are clamped to 0 and excluded by the discriminant's sign).
-// True when it lowered |value|.
+// order, the same case analysis). True when it lowered |value|.
 inline bool godunov(float &value, float a0, float a1, float b0, float b1, float c0, float c1,
                     float h, float sqrt2h) {
-    const float a = std::min(std::fabs(a0), std::fabs(a1));
-    const float b = std::min(std::fabs(b0), std::fabs(b1));
-    const float c = std::min(std::fabs(c0), std::fabs(c1));
-    // Sorted: d1 <= d2 <= d3 (selection, exact).
-    const float d1 = std::min(a, std::min(b, c)), d3 = std::max(a, std::max(b, c));
-    const float d2 = std::max(std::min(a, b), std::min(std::max(a, b), c));
-    // One neighbour: (x - d1)^2 = h^2.
-    const float u1 = d1 + h;
-    // Two: (x - d1)^2 + (x - d2)^2 = h^2.
-    const float D2 = 2.0f * h * h - (d1 - d2) * (d1 - d2);
-    const float u2 = 0.5f * (d1 + d2 + std::sqrt(D2 > 0.0f ? D2 : 0.0f));
-    // Three: 3x^2 - 2(d1 + d2 + d3)x + d1^2 + d2^2 + d3^2 - h^2 = 0.
-    const float d123 = d1 + d2 + d3;
-    const float D3 = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
-    const float u3 = float(1.0 / 3.0) * (d123 + std::sqrt(D3 > 0.0f ? D3 : 0.0f));
-    const bool one = u1 <= d2;
-    const bool two = D2 >= 0.0f && d2 <= sqrt2h + d1 && u2 > d2 && u2 <= d3;
-    const bool three = D3 >= 0.0f;
-    const float update = one ? u1 : two ? u2 : u3;
-    if (!(one || two || three) || !(update < std::fabs(value))) return false;
+    float d1 = std::min(std::fabs(a0), std::fabs(a1));
+    float d2 = std::min(std::fabs(b0), std::fabs(b1));
+    float d3 = std::min(std::fabs(c0), std::fabs(c1));
+    // Nothing reached yet around: the update below would give kFar + h =
+    // kFar, which never lowers a value.
+    if (d1 == kFar && d2 == kFar && d3 == kFar) return false;
+    const float absV = std::fabs(value);
+    if (d2 < d1) std::swap(d1, d2);
+    if (d3 < d2) std::swap(d2, d3);
+    if (d2 < d1) std::swap(d1, d2);
+    float update;
+    if (d1 + h <= d2) {
+        update = d1 + h; // one neighbour: (x - d1)^2 = h^2
+    } else {
+        bool two = false;
+        if (d2 <= sqrt2h + d1) { // two: (x - d1)^2 + (x - d2)^2 = h^2
+            const float D = 2.0f * h * h - (d1 - d2) * (d1 - d2);
+            update = 0.5f * (d1 + d2 + std::sqrt(D));
+            two = update > d2 && update <= d3;
+        }
+        if (!two) { // three: 3x^2 - 2(d1 + d2 + d3)x + d1^2 + d2^2 + d3^2 - h^2 = 0
+            const float d123 = d1 + d2 + d3;
+            const float D = d123 * d123 - 3.0f * (d1 * d1 + d2 * d2 + d3 * d3 - h * h);
+            if (!(D >= 0.0f)) return false;
+            update = float(1.0 / 3.0) * (d123 + std::sqrt(D));
+        }
+    }
+    if (!(update < absV)) return false;
     value = (value >= 0.0f ? 1.0f : -1.0f) * update;
     return true;
 }
 
-// The visiting order of a leaf's voxels in a sweep along (sx, sy, sz):
-// diagonal planes sx*x + sy*y + sz*z in turn (upwind planes first), so each
-// voxel comes after its three upwind neighbours as lexicographic order
-// would have it, and consecutive voxels of a plane do not depend on each
-// other: their updates overlap in the CPU instead of waiting on each other's
-// square roots. p: the voxel's index in the padded 10^3 block.
-struct Cell {
-    uint16_t p;
-    uint8_t x, y, z;
-};
-const Cell *sweepOrder(int sx, int sy, int sz) {
-    static const std::array<std::array<Cell, 512>, 8> orders = [] {
-        std::array<std::array<Cell, 512>, 8> o;
-        for (int d = 0; d < 8; ++d) {
-            const int s[3] = {d & 4 ? 1 : -1, d & 2 ? 1 : -1, d & 1 ? 1 : -1};
-            int n = 0;
-            for (int k = 0; k <= 21; ++k)
-                for (int x = 0; x < 8; ++x)
-                    for (int y = 0; y < 8; ++y)
-                        for (int z = 0; z < 8; ++z) {
-                            const int u = s[0] > 0 ? x : 7 - x, v = s[1] > 0 ? y : 7 - y,
-                                      w = s[2] > 0 ? z : 7 - z;
-                            if (u + v + w != k) continue;
-                            o[d][n++] = Cell{uint16_t((x + 1) * 100 + (y + 1) * 10 + z + 1),
-                                             uint8_t(x), uint8_t(y), uint8_t(z)};
-                        }
-        }
-        return o;
-    }();
-    return orders[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)].data();
-}
-
-// One directional sweep over one leaf: P is the leaf with its face halo
-// (upwind neighbours already swept, the others not), flat 10^3 (x*100 +
-// y*10 + z, padded), updated in place in `order`. Only "dirty" voxels are
+// One directional sweep over one leaf, in place on its buffer d (upwind
+// neighbours already swept, the others not), voxels in lexicographic order
+// along (SX, SY, SZ); nb: the six face neighbours' buffers (-x, +x, -y, +y,
+// -z, +z; farLeaf() where there is none). Only "dirty" voxels are
 // evaluated: those with a face neighbour that changed since their last
 // evaluation (all, at the start). A skipped evaluation would recompute the
 // candidate it computed before from the same neighbours, which did not lower
@@ -217,27 +200,53 @@ const Cell *sweepOrder(int sx, int sy, int sz) {
 // marks the six neighbours dirty: in the leaf in D (words as in MaskT),
 // across a face in F[face][word] (the neighbour leaf's layout), which the
 // caller ORs into the neighbour.
-bool sweepLeaf(float *P, const Cell *order, const uint64_t *S, uint64_t *D, uint64_t (&F)[6][8],
-               float h, float sqrt2h) {
+template <int SX, int SY, int SZ>
+bool sweepLeaf(float *d, const float *const *nb, const uint64_t *S, uint64_t *D,
+               uint64_t (&F)[6][8], float h, float sqrt2h) {
     bool changed = false;
-    for (int i = 0; i < 512; ++i) {
-        const Cell c = order[i];
-        const int x = c.x, y = c.y, z = c.z;
-        const uint64_t bit = uint64_t(1) << (8 * y + z);
-        if (!(S[x] & D[x] & bit)) continue;
-        D[x] &= ~bit;
-        const int p = c.p;
-        if (!godunov(P[p], P[p - 100], P[p + 100], P[p - 10], P[p + 10], P[p - 1], P[p + 1], h, sqrt2h))
-            continue;
-        changed = true;
-        if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
-        if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
-        if (y > 0) D[x] |= bit >> 8; else F[2][x] |= uint64_t(1) << (56 + z);
-        if (y < 7) D[x] |= bit << 8; else F[3][x] |= uint64_t(1) << z;
-        if (z > 0) D[x] |= bit >> 1; else F[4][x] |= uint64_t(1) << (8 * y + 7);
-        if (z < 7) D[x] |= bit << 1; else F[5][x] |= uint64_t(1) << (8 * y);
+    for (int ix = 0; ix < 8; ++ix) {
+        const int x = SX > 0 ? ix : 7 - ix;
+        const float *xm = x > 0 ? d + (x - 1) * 64 : nb[0] + 7 * 64;
+        const float *xp = x < 7 ? d + (x + 1) * 64 : nb[1];
+        float *slab = d + x * 64;
+        for (int iy = 0; iy < 8; ++iy) {
+            const int y = SY > 0 ? iy : 7 - iy;
+            if (((S[x] & D[x]) >> (8 * y) & 0xFF) == 0) continue;
+            const float *ym = y > 0 ? slab + (y - 1) * 8 : nb[2] + x * 64 + 7 * 8;
+            const float *yp = y < 7 ? slab + (y + 1) * 8 : nb[3] + x * 64;
+            float *row = slab + y * 8;
+            const float zlo = nb[4][x * 64 + y * 8 + 7], zhi = nb[5][x * 64 + y * 8];
+            for (int iz = 0; iz < 8; ++iz) {
+                const int z = SZ > 0 ? iz : 7 - iz;
+                const int b = 8 * y + z;
+                const uint64_t bit = uint64_t(1) << b;
+                if (!(S[x] & D[x] & bit)) continue;
+                D[x] &= ~bit;
+                if (!godunov(row[z], xm[b], xp[b], ym[z], yp[z], z > 0 ? row[z - 1] : zlo,
+                             z < 7 ? row[z + 1] : zhi, h, sqrt2h))
+                    continue;
+                changed = true;
+                // clang-format off
+                if (x > 0) D[x - 1] |= bit; else F[0][7] |= bit;
+                if (x < 7) D[x + 1] |= bit; else F[1][0] |= bit;
+                if (y > 0) D[x] |= bit >> 8; else F[2][x] |= uint64_t(1) << (56 + z);
+                if (y < 7) D[x] |= bit << 8; else F[3][x] |= uint64_t(1) << z;
+                if (z > 0) D[x] |= bit >> 1; else F[4][x] |= uint64_t(1) << (8 * y + 7);
+                if (z < 7) D[x] |= bit << 1; else F[5][x] |= uint64_t(1) << (8 * y);
+                // clang-format on
+            }
+        }
     }
     return changed;
+}
+
+using SweepFn = bool (*)(float *, const float *const *, const uint64_t *, uint64_t *,
+                         uint64_t (&)[6][8], float, float);
+SweepFn sweepFn(int sx, int sy, int sz) {
+    static const SweepFn fns[8] = {
+        sweepLeaf<-1, -1, -1>, sweepLeaf<-1, -1, 1>, sweepLeaf<-1, 1, -1>, sweepLeaf<-1, 1, 1>,
+        sweepLeaf<1, -1, -1>,  sweepLeaf<1, -1, 1>,  sweepLeaf<1, 1, -1>,  sweepLeaf<1, 1, 1>};
+    return fns[(sx > 0) * 4 + (sy > 0) * 2 + (sz > 0)];
 }
 
 // A leaf's worth of "not reached": the face halo where there is no leaf.
@@ -255,7 +264,9 @@ constexpr uint64_t kY0 = 0x00000000000000FFull, kY7 = 0xFF00000000000000ull;
 // bit (y,z) of the result = A(y, z-1) (below: the block at z-1), A(y, z+1),
 // A(y-1, z), A(y+1, z).
 inline uint64_t zUp(uint64_t a, uint64_t below) { return ((a << 1) & ~kZ0) | ((below >> 7) & kZ0); }
-inline uint64_t zDown(uint64_t a, uint64_t above) { return ((a >> 1) & ~kZ7) | ((above << 7) & kZ7); }
+inline uint64_t zDown(uint64_t a, uint64_t above) {
+    return ((a >> 1) & ~kZ7) | ((above << 7) & kZ7);
+}
 inline uint64_t yUp(uint64_t a, uint64_t below) { return (a << 8) | (below >> 56); }
 inline uint64_t yDown(uint64_t a, uint64_t above) { return (a >> 8) | (above << 56); }
 
@@ -279,7 +290,9 @@ void dilateFaceEdge(TreeT &tree) {
                 for (int dz = -1; dz <= 1; ++dz) {
                     const int nz = (dx != 0) + (dy != 0) + (dz != 0);
                     if (nz == 0 || nz == 3) continue;
-                    const uint64_t w = dx < 0 ? m.getWord<uint64_t>(0) : dx > 0 ? m.getWord<uint64_t>(7) : all;
+                    const uint64_t w = dx < 0   ? m.getWord<uint64_t>(0)
+                                       : dx > 0 ? m.getWord<uint64_t>(7)
+                                                : all;
                     const uint64_t ym = dy < 0 ? kY0 : dy > 0 ? kY7 : ~0ull;
                     const uint64_t zm = dz < 0 ? kZ0 : dz > 0 ? kZ7 : ~0ull;
                     if (w & ym & zm) cand.push_back(o.offsetBy(8 * dx, 8 * dy, 8 * dz));
@@ -288,42 +301,44 @@ void dilateFaceEdge(TreeT &tree) {
     std::sort(cand.begin(), cand.end());
     cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
     std::vector<MaskT> out(cand.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, cand.size(), 16), [&](const tbb::blocked_range<size_t> &r) {
-        auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
-        for (size_t c = r.begin(); c != r.end(); ++c) {
-            const MaskT *M[3][3][3];
-            for (int bx = 0; bx < 3; ++bx)
-                for (int by = 0; by < 3; ++by)
-                    for (int bz = 0; bz < 3; ++bz) {
-                        const LeafT *l = acc.probeConstLeaf(cand[c].offsetBy(8 * (bx - 1), 8 * (by - 1), 8 * (bz - 1)));
-                        M[bx][by][bz] = l ? &l->getValueMask() : nullptr;
-                    }
-            // word(bx, by, bz, row): row `row` of block (bx, by, bz) in -1..1.
-            auto word = [&](int bx, int by, int bz, int row) -> uint64_t {
-                const MaskT *m = M[bx + 1][by + 1][bz + 1];
-                return m ? m->getWord<uint64_t>(row) : 0;
-            };
-            // The 5-point cross in (y,z) of source row x' (-1..8), and the
-            // 3x3 box of row x (0..7): the 18-neighbourhood is
-            // box(x) | cross(x-1) | cross(x+1).
-            auto cross = [&](int xp) {
-                const int bx = xp < 0 ? -1 : xp > 7 ? 1 : 0, row = (xp + 8) & 7;
-                const uint64_t a = word(bx, 0, 0, row);
-                return a | zUp(a, word(bx, 0, -1, row)) | zDown(a, word(bx, 0, 1, row)) |
-                       yUp(a, word(bx, -1, 0, row)) | yDown(a, word(bx, 1, 0, row));
-            };
-            auto dz = [&](int by, int x) {
-                const uint64_t a = word(0, by, 0, x);
-                return a | zUp(a, word(0, by, -1, x)) | zDown(a, word(0, by, 1, x));
-            };
-            MaskT &R = out[c];
-            for (int x = 0; x < 8; ++x) {
-                const uint64_t d0 = dz(0, x);
-                R.getWord<uint64_t>(x) = d0 | yUp(d0, dz(-1, x)) | yDown(d0, dz(1, x)) |
-                                         cross(x - 1) | cross(x + 1);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, cand.size(), 16), [&](const tbb::blocked_range<size_t> &r) {
+            auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
+            for (size_t c = r.begin(); c != r.end(); ++c) {
+                const MaskT *M[3][3][3];
+                for (int bx = 0; bx < 3; ++bx)
+                    for (int by = 0; by < 3; ++by)
+                        for (int bz = 0; bz < 3; ++bz) {
+                            const LeafT *l = acc.probeConstLeaf(
+                                cand[c].offsetBy(8 * (bx - 1), 8 * (by - 1), 8 * (bz - 1)));
+                            M[bx][by][bz] = l ? &l->getValueMask() : nullptr;
+                        }
+                // word(bx, by, bz, row): row `row` of block (bx, by, bz) in -1..1.
+                auto word = [&](int bx, int by, int bz, int row) -> uint64_t {
+                    const MaskT *m = M[bx + 1][by + 1][bz + 1];
+                    return m ? m->getWord<uint64_t>(row) : 0;
+                };
+                // The 5-point cross in (y,z) of source row x' (-1..8), and the
+                // 3x3 box of row x (0..7): the 18-neighbourhood is
+                // box(x) | cross(x-1) | cross(x+1).
+                auto cross = [&](int xp) {
+                    const int bx = xp < 0 ? -1 : xp > 7 ? 1 : 0, row = (xp + 8) & 7;
+                    const uint64_t a = word(bx, 0, 0, row);
+                    return a | zUp(a, word(bx, 0, -1, row)) | zDown(a, word(bx, 0, 1, row)) |
+                           yUp(a, word(bx, -1, 0, row)) | yDown(a, word(bx, 1, 0, row));
+                };
+                auto dz = [&](int by, int x) {
+                    const uint64_t a = word(0, by, 0, x);
+                    return a | zUp(a, word(0, by, -1, x)) | zDown(a, word(0, by, 1, x));
+                };
+                MaskT &R = out[c];
+                for (int x = 0; x < 8; ++x) {
+                    const uint64_t d0 = dz(0, x);
+                    R.getWord<uint64_t>(x) =
+                        d0 | yUp(d0, dz(-1, x)) | yDown(d0, dz(1, x)) | cross(x - 1) | cross(x + 1);
+                }
             }
-        }
-    });
+        });
     // New leaves take the tile value they replace (values are untouched).
     auto acc = openvdb::tree::ValueAccessor<TreeT>(tree);
     for (size_t c = 0; c < cand.size(); ++c) {
@@ -390,14 +405,17 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
                 const openvdb::Index off = it.pos();
                 const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
                 float pin;
-                if ((inBox || box.isInside(o.offsetBy(x, y, z))) && pinnedValue(B, x, y, z, h, pin)) {
+                if ((inBox || box.isInside(o.offsetBy(x, y, z))) &&
+                    pinnedValue(B, x, y, z, h, pin)) {
                     P.mask.setOn(off);
                     P.v.push_back(pin);
                 }
             }
         });
         std::sort(pins.begin(), pins.end(),
-                  [](const std::pair<Coord, Pins> &a, const std::pair<Coord, Pins> &b) { return a.first < b.first; });
+                  [](const std::pair<Coord, Pins> &a, const std::pair<Coord, Pins> &b) {
+                      return a.first < b.first;
+                  });
     }
 
     // 2. Grow the band: a front that moved up to a voxel or two, or a larger
@@ -447,9 +465,12 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const openvdb::Index off = it.pos();
             bool boundary;
-            const float v = initialValue(B, int(off >> 6), int((off >> 3) & 7), int(off & 7), hf, boundary);
-            if (boundary) iv.push_back(v);
-            else swept[n].setOn(off);
+            const float v =
+                initialValue(B, int(off >> 6), int((off >> 3) & 7), int(off & 7), hf, boundary);
+            if (boundary)
+                iv.push_back(v);
+            else
+                swept[n].setOn(off);
         }
         nBoundary[n] = iv.size();
         nSwept[n] = swept[n].countOn();
@@ -459,8 +480,10 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
         const MaskT &act = leaf.getValueMask();
         size_t k = 0;
         for (openvdb::Index off = 0; off < LeafT::SIZE; ++off) {
-            if (act.isOn(off) && !swept[n].isOn(off)) d[off] = initial[n][k++];
-            else d[off] = d[off] > 0 ? kFar : -kFar;
+            if (act.isOn(off) && !swept[n].isOn(off))
+                d[off] = initial[n][k++];
+            else
+                d[off] = d[off] > 0 ? kFar : -kFar;
         }
         std::vector<float>().swap(initial[n]);
     });
@@ -484,18 +507,21 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
         std::sort(byOrigin.begin(), byOrigin.end());
         std::vector<std::array<int64_t, 6>> nbrIdx(nLeaves);
         std::vector<std::array<uint64_t, 8>> dirty(nLeaves);
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
-            static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0), Coord(0, -8, 0),
-                                           Coord(0, 8, 0),  Coord(0, 0, -8), Coord(0, 0, 8)};
-            for (size_t n = r.begin(); n != r.end(); ++n) {
-                for (int f = 0; f < 6; ++f) {
-                    const Coord q = lm.leaf(n).origin() + kFace[f];
-                    auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(), std::make_pair(q, size_t(0)));
-                    nbrIdx[n][f] = it != byOrigin.end() && it->first == q ? int64_t(it->second) : -1;
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
+                static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0),  Coord(0, -8, 0),
+                                               Coord(0, 8, 0),  Coord(0, 0, -8), Coord(0, 0, 8)};
+                for (size_t n = r.begin(); n != r.end(); ++n) {
+                    for (int f = 0; f < 6; ++f) {
+                        const Coord q = lm.leaf(n).origin() + kFace[f];
+                        auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(),
+                                                   std::make_pair(q, size_t(0)));
+                        nbrIdx[n][f] =
+                            it != byOrigin.end() && it->first == q ? int64_t(it->second) : -1;
+                    }
+                    for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
                 }
-                for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
-            }
-        });
+            });
         std::vector<int> pending(nLeaves);
         std::vector<size_t> roots;
         roots.reserve(nLeaves);
@@ -515,60 +541,47 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
                 pending[n] = c;
                 if (c == 0) roots.push_back(n);
             }
-            const Cell *order = sweepOrder(dir[0], dir[1], dir[2]);
-            tbb::parallel_for_each(roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
-                uint64_t D[8], S[8], any = 0;
-                for (int x = 0; x < 8; ++x) {
-                    S[x] = swept[n].getWord<uint64_t>(x);
-                    D[x] = dirty[n][x];
-                    any |= S[x] & D[x];
-                }
-                if (any) {
-                    // The leaf and its face halo: the neighbours' current
-                    // values (upwind ones swept, downwind ones not yet; no
-                    // leaf = nothing reached there).
-                    float P[1000];
-                    float *d = lm.leaf(n).buffer().data();
-                    const float *nb[6];
-                    for (int k = 0; k < 6; ++k)
-                        nb[k] = nbrIdx[n][k] >= 0 ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data() : farLeaf();
-                    for (int x = 0; x < 8; ++x)
-                        for (int y = 0; y < 8; ++y)
-                            for (int z = 0; z < 8; ++z) P[(x + 1) * 100 + (y + 1) * 10 + z + 1] = d[localOffset(x, y, z)];
-                    for (int a = 0; a < 8; ++a)
-                        for (int b = 0; b < 8; ++b) {
-                            const int A = a + 1, B = b + 1;
-                            P[0 * 100 + A * 10 + B] = nb[0][localOffset(7, a, b)];
-                            P[9 * 100 + A * 10 + B] = nb[1][localOffset(0, a, b)];
-                            P[A * 100 + 0 * 10 + B] = nb[2][localOffset(a, 7, b)];
-                            P[A * 100 + 9 * 10 + B] = nb[3][localOffset(a, 0, b)];
-                            P[A * 100 + B * 10 + 0] = nb[4][localOffset(a, b, 7)];
-                            P[A * 100 + B * 10 + 9] = nb[5][localOffset(a, b, 0)];
-                        }
-                    uint64_t F[6][8] = {};
-                    const bool changed = sweepLeaf(P, order, S, D, F, hf, sqrt2h);
-                    if (changed)
-                        for (int x = 0; x < 8; ++x)
-                            for (int y = 0; y < 8; ++y)
-                                for (int z = 0; z < 8; ++z) d[localOffset(x, y, z)] = P[(x + 1) * 100 + (y + 1) * 10 + z + 1];
-                    for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
-                    // Marks for the neighbours: leaves running concurrently
-                    // may mark the same one, so OR atomically (OR commutes:
-                    // the result does not depend on the order).
-                    if (changed)
-                        for (int k = 0; k < 6; ++k) {
-                            const int64_t m = nbrIdx[n][k];
-                            if (m < 0) continue;
-                            for (int x = 0; x < 8; ++x)
-                                if (F[k][x]) __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x], __ATOMIC_RELAXED);
-                        }
-                }
-                for (int a = 0; a < 3; ++a) {
-                    const int64_t m = nbrIdx[n][down[a]];
-                    if (m >= 0 && __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
-                        feeder.add(size_t(m));
-                }
-            });
+            const SweepFn fn = sweepFn(dir[0], dir[1], dir[2]);
+            tbb::parallel_for_each(
+                roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
+                    uint64_t D[8], S[8], any = 0;
+                    for (int x = 0; x < 8; ++x) {
+                        S[x] = swept[n].getWord<uint64_t>(x);
+                        D[x] = dirty[n][x];
+                        any |= S[x] & D[x];
+                    }
+                    if (any) {
+                        // Face neighbours' current values: upwind ones swept,
+                        // downwind ones not yet; no leaf = nothing reached there.
+                        const float *nb[6];
+                        for (int k = 0; k < 6; ++k)
+                            nb[k] = nbrIdx[n][k] >= 0
+                                        ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data()
+                                        : farLeaf();
+                        uint64_t F[6][8] = {};
+                        const bool changed =
+                            fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
+                        for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
+                        // Marks for the neighbours: leaves running concurrently
+                        // may mark the same one, so OR atomically (OR commutes:
+                        // the result does not depend on the order).
+                        if (changed)
+                            for (int k = 0; k < 6; ++k) {
+                                const int64_t m = nbrIdx[n][k];
+                                if (m < 0) continue;
+                                for (int x = 0; x < 8; ++x)
+                                    if (F[k][x])
+                                        __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x],
+                                                          __ATOMIC_RELAXED);
+                            }
+                    }
+                    for (int a = 0; a < 3; ++a) {
+                        const int64_t m = nbrIdx[n][down[a]];
+                        if (m >= 0 &&
+                            __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
+                            feeder.add(size_t(m));
+                    }
+                });
         }
         // Voxels the sweep did not reach take the extreme reached values
         // (sdfToSdf's finalisation); min/max do not depend on the order.
@@ -594,8 +607,9 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     //    sweep could not reach (disconnected bits) are treated as far.
     lm.foreach([&](LeafT &leaf, size_t) {
         const Coord o = leaf.origin();
-        auto pit = std::lower_bound(pins.begin(), pins.end(), o,
-                                    [](const std::pair<Coord, Pins> &a, const Coord &c) { return a.first < c; });
+        auto pit = std::lower_bound(
+            pins.begin(), pins.end(), o,
+            [](const std::pair<Coord, Pins> &a, const Coord &c) { return a.first < c; });
         const Pins *P = pit != pins.end() && pit->first == o ? &pit->second : nullptr;
         size_t k = 0;
         // Keep balls that can reach this leaf.
@@ -605,7 +619,9 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
             double d2 = 0;
             for (int a = 0; a < 3; ++a) {
                 const double c = kb.first[a];
-                const double e = c < lb.min()[a] ? lb.min()[a] - c : c > lb.max()[a] ? c - lb.max()[a] : 0.0;
+                const double e = c < lb.min()[a]   ? lb.min()[a] - c
+                                 : c > lb.max()[a] ? c - lb.max()[a]
+                                                   : 0.0;
                 d2 += e * e;
             }
             if (std::sqrt(d2) <= kb.second + 1e-6 * (1.0 + kb.second)) keep.push_back(kb);
@@ -618,16 +634,22 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
                 continue;
             }
             if (valid) {
-                if (v == -kFar) v = mn;
-                else if (v == kFar) v = mx;
+                if (v == -kFar)
+                    v = mn;
+                else if (v == kFar)
+                    v = mx;
             }
             if (P && P->mask.isOn(off)) v = P->v[k++];
             if (std::fabs(v) > bg) {
                 bool kept = false;
                 if (std::fabs(v) < 1e30f) {
-                    const Vec3 q(o.x() + int(off >> 6), o.y() + int((off >> 3) & 7), o.z() + int(off & 7));
+                    const Vec3 q(o.x() + int(off >> 6), o.y() + int((off >> 3) & 7),
+                                 o.z() + int(off & 7));
                     for (const auto &kb : keep)
-                        if ((q - kb.first).length() <= kb.second) { kept = true; break; }
+                        if ((q - kb.first).length() <= kb.second) {
+                            kept = true;
+                            break;
+                        }
                 }
                 if (!kept) {
                     leaf.setValueOff(off, v < 0 ? -bg : bg);
