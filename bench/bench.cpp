@@ -376,8 +376,12 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     FloatGrid::Ptr tmp = phi.deepCopy();
     nb::StepStats e = nb::evaluateEnergies(*tmp, sp, {}, {}, nullptr);
     sp.kappaBar = e.area > 0 ? e.kappaArea / e.area : 0.0;
-    sp.dt = nb::stableDt(s.h, sp.alpha + sp.wNormal,
+    // The solver's rule (core/solver.cpp): the bulk step of alpha, the
+    // normal term sub-cycled within it (at most 16 sub-steps).
+    sp.interior = s.interior;
+    sp.dt = nb::stableDt(s.h, std::max(sp.alpha, s.rays.empty() ? 0.0 : sp.wNormal / 16),
                          sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0, P[VSI_PARAM_CFL]);
+    sp.normalSubsteps = nb::normalSubsteps(sp.dt, s.h, sp.wNormal, P[VSI_PARAM_CFL]);
     return s;
 }
 

@@ -27,7 +27,7 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"weight_normal", 0, 1e6, 1, false, "weight of E_N in (13)"},
     {"weight_point", 0, 1e6, 1, false, "weight of E_P in (13)"},
     {"max_iterations", 0, 1e8, 4000, true, "iteration cap of the flow (14), per level"},
-    {"tolerance", 0, 1, 1e-3, false, "equilibrium: interface speed, voxels/iteration"},
+    {"tolerance", 0, 1, 2e-4, false, "equilibrium: mean interface speed, voxels/iteration"},
     {"init", 0, 5, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
     {"convect", -1, 1, 0, false, "constant c of the passive convection (16)"},
     {"smoothing", 0, 2, VSI_SMOOTH_AUTO, true, "smoothing term (vsi_smoothing)"},

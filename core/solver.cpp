@@ -27,6 +27,8 @@ double now() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
+constexpr double kMaxNormalSubsteps = 16;
+
 struct Fault : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
@@ -65,7 +67,7 @@ private:
     CoordBBox interior_, box_;
     openvdb::BBoxd worldBox_;
 
-    FloatGrid::Ptr phi_, lastGood_;
+    FloatGrid::Ptr phi_;
     std::vector<nb::PointKernel> kernels_;
     nb::Workspace ws_;
     std::vector<nb::Ball> balls_;
@@ -185,7 +187,7 @@ nb::RebuildOptions Solver::rebuildOptions(int extra) const {
 
 void Solver::rebuild(int extra) {
     ws_.invalidate();
-    phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
+    nb::rebuildBandInPlace(*phi_, rebuildOptions(extra));
     nb::applyNeumann(*phi_, interior_);
 }
 
@@ -310,7 +312,7 @@ vsi_status Solver::initialSurface() {
         const int extra = int(std::ceil(std::fabs(c) * df.maxInterfaceD / h_)) + 1;
         phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
         df = nb::distanceField(*phi_, points_);
-        nb::convect(*phi_, *df.d, c);
+        nb::convect(*phi_, df, c);
         phi_ = nb::rebuildBand(*phi_, rebuildOptions(0));
         nb::applyNeumann(*phi_, interior_);
     }
@@ -350,10 +352,11 @@ bool Solver::zhaoFlow() {
     for (; it < cap; ++it) {
         if (phi_->activeVoxelCount() == 0) break; // shrunk away: keep the best
         nb::StepParams sp;
+        sp.interior = interior_;
         sp.dt = nb::stableDt(h_, df.maxInterfaceD, 1.0, P(VSI_PARAM_CFL));
         sp.wZhao = 1.0;
         const bool check = it % 10 == 0;
-        FloatGrid::Ptr before = check ? phi_->deepCopy() : nullptr;
+        sp.measureChange = check;
         nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df, ws_);
         if (!st.finite || st.maxKernelMove > 2.0) {
             fault_ = (st.finite ? "unstable: the front moved " + std::to_string(st.maxKernelMove) +
@@ -361,7 +364,7 @@ bool Solver::zhaoFlow() {
                                 : std::string("NaN or infinity in phi")) +
                      " during Zhao's flow at iteration " + std::to_string(it) +
                      " (cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-            if (before) phi_ = before;
+            nb::undoStep(ws_); // the last good state
             return false;
         }
         t += sp.dt;
@@ -386,7 +389,7 @@ bool Solver::zhaoFlow() {
                 best = phi_->deepCopy();
             }
             if (worst < 0.5) { ++it; break; }
-            if (before && nb::maxInterfaceChange(*before, *phi_) < P(VSI_PARAM_TOLERANCE)) { ++it; break; }
+            if (st.meanChange < P(VSI_PARAM_TOLERANCE)) { ++it; break; }
         }
         if (!report(VSI_STAGE_INIT, it, cap)) { ++it; break; }
     }
@@ -431,6 +434,7 @@ void Solver::mainFlow() {
     sum_.smoothing_used = sm;
 
     nb::StepParams sp;
+    sp.interior = interior_;
     sp.alpha = alpha;
     sp.volume = sm == VSI_SMOOTH_VOLUME;
     sp.wNormal = wN;
@@ -456,47 +460,50 @@ void Solver::mainFlow() {
     // the last rebuild (measured against that state every 5 iterations), not
     // on the sum of per-step maxima: near the normal balls the front jitters
     // in place as the ray hits move, which the sum mistakes for travel.
-    FloatGrid::Ptr atRebuild = phi_->deepCopy();
+    nb::FrontSnapshot atRebuild = nb::snapshotFront(*phi_);
     sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
-    lastGood_ = phi_->deepCopy();
+    const double tol = P(VSI_PARAM_TOLERANCE);
     for (; it < cap; ++it) {
-        const double b = alpha + wN + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
+        // The bulk step is limited by alpha (and Zhao's term); the normal
+        // term, of weight wN on the balls only, is sub-cycled within it
+        // (at most kMaxNormalSubsteps sub-steps: below alpha = wN/16 the
+        // bulk step shrinks instead).
+        const double b = std::max(alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0),
+                                  balls_.empty() ? 0.0 : wN / kMaxNormalSubsteps);
         const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
         sp.dt = nb::stableDt(h_, b, a, P(VSI_PARAM_CFL));
+        sp.normalSubsteps = nb::normalSubsteps(sp.dt, h_, wN, P(VSI_PARAM_CFL));
         const bool rec = it % every == 0;
-        FloatGrid::Ptr before = rec ? phi_->deepCopy() : nullptr;
+        sp.measureChange = rec;
+        const double volBefore = rec ? nb::volume(*phi_) : 0.0;
         nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get(), ws_);
         const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
+        // A fault takes the step back: phi stays the last good state.
         if (!st.finite || !std::isfinite(etot)) {
             fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-            break;
-        }
-        // A stable explicit step moves the front well under a voxel; more
-        // than two in one step is the time step (or a term) out of bounds.
-        if (st.maxKernelMove > 2.0) {
+        } else if (st.maxKernelMove > 2.0) {
+            // A stable explicit step moves the front well under a voxel;
+            // more than two in one step is the time step (or a term) out of
+            // bounds.
             fault_ = "unstable: the front moved " + std::to_string(st.maxKernelMove) +
                      " voxels in one step at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-            break;
-        }
-        if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {
+        } else if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {
             fault_ = "energy blew up at iteration " + std::to_string(it) + " (E = " +
                      std::to_string(etot) + ", started at " + std::to_string(e0) + ")";
-            break;
-        }
-        if (area0 > 0 && st.area < 1e-6 * area0) {
+        } else if (area0 > 0 && st.area < 1e-6 * area0) {
             fault_ = "the surface vanished at iteration " + std::to_string(it);
+        }
+        if (!fault_.empty()) {
+            nb::undoStep(ws_);
             break;
         }
         t += sp.dt;
         ++sinceRebuild;
-        if (sinceRebuild % 5 == 0) moved = nb::maxInterfaceChange(*phi_, *atRebuild);
+        if (sinceRebuild % 5 == 0) moved = nb::maxInterfaceChange(*phi_, atRebuild);
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
-        double speed = st.maxKernelMove;
         if (rec) {
-            speed = nb::maxInterfaceChange(*before, *phi_);
-            lastGood_ = before;
             vsi_energy_record r{};
             r.iteration = it;
             r.time = t - sp.dt;
@@ -504,22 +511,27 @@ void Solver::mainFlow() {
             r.e_point = st.ePoint;
             r.area = st.area;
             r.e_total = etot;
-            r.volume = nb::volume(*before);
-            r.max_speed = speed;
+            r.volume = volBefore;
+            r.max_speed = st.maxChange;
+            r.mean_speed = st.meanChange;
             r.rays_hit = raysHit_;
             energies_.push_back(r);
-            calm = speed < P(VSI_PARAM_TOLERANCE) ? calm + 1 : 0;
+            prog_.max_speed = st.maxChange;
+            prog_.mean_speed = st.meanChange;
+            // Equilibrium: the mean interface speed under the tolerance in
+            // three records in a row (the largest speed is not used: the
+            // ball voxels jump as the ray hits move between voxels).
+            calm = st.meanChange < tol ? calm + 1 : 0;
         }
         prog_.time = t;
         prog_.e_total = etot;
         prog_.e_normal = st.eNormal;
         prog_.e_point = st.ePoint;
         prog_.area = st.area;
-        prog_.max_speed = speed;
         if (moved >= rebuildAt || sinceRebuild >= 200) {
             rebuild();
             if (df) *df = nb::distanceField(*phi_, points_);
-            atRebuild = phi_->deepCopy();
+            atRebuild = nb::snapshotFront(*phi_);
             moved = 0;
             sinceRebuild = 0;
         }
@@ -536,10 +548,7 @@ void Solver::mainFlow() {
         }
     }
     sum_.iterations = it;
-    if (!fault_.empty()) {
-        sum_.stop_reason = VSI_STOP_FAULT;
-        phi_ = lastGood_;
-    }
+    if (!fault_.empty()) sum_.stop_reason = VSI_STOP_FAULT;
 }
 
 vsi_result *Solver::makeResult() {
@@ -554,6 +563,7 @@ vsi_result *Solver::makeResult() {
     r->residuals = computeResiduals(*phi_, prob_.constraints);
     // Final energies on the returned state.
     nb::StepParams sp;
+    sp.interior = interior_;
     sp.alpha = P(VSI_PARAM_ALPHA);
     sp.wNormal = P(VSI_PARAM_WEIGHT_NORMAL);
     sp.pointTerm = int(P(VSI_PARAM_POINT_TERM));
@@ -599,6 +609,7 @@ vsi_result *Solver::makeResult() {
     fr.e_total = sum_.e_total;
     fr.volume = sum_.volume;
     fr.max_speed = prog_.max_speed;
+    fr.mean_speed = prog_.mean_speed;
     fr.rays_hit = hits;
     energies_.push_back(fr);
     r->energies = energies_;

@@ -130,8 +130,9 @@ typedef enum vsi_param {
     VSI_PARAM_WEIGHT_NORMAL,       /* weight of E_N in (13). default 1 */
     VSI_PARAM_WEIGHT_POINT,        /* weight of E_P in (13). default 1 */
     VSI_PARAM_MAX_ITERATIONS,      /* iteration cap of the main flow (14), per level. default 4000 */
-    VSI_PARAM_TOLERANCE,           /* equilibrium: largest interface speed, voxels per
-                                      iteration, below which the flow has settled. default 1e-3 */
+    VSI_PARAM_TOLERANCE,           /* equilibrium: mean interface speed, voxels per
+                                      iteration, below which (in three records in a row)
+                                      the flow has settled. default 2e-4 */
     VSI_PARAM_INIT,                /* vsi_init. default VSI_INIT_AUTO */
     VSI_PARAM_CONVECT,             /* constant c of the passive convection (16), world
                                       units per unit distance; 0 = off. default 0 */
@@ -216,6 +217,7 @@ typedef struct vsi_progress {
     double time;          /* flow time reached */
     double e_total, e_normal, e_point, area; /* last recorded energies (13) */
     double max_speed;     /* largest interface speed, voxels per iteration */
+    double mean_speed;    /* mean interface speed, voxels per iteration */
     int rays_hit, rays_total;
     double elapsed_seconds;
 } vsi_progress;
@@ -238,7 +240,7 @@ vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
 void vsi_result_free(vsi_result *r);
 
 typedef enum vsi_stop_reason {
-    VSI_STOP_CONVERGED = 0,  /* interface speed below the tolerance */
+    VSI_STOP_CONVERGED = 0,  /* mean interface speed below the tolerance */
     VSI_STOP_MAX_ITERATIONS = 1,
     VSI_STOP_CANCELLED = 2,  /* the progress callback asked to stop */
     VSI_STOP_FAULT = 3       /* numerical fault: this is the last good state */
@@ -271,7 +273,8 @@ typedef struct vsi_energy_record {
     int iteration;
     double time;
     double e_total, e_normal, e_point, area, volume;
-    double max_speed;          /* voxels per iteration */
+    double max_speed;          /* voxels per iteration: the largest interface speed */
+    double mean_speed;         /* voxels per iteration: the mean over the interface */
     int rays_hit;
 } vsi_energy_record;
 size_t vsi_result_energy_count(const vsi_result *r);
@@ -307,10 +310,23 @@ vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]
 /* Every writer writes to a temporary file beside the target and renames it
  * when complete: a failed call leaves no file behind. */
 
+/** Flags of vsi_result_write_vdb_ex and vsi_result_write_report_ex. */
+enum {
+    /** Also record what varies from run to run rather than with the problem:
+     *  the wall-clock timings (seconds_init, seconds_flow) and the thread-count
+     *  parameter. Without it the same problem and parameters give
+     *  byte-identical files whatever the thread count and however often it is
+     *  run (the .vdb header's UUID is derived from the file's content). */
+    VSI_WRITE_TIMINGS = 1u
+};
+
 /** The level set as a .vdb: one FloatGrid "surface", class level set, the
  *  voxel-size transform, and metadata (vsi version, parameters, iterations,
- *  stop reason, final energies). */
+ *  stop reason, final energies). The same as vsi_result_write_vdb_ex with
+ *  VSI_WRITE_TIMINGS. */
 vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path);
+/** vsi_result_write_vdb with flags (VSI_WRITE_*; 0: reproducible bytes). */
+vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags);
 
 typedef enum vsi_clip { VSI_CLIP_NONE = 0, VSI_CLIP_HULL = 1 } vsi_clip;
 /** A triangle mesh of the zero set (OpenVDB volumeToMesh): binary PLY
@@ -321,9 +337,13 @@ vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip
 
 /** The JSON report (schema in docs/report.md): inputs, parameters, grid
  *  statistics, energies over time, residuals, timings, stop reason.
- *  extra_json, if not NULL, is a JSON object text merged in as "run". */
+ *  extra_json, if not NULL, is a JSON object text merged in as "run".
+ *  The same as vsi_result_write_report_ex with VSI_WRITE_TIMINGS. */
 vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
                                    const char *extra_json);
+/** vsi_result_write_report with flags (VSI_WRITE_*; 0: reproducible bytes). */
+vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
+                                      const char *extra_json, unsigned flags);
 
 typedef struct vsi_render_options {
     int width, height;         /* pixels; default 640 x 480 */

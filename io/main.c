@@ -11,7 +11,10 @@
  * Outputs are whole or absent. Each output is first written by the library
  * into a private staging directory beside it (".NAME.vsi-tmp-PID/NAME"),
  * and only when every requested output has been written are they renamed
- * into place; any failure removes every staging directory.
+ * into place; any failure removes every staging directory. They are
+ * reproducible: nothing that varies from run to run (wall-clock times, the
+ * thread and core counts, the run-only options in argv) is written unless
+ * --timings asks for it (docs/cli.md, "Reproducible outputs").
  *
  * Signals (SIGINT, SIGTERM, SIGHUP) are blocked in every thread and taken by
  * one thread with sigwait(), so the code that reacts to them runs as
@@ -459,7 +462,7 @@ typedef enum opt_id {
     O_ALPHA, O_ITERATIONS, O_TOLERANCE, O_SMOOTHING, O_POINT_TERM, O_BALL_RADIUS,
     O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_RECORD_EVERY,
     O_CLIP, O_SIZE, O_EYE, O_TARGET, O_UP, O_FOV, O_NO_MARKERS,
-    O_THREADS, O_QUIET, O_VERBOSE, O_HELP,
+    O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE, O_HELP,
     O_COUNT
 } opt_id;
 
@@ -544,7 +547,8 @@ static const opt_spec OPTIONS[] = {
      VSI_PARAM_MAX_ITERATIONS, NULL, NULL, NULL, NULL, "iteration cap of the flow"},
     {O_TOLERANCE, "--tolerance", NULL, "T", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_TOLERANCE, NULL,
      NULL, NULL, NULL,
-     "stop when the largest interface speed falls below T voxels per iteration"},
+     "stop when the mean interface speed stays below T voxels per iteration (three "
+     "records in a row)"},
     {O_SMOOTHING, "--smoothing", NULL, "auto|area|volume", R | D, S_FLOW, K_PARAM_ENUM,
      VSI_PARAM_SMOOTHING, SMOOTH_CHOICES, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
@@ -589,6 +593,10 @@ static const opt_spec OPTIONS[] = {
 
     {O_THREADS, "--threads", NULL, "N", R | D, S_RUN, K_PARAM_INT, VSI_PARAM_THREADS, NULL, NULL,
      "all cores", NULL, "worker threads"},
+    {O_TIMINGS, "--timings", NULL, NULL, R | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
+     "also record what varies from run to run in the report and the .vdb: wall-clock times, "
+     "thread and core counts, the full command line (without it, the same input and options "
+     "give byte-identical outputs whatever --threads)"},
     {O_QUIET, "--quiet", "-q", NULL, R | N | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "print nothing but errors"},
     {O_VERBOSE, "--verbose", "-v", NULL, R | N | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
@@ -784,6 +792,8 @@ typedef struct args {
     const cmd_spec *cmd;
     const char *val[O_COUNT];
     int given[O_COUNT];
+    int at[O_COUNT];   /* index in argv (after the command) of the given option */
+    int span[O_COUNT]; /* 1, or 2 with its value as the next argument */
     const char *pos[8];
     int npos;
     int help;
@@ -878,6 +888,8 @@ static int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char 
         }
         a->given[o->id] = 1;
         a->val[o->id] = v;
+        a->at[o->id] = i - (o->arg && !inline_val ? 1 : 0);
+        a->span[o->id] = o->arg && !inline_val ? 2 : 1;
     }
     return 1;
 }
@@ -1135,8 +1147,14 @@ typedef struct run_cfg {
     vsi_clip clip;
     vsi_render_options ropt;
     int quiet, verbose;
+    int timings;             /* --timings: VSI_WRITE_TIMINGS and the run's own facts */
     int argc;
     char **argv;
+    /* The options that change how the program runs but not what it writes
+     * (--threads, --timings, --quiet, --verbose): where they are in argv
+     * (index, count; count 0 if not given). The report's argv leaves them out
+     * unless --timings. */
+    int run_only_at[4], run_only_span[4];
 } run_cfg;
 
 /* Options common to reconstruct, render and demo: the picture, verbosity. */
@@ -1144,6 +1162,12 @@ static int validate_common(const args *a, run_cfg *cfg, char *err, size_t n)
 {
     cfg->quiet = a->given[O_QUIET];
     cfg->verbose = a->given[O_VERBOSE];
+    cfg->timings = a->given[O_TIMINGS];
+    static const opt_id run_only[4] = {O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE};
+    for (int k = 0; k < 4; k++) {
+        cfg->run_only_at[k] = 2 + a->at[run_only[k]]; /* argv: vsi COMMAND options... */
+        cfg->run_only_span[k] = a->given[run_only[k]] ? a->span[run_only[k]] : 0;
+    }
     if (cfg->quiet && cfg->verbose) {
         errf(err, n, "--quiet and --verbose contradict each other");
         return 0;
@@ -1348,14 +1372,25 @@ static char *build_run_json(const run_cfg *cfg, const vsi_problem *p, const vsi_
     sb_json_string(&b, cfg->command);
     sb_puts(&b, ", \"input\": ");
     sb_json_string(&b, cfg->input);
+    /* Without --timings, only what the outputs are a function of: argv
+     * without the run-only options, no thread or core count. */
     sb_puts(&b, ", \"argv\": [");
+    int nargs = 0;
     for (int i = 0; i < cfg->argc; i++) {
-        if (i) sb_puts(&b, ", ");
+        int hide = 0;
+        for (int k = 0; k < 4 && !cfg->timings; k++)
+            if (i >= cfg->run_only_at[k] && i < cfg->run_only_at[k] + cfg->run_only_span[k])
+                hide = 1;
+        if (hide) continue;
+        if (nargs++) sb_puts(&b, ", ");
         sb_json_string(&b, cfg->argv[i]);
     }
-    sb_printf(&b, "], \"threads\": %.0f", vsi_get_param(p, VSI_PARAM_THREADS));
-    long cores = sysconf(_SC_NPROCESSORS_ONLN);
-    sb_printf(&b, ", \"cores\": %ld", cores > 0 ? cores : 0L);
+    sb_puts(&b, "]");
+    if (cfg->timings) {
+        sb_printf(&b, ", \"threads\": %.0f", vsi_get_param(p, VSI_PARAM_THREADS));
+        long cores = sysconf(_SC_NPROCESSORS_ONLN);
+        sb_printf(&b, ", \"cores\": %ld", cores > 0 ? cores : 0L);
+    }
     sb_puts(&b, ", \"outputs\": {");
     const char *names[4] = {"vdb", "mesh", "report", "render"};
     const char *paths[4] = {cfg->out_vdb, cfg->out_mesh, cfg->out_report, cfg->out_render};
@@ -1500,14 +1535,15 @@ static int write_outputs(const run_cfg *cfg, const vsi_result *r, const char *ru
         }
         t0 = now_seconds();
         vsi_status st;
+        const unsigned flags = cfg->timings ? VSI_WRITE_TIMINGS : 0u;
         if (i == 0)
-            st = vsi_result_write_vdb(r, file);
+            st = vsi_result_write_vdb_ex(r, file, flags);
         else if (i == 1)
             st = vsi_result_write_mesh(r, file, cfg->clip);
         else if (i == 2)
             st = vsi_result_render(r, file, &cfg->ropt);
         else
-            st = vsi_result_write_report(r, file, run_json);
+            st = vsi_result_write_report_ex(r, file, run_json, flags);
         if (st != VSI_OK) {
             fail_msg("cannot write the %s %s: %s", outs[i].what, outs[i].path,
                      lib_error(file, outs[i].path));

@@ -307,11 +307,14 @@ std::string trim(const std::string &s)
     return s.substr(a, b - a + 1);
 }
 
-void writeParameters(JsonWriter &j, const Params &p)
+// The thread count changes how the solve runs, not its result (the grid is
+// the same bit for bit): it is written only with VSI_WRITE_TIMINGS.
+void writeParameters(JsonWriter &j, const Params &p, bool timings)
 {
     j.key("parameters");
     j.beginObject();
     for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
+        if (k == VSI_PARAM_THREADS && !timings) continue;
         const ParamSpec &spec = paramSpec(vsi_param(k));
         const double v = p[vsi_param(k)];
         j.key(spec.name);
@@ -387,7 +390,7 @@ void writeGrid(JsonWriter &j, const vsi_result_s &r)
     j.endObject();
 }
 
-void writeSummary(JsonWriter &j, const vsi_summary &s)
+void writeSummary(JsonWriter &j, const vsi_summary &s, bool timings)
 {
     j.key("summary");
     j.beginObject();
@@ -409,8 +412,10 @@ void writeSummary(JsonWriter &j, const vsi_summary &s)
     j.key("max_angle_deg"); j.value(s.max_angle_deg);
     j.key("rays_hit"); j.integer(s.rays_hit);
     j.key("rays_total"); j.integer(s.rays_total);
-    j.key("seconds_init"); j.value(s.seconds_init);
-    j.key("seconds_flow"); j.value(s.seconds_flow);
+    if (timings) { // wall-clock: they differ from run to run
+        j.key("seconds_init"); j.value(s.seconds_init);
+        j.key("seconds_flow"); j.value(s.seconds_flow);
+    }
     j.key("fault");
     const size_t n = strnlen(s.fault, sizeof(s.fault));
     if (n) j.value(std::string(s.fault, n));
@@ -432,6 +437,7 @@ void writeEnergies(JsonWriter &j, const std::vector<vsi_energy_record> &es)
         j.key("area"); j.value(e.area);
         j.key("volume"); j.value(e.volume);
         j.key("max_speed"); j.value(e.max_speed);
+        j.key("mean_speed"); j.value(e.mean_speed);
         j.key("rays_hit"); j.integer(e.rays_hit);
         j.endObject();
     }
@@ -469,6 +475,13 @@ using namespace vsi;
 extern "C" vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
                                               const char *extra_json)
 {
+    return vsi_result_write_report_ex(r, path, extra_json, VSI_WRITE_TIMINGS);
+}
+
+extern "C" vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
+                                                 const char *extra_json, unsigned flags)
+{
+    const bool timings = (flags & VSI_WRITE_TIMINGS) != 0;
     return guarded("vsi_result_write_report", [&]() -> vsi_status {
         if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: result is NULL");
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: path is NULL");
@@ -486,10 +499,10 @@ extern "C" vsi_status vsi_result_write_report(const vsi_result *r, const char *p
         j.key("vsi_version"); j.value(VSI_VERSION_STRING);
         j.key("openvdb_version"); j.value(OPENVDB_LIBRARY_VERSION_STRING);
         j.key("openvdb_file_version"); j.integer(openvdb::OPENVDB_FILE_VERSION);
-        writeParameters(j, r->params);
+        writeParameters(j, r->params, timings);
         writeConstraints(j, r->constraints);
         writeGrid(j, *r);
-        writeSummary(j, r->summary);
+        writeSummary(j, r->summary, timings);
         writeEnergies(j, r->energies);
         writeResiduals(j, r->residuals);
         if (extra_json) {

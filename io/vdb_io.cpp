@@ -18,11 +18,17 @@
 //   vsi_max_point_residual_voxels, vsi_mean_angle_deg, vsi_max_angle_deg,
 //   vsi_seconds_init, vsi_seconds_flow                               double
 //   vsi_domain_min, vsi_domain_max    vec3d
+// vsi_param_threads and vsi_seconds_* only with VSI_WRITE_TIMINGS: without
+// it the file is a function of the result alone (byte-identical whatever the
+// thread count and across runs), the header's UUID included (setContentUuid).
 #include "internal.hpp"
 
 #include <openvdb/io/File.h>
 #include <openvdb/io/Stream.h>
 #include <openvdb/tools/LevelSetMeasure.h>
+
+#include <boost/uuid/name_generator_sha1.hpp>
+#include <boost/uuid/uuid_io.hpp>
 
 #include <atomic>
 #include <cctype>
@@ -36,6 +42,7 @@
 #include <memory>
 #include <new>
 #include <sstream>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -371,6 +378,72 @@ void setParamsFromGrid(const openvdb::FloatGrid &g, Params &p)
     }
 }
 
+// OpenVDB puts a random UUID in every .vdb header (io::Archive::writeHeader
+// draws a fresh one into its mutable boost::uuids mUuid; no API chooses it),
+// so two writes of the same grid differ in 36 bytes. This replaces it, in the
+// finished file, by the name-based UUID (RFC 4122 version 5, SHA-1) of the
+// file's own bytes with the nil UUID in its place, under the namespace
+// kVdbUuidNamespace: the same content gets the same UUID, and different
+// content a different one, which is what OpenVDB uses it for
+// (Archive::isIdentical: has the file changed since it was read).
+// Header (file format 222 and later; this OpenVDB writes 224): int64 magic,
+// uint32 file version, uint32 library major and minor, char has-grid-offsets,
+// then the UUID as 36 ASCII characters, 8-4-4-4-12 hex digits. A header that
+// does not look like that is left as written. Returns "" or what went wrong.
+constexpr size_t kUuidOffset = 8 + 4 + 4 + 4 + 1, kUuidLength = 36;
+const boost::uuids::uuid kVdbUuidNamespace = {{0xe0, 0x0c, 0x5d, 0x43, 0x29, 0x50, 0x46, 0x6a,
+                                               0x87, 0xe3, 0x3f, 0xad, 0x74, 0x64, 0x64, 0x06}};
+
+bool looksLikeUuid(const char *u)
+{
+    for (size_t i = 0; i < kUuidLength; ++i) {
+        const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+        if (dash ? u[i] != '-' : !std::isxdigit(static_cast<unsigned char>(u[i]))) return false;
+    }
+    return true;
+}
+
+std::string setContentUuid(const std::string &path)
+{
+    const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd < 0) return std::strerror(errno);
+    struct stat st;
+    if (::fstat(fd, &st) != 0) {
+        const int e = errno;
+        ::close(fd);
+        return std::strerror(e);
+    }
+    const size_t size = size_t(st.st_size);
+    if (size < kUuidOffset + kUuidLength) {
+        ::close(fd);
+        return "";
+    }
+    void *map = ::mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    if (map == MAP_FAILED) {
+        const int e = errno;
+        ::close(fd);
+        return std::string("cannot map the file to set its UUID: ") + std::strerror(e);
+    }
+    char *bytes = static_cast<char *>(map);
+    int64_t magic = 0;
+    uint32_t format = 0;
+    std::memcpy(&magic, bytes, sizeof magic);
+    std::memcpy(&format, bytes + sizeof magic, sizeof format);
+    char *uuid = bytes + kUuidOffset;
+    if (magic == openvdb::OPENVDB_MAGIC &&
+        format >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION && looksLikeUuid(uuid)) {
+        const std::string nil = boost::uuids::to_string(boost::uuids::uuid{{0}});
+        std::memcpy(uuid, nil.data(), kUuidLength);
+        const boost::uuids::name_generator_sha1 gen(kVdbUuidNamespace);
+        const std::string u = boost::uuids::to_string(gen(bytes, size));
+        std::memcpy(uuid, u.data(), kUuidLength);
+    }
+    std::string err;
+    if (::munmap(map, size) != 0) err = std::strerror(errno);
+    if (::close(fd) != 0 && err.empty()) err = std::strerror(errno);
+    return err;
+}
+
 } // namespace
 } // namespace vsi
 
@@ -379,6 +452,11 @@ using namespace vsi;
 extern "C" {
 
 vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
+{
+    return vsi_result_write_vdb_ex(r, path, VSI_WRITE_TIMINGS);
+}
+
+vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags)
 {
     return guarded("vsi_result_write_vdb", [&]() -> vsi_status {
         if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: result is NULL");
@@ -412,8 +490,10 @@ vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
         };
         auto dbl = [&](const char *k, double v) { g->insertMeta(k, openvdb::DoubleMetadata(v)); };
 
+        const bool timings = (flags & VSI_WRITE_TIMINGS) != 0;
         str("vsi_version", VSI_VERSION_STRING);
         for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
+            if (k == VSI_PARAM_THREADS && !timings) continue;
             const ParamSpec &spec = paramSpec(vsi_param(k));
             const std::string key = std::string("vsi_param_") + spec.name;
             const double v = r->params[vsi_param(k)];
@@ -441,8 +521,10 @@ vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
         dbl("vsi_max_angle_deg", s.max_angle_deg);
         i32("vsi_rays_hit", s.rays_hit);
         i32("vsi_rays_total", s.rays_total);
-        dbl("vsi_seconds_init", s.seconds_init);
-        dbl("vsi_seconds_flow", s.seconds_flow);
+        if (timings) {
+            dbl("vsi_seconds_init", s.seconds_init);
+            dbl("vsi_seconds_flow", s.seconds_flow);
+        }
         g->insertMeta("vsi_domain_min", openvdb::Vec3DMetadata(openvdb::Vec3d(
                                             s.domain_min[0], s.domain_min[1], s.domain_min[2])));
         g->insertMeta("vsi_domain_max", openvdb::Vec3DMetadata(openvdb::Vec3d(
@@ -466,7 +548,7 @@ vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
             struct stat st;
             if (::stat(tmp.c_str(), &st) != 0 || st.st_size <= 0)
                 return "the .vdb file came out empty (disk full?)";
-            return "";
+            return setContentUuid(tmp);
         });
     });
 }

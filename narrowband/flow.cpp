@@ -15,6 +15,7 @@
 #include <openvdb/tree/LeafManager.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -40,11 +41,18 @@ inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
            (2.0 * h);
 }
 
-// The normal term on the balls: V = n - N on the ball voxels (N of the
-// nearest ball centre where balls overlap), zero elsewhere; the speed
-// div(V)|grad phi| on the balls and their face halo. Also E_N over the balls.
-// Sparse scratch grids with cached accessors (serial: the balls hold a few
-// thousand voxels; visiting order is fixed, so the sums are deterministic).
+// The normal term on the balls, split from the bulk step (Lie splitting)
+// and sub-cycled: wN div(n - N)|grad phi| is a curvature term of weight wN
+// on the balls only, so it alone needs the small explicit step
+// h^2/(6 wN); the bulk takes the step of alpha. V = n - N on the ball
+// voxels (N of the nearest ball centre where balls overlap), zero elsewhere;
+// the speed div(V)|grad phi| on the balls and their face halo.
+//
+// Built once per step (the balls move with the ray hits only between
+// steps): the ball voxels, their halo and the halo's face neighbours, as
+// compact arrays with neighbour indices, so that each sub-step is a few
+// array passes (serial: the balls hold a few thousand voxels; fixed order,
+// so the sums are deterministic).
 // Turns every active voxel of a scratch grid off (back to its background),
 // keeping its nodes allocated.
 template <typename GridT>
@@ -58,23 +66,28 @@ void resetScratch(typename GridT::Ptr &g, const typename GridT::ValueType &bg) {
     }
 }
 
-const FloatGrid &normalSpeed(const FloatGrid &phi, const std::vector<Ball> &balls, double &eN,
-                             Workspace::NormalScratch &ws) {
-    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
-    eN = 0;
-    resetScratch<FloatGrid>(ws.speed, 0.0f);
+const Coord kFace6[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
+                         Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
+
+struct BallStencil {
+    std::vector<Coord> ijk;         // every voxel read: halo first, then its neighbours
+    std::vector<std::array<int, 6>> nb; // face neighbours (indices into ijk), halo voxels only
+    size_t nHalo = 0;               // ijk[0, nHalo): voxels that move (active)
+    std::vector<int> owned;         // indices of the ball voxels (subset of the halo)
+    std::vector<int> ball;          // their ball
+};
+
+BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
+                        Workspace::NormalScratch &ws) {
+    BallStencil S;
+    const double h = phi.voxelSize()[0];
     resetScratch<FloatGrid>(ws.dist, std::numeric_limits<float>::max());
     resetScratch<openvdb::Int32Grid>(ws.owner, -1);
-    resetScratch<openvdb::Vec3SGrid>(ws.V, openvdb::Vec3s(0.0f));
-    resetScratch<openvdb::BoolGrid>(ws.where, false);
-    FloatGrid &out = *ws.speed;
-    if (balls.empty()) return out;
+    resetScratch<openvdb::Int32Grid>(ws.index, -1);
     auto acc = phi.getConstAccessor();
     // Owner: nearest ball centre (distance in voxels, ball index).
-    FloatGrid::Ptr &dist = ws.dist;
-    openvdb::Int32Grid::Ptr &owner = ws.owner;
-    auto dAcc = dist->getAccessor();
-    auto oAcc = owner->getAccessor();
+    auto dAcc = ws.dist->getAccessor();
+    auto oAcc = ws.owner->getAccessor();
     for (size_t b = 0; b < balls.size(); ++b) {
         const Vec3 c = balls[b].center / h;
         const double r = balls[b].radius / h;
@@ -92,42 +105,81 @@ const FloatGrid &normalSpeed(const FloatGrid &phi, const std::vector<Ball> &ball
                     }
                 }
     }
-    // V = n - N on the owned voxels; E_N.
-    openvdb::Vec3SGrid::Ptr &V = ws.V;
-    auto vAcc = V->getAccessor();
-    for (auto it = owner->tree().cbeginValueOn(); it; ++it) {
-        const Coord p = it.getCoord();
-        const Vec3 g = centralGrad(acc, p, h);
-        const double gl = g.length();
-        if (!(gl > 1e-12)) continue;
-        const Vec3 n = g / gl;
-        const Vec3 &N = balls[size_t(*it)].N;
-        vAcc.setValueOn(p, openvdb::Vec3s(n - N));
-        eN += (1.0 - N.dot(n)) * smearedDelta(acc.getValue(p), w) * gl * h3;
+    auto iAcc = ws.index->getAccessor();
+    auto add = [&](const Coord &p) {
+        const int i = iAcc.getValue(p);
+        if (i >= 0) return i;
+        const int n = int(S.ijk.size());
+        iAcc.setValueOn(p, n);
+        S.ijk.push_back(p);
+        return n;
+    };
+    for (auto it = ws.owner->tree().cbeginValueOn(); it; ++it) {
+        S.owned.push_back(add(it.getCoord()));
+        S.ball.push_back(*it);
     }
-    // div V |grad phi| on V's voxels and their face halo.
-    // (A hand-written face dilation: tools::dilateActiveValues costs more
-    // than the whole flow step on a few thousand voxels.)
-    openvdb::BoolGrid::Ptr &where = ws.where;
-    {
-        auto wAcc = where->getAccessor();
-        static const Coord kFace[7] = {Coord(0, 0, 0), Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
-                                       Coord(0, -1, 0), Coord(0, 0, 1), Coord(0, 0, -1)};
-        for (auto it = V->tree().cbeginValueOn(); it; ++it)
-            for (const Coord &d : kFace) wAcc.setValueOn(it.getCoord() + d, true);
+    // The halo: the ball voxels and their active face neighbours.
+    const size_t nOwned = S.ijk.size();
+    for (size_t i = 0; i < nOwned; ++i)
+        for (const Coord &d : kFace6) {
+            const Coord q = S.ijk[i] + d;
+            if (acc.isValueOn(q)) add(q);
+        }
+    S.nHalo = S.ijk.size();
+    S.nb.resize(S.nHalo);
+    for (size_t i = 0; i < S.nHalo; ++i)
+        for (int f = 0; f < 6; ++f) S.nb[i][f] = add(S.ijk[i] + kFace6[f]);
+    return S;
+}
+
+// m sub-steps of wN div(n - N)|grad phi| of length dts on the stencil's
+// halo voxels. E_N of the state before (over the ball voxels) in eN; the
+// largest total change of an interface voxel, in voxels, in maxMove.
+void normalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
+                    double wN, double dts, int m, double &eN, double &maxMove) {
+    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
+    auto acc = phi.getAccessor();
+    std::vector<float> f(S.ijk.size()), f0(S.nHalo);
+    for (size_t i = 0; i < S.ijk.size(); ++i) f[i] = acc.getValue(S.ijk[i]);
+    std::copy(f.begin(), f.begin() + S.nHalo, f0.begin());
+    std::vector<openvdb::Vec3s> V(S.nHalo, openvdb::Vec3s(0.0f));
+    std::vector<float> speed(S.nHalo);
+    eN = 0;
+    auto grad = [&](size_t i) {
+        const std::array<int, 6> &n = S.nb[i];
+        return Vec3(f[n[0]] - f[n[1]], f[n[2]] - f[n[3]], f[n[4]] - f[n[5]]) / (2.0 * h);
+    };
+    for (int s = 0; s < m; ++s) {
+        for (size_t o = 0; o < S.owned.size(); ++o) {
+            const size_t i = size_t(S.owned[o]);
+            const Vec3 g = grad(i);
+            const double gl = g.length();
+            if (!(gl > 1e-12)) {
+                V[i] = openvdb::Vec3s(0.0f);
+                continue;
+            }
+            const Vec3 n = g / gl;
+            const Vec3 &N = balls[size_t(S.ball[o])].N;
+            V[i] = openvdb::Vec3s(n - N);
+            if (s == 0) eN += (1.0 - N.dot(n)) * smearedDelta(f[i], w) * gl * h3;
+        }
+        if (dts <= 0) break;
+        auto Vat = [&](int j) { return size_t(j) < S.nHalo ? V[size_t(j)] : openvdb::Vec3s(0.0f); };
+        for (size_t i = 0; i < S.nHalo; ++i) {
+            const std::array<int, 6> &n = S.nb[i];
+            const double div = (Vat(n[0])[0] - Vat(n[1])[0] + Vat(n[2])[1] - Vat(n[3])[1] +
+                                Vat(n[4])[2] - Vat(n[5])[2]) /
+                               (2.0 * h);
+            speed[i] = float(div * grad(i).length());
+        }
+        for (size_t i = 0; i < S.nHalo; ++i) f[i] = float(f[i] + dts * wN * speed[i]);
     }
-    auto outAcc = out.getAccessor();
-    for (auto it = where->tree().cbeginValueOn(); it; ++it) {
-        const Coord p = it.getCoord();
-        if (!acc.isValueOn(p)) continue;
-        const double div = (vAcc.getValue(p.offsetBy(1, 0, 0))[0] - vAcc.getValue(p.offsetBy(-1, 0, 0))[0] +
-                            vAcc.getValue(p.offsetBy(0, 1, 0))[1] - vAcc.getValue(p.offsetBy(0, -1, 0))[1] +
-                            vAcc.getValue(p.offsetBy(0, 0, 1))[2] - vAcc.getValue(p.offsetBy(0, 0, -1))[2]) /
-                           (2.0 * h);
-        const double gl = centralGrad(acc, p, h).length();
-        outAcc.setValueOn(p, float(div * gl));
+    maxMove = 0;
+    for (size_t i = 0; i < S.nHalo; ++i) {
+        if (std::fabs(f0[i]) < h)
+            maxMove = std::max(maxMove, std::fabs(double(f[i]) - f0[i]) / h);
+        if (dts > 0) acc.setValueOnly(S.ijk[i], f[i]);
     }
-    return out;
 }
 
 } // namespace
@@ -171,32 +223,27 @@ PointKernel pointKernel(const Vec3 &y, double sigma, double h) {
 
 DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &points) {
     DistanceField df;
+    df.points = points;
     const double h = phi.voxelSize()[0];
-    df.d = FloatGrid::create(0.0f);
-    df.d->setTransform(phi.transform().copy());
-    df.d->tree().topologyUnion(phi.tree());
-    df.grad = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
-    df.grad->setTransform(phi.transform().copy());
-    df.grad->tree().topologyUnion(phi.tree());
-    openvdb::tree::LeafManager<TreeT> lm(df.d->tree());
+    df.nearest = openvdb::Int32Grid::create(-1);
+    df.nearest->setTransform(phi.transform().copy());
+    df.nearest->tree().topologyUnion(phi.tree());
+    using ILeafT = openvdb::Int32Tree::LeafNodeType;
+    openvdb::tree::LeafManager<openvdb::Int32Tree> lm(df.nearest->tree());
     std::vector<double> maxD(lm.leafCount(), 0.0);
-    lm.foreach([&](LeafT &leaf, size_t n) {
-        auto gacc = df.grad->getAccessor();
+    lm.foreach([&](ILeafT &leaf, size_t n) {
         auto pacc = phi.getConstAccessor();
         for (auto it = leaf.beginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
             const Vec3 x = Vec3(p.x(), p.y(), p.z()) * h;
             double best = std::numeric_limits<double>::max();
-            Vec3 bestV(0.0);
-            for (const Vec3 &y : points) {
-                const Vec3 v = x - y;
-                const double d2 = v.lengthSqr();
-                if (d2 < best) { best = d2; bestV = v; }
+            int bi = 0;
+            for (size_t i = 0; i < points.size(); ++i) {
+                const double d2 = (x - points[i]).lengthSqr();
+                if (d2 < best) { best = d2; bi = int(i); }
             }
-            const double d = std::sqrt(best);
-            it.setValue(float(d));
-            gacc.setValueOnly(p, d > 0 ? openvdb::Vec3s(bestV / d) : openvdb::Vec3s(0.0f));
-            if (std::fabs(pacc.getValue(p)) < h) maxD[n] = std::max(maxD[n], d);
+            it.setValue(bi);
+            if (std::fabs(pacc.getValue(p)) < h) maxD[n] = std::max(maxD[n], std::sqrt(best));
         }
     });
     for (double m : maxD) df.maxInterfaceD = std::max(df.maxInterfaceD, m);
@@ -218,10 +265,20 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     const double h = phi.voxelSize()[0], h3 = h * h * h, invH2 = 1.0 / (h * h), w = 1.5 * h;
     const double dt = p.dt;
 
-    double eN = 0;
-    const FloatGrid *ns = nullptr;
-    if (p.wNormal > 0 && !balls.empty()) ns = &normalSpeed(phi, balls, eN, ws.normal);
-    st.eNormal = eN;
+    // The normal term's stencil, on the state before the step, and the
+    // first half of its sub-steps (Strang splitting: half the normal term,
+    // the bulk step, the other half; second order in dt, so the split
+    // scheme's equilibrium stays within O(dt^2) of the flow's).
+    const bool normal = p.wNormal > 0 && !balls.empty();
+    BallStencil bs;
+    const int mHalf = (std::max(1, p.normalSubsteps) + 1) / 2, mAll = 2 * mHalf;
+    double mvNormal = 0;
+    if (normal) {
+        bs = ballStencil(phi, balls, ws.normal);
+        double eN = 0;
+        normalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
+        st.eNormal = eN;
+    }
 
     // Energy of the point term before the update (all variants).
     auto acc0 = phi.getConstAccessor();
@@ -265,7 +322,6 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         move(nLeaves, 0.0);
     std::vector<char> finite(nLeaves, 1);
 
-    const TreeT *nsTree = ns ? &ns->tree() : nullptr;
     lm.foreach([&](LeafT &leaf, size_t n) {
         // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
         float B[10][10][10];
@@ -282,17 +338,18 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                         v = acc.getValue(o.offsetBy(i, j, k));
                     B[i + 1][j + 1][k + 1] = v;
                 }
-        const LeafT *nsLeaf = nsTree ? nsTree->probeConstLeaf(o) : nullptr;
         const auto *sLeaf = suppTree ? suppTree->probeConstLeaf(o) : nullptr;
-        const LeafT *dLeaf = dist ? dist->d->tree().probeConstLeaf(o) : nullptr;
-        const auto *gLeaf = dist ? dist->grad->tree().probeConstLeaf(o) : nullptr;
+        const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
         float *dst = lm.getBuffer(n, 1).data();
         std::copy(src, src + LeafT::SIZE, dst);
         double sArea = 0, sK = 0, sZ = 0, sMove = 0;
         bool ok = true;
+        // Leaves that reach outside the interior: skip its ghost voxels.
+        const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const openvdb::Index off = it.pos();
             const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
+            if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
             const double c = B[x][y][z];
             const double Dx = 0.5 * (B[x + 1][y][z] - B[x - 1][y][z]);
             const double Dy = 0.5 * (B[x][y + 1][z] - B[x][y - 1][z]);
@@ -317,10 +374,11 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                 kappa = kGrad / grad;
             }
             double speed = p.alpha * (p.volume ? kGrad - p.kappaBar * grad : kGrad);
-            if (nsLeaf && nsLeaf->isValueOn(off)) speed += p.wNormal * nsLeaf->getValue(off);
-            if (dLeaf && p.wZhao > 0) {
-                const double d = dLeaf->getValue(off);
-                const openvdb::Vec3s gd = gLeaf ? gLeaf->getValue(off) : openvdb::Vec3s(0.0f);
+            if (dLeaf && p.wZhao > 0 && dLeaf->getValue(off) >= 0) {
+                const Vec3 xy = Vec3(o.x() + x - 1, o.y() + y - 1, o.z() + z - 1) * h -
+                                dist->points[size_t(dLeaf->getValue(off))];
+                const double d = xy.length();
+                const Vec3 gd = d > 0 ? xy / d : Vec3(0.0);
                 // Upwind grad phi for the advection grad d . grad phi
                 // (velocity -grad d): backward difference where gd < 0.
                 const double px = gd[0] < 0 ? c - B[x - 1][y][z] : B[x + 1][y][z] - c;
@@ -352,6 +410,13 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
         if (!finite[n]) st.finite = false;
         if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+    }
+
+    // The second half of the normal term's sub-steps.
+    if (normal) {
+        double eN = 0, mv = 0;
+        normalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mv);
+        st.maxKernelMove = std::max(st.maxKernelMove, std::max(mvNormal, mv));
     }
 
     // Point term, integrated exactly over dt (serial: tens of points).
@@ -403,7 +468,46 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                                                          std::exp(-dt * p.wPoint * k.w[i])));
         }
     }
+    if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior);
+
+    // The step's change at the interface: the auxiliary buffers still hold
+    // the state before the step (swapped), so no copy is needed.
+    if (p.measureChange) {
+        std::vector<double> mx(nLeaves, 0.0), sum(nLeaves, 0.0);
+        std::vector<size_t> cnt(nLeaves, 0);
+        lm.foreach([&](const LeafT &leaf, size_t n) {
+            const float *now = leaf.buffer().data();
+            const float *old = lm.getBuffer(n, 1).data();
+            const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
+            double m = 0, sm = 0;
+            size_t c = 0;
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const openvdb::Index off = it.pos();
+                if (!(std::fabs(now[off]) < h)) continue;
+                if (edge && !p.interior.isInside(it.getCoord())) continue;
+                const double d = std::fabs(double(now[off]) - double(old[off]));
+                m = std::max(m, d);
+                sm += d;
+                ++c;
+            }
+            mx[n] = m;
+            sum[n] = sm;
+            cnt[n] = c;
+        });
+        double s1 = 0;
+        size_t c1 = 0;
+        for (size_t n = 0; n < nLeaves; ++n) {
+            st.maxChange = std::max(st.maxChange, mx[n] / h);
+            s1 += sum[n];
+            c1 += cnt[n];
+        }
+        st.meanChange = c1 ? s1 / double(c1) / h : 0.0;
+    }
     return st;
+}
+
+void undoStep(Workspace &ws) {
+    if (ws.lm) ws.lm->swapLeafBuffer(1);
 }
 
 StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
@@ -432,6 +536,44 @@ double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b) {
     return r / h;
 }
 
+FrontSnapshot snapshotFront(const FloatGrid &phi) {
+    FrontSnapshot f;
+    const double h = phi.voxelSize()[0];
+    openvdb::tree::LeafManager<const TreeT> lm(phi.tree());
+    f.leaves = lm.leafCount();
+    f.q.resize(f.leaves * LeafT::SIZE);
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        const float *v = leaf.buffer().data();
+        int8_t *q = f.q.data() + n * LeafT::SIZE;
+        for (openvdb::Index i = 0; i < LeafT::SIZE; ++i)
+            q[i] = int8_t(std::lround(std::max(-127.0, std::min(127.0, double(v[i]) / h * 32.0))));
+    });
+    return f;
+}
+
+double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f) {
+    const double h = now.voxelSize()[0];
+    openvdb::tree::LeafManager<const TreeT> lm(now.tree());
+    if (lm.leafCount() != f.leaves) return std::numeric_limits<double>::max();
+    std::vector<double> m(lm.leafCount(), 0.0);
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        const int8_t *q = f.q.data() + n * LeafT::SIZE;
+        double mm = 0;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const double v = *it / h;
+            if (std::fabs(v) >= 1.0) continue;
+            const int qi = q[it.pos()];
+            // A clamped snapshot value was 4 voxels or more away.
+            const double was = std::abs(qi) == 127 ? (qi > 0 ? 1e3 : -1e3) : qi / 32.0;
+            mm = std::max(mm, std::fabs(v - was));
+        }
+        m[n] = mm;
+    });
+    double r = 0;
+    for (double v : m) r = std::max(r, v);
+    return r;
+}
+
 double volume(const FloatGrid &phi) { return openvdb::tools::levelSetVolume(phi, true); }
 
 double stableDt(double h, double b, double a, double cfl) {
@@ -439,6 +581,12 @@ double stableDt(double h, double b, double a, double cfl) {
     if (b > 0) dt = std::min(dt, h * h / (6.0 * b));
     if (a > 0) dt = std::min(dt, h / a);
     return cfl * dt;
+}
+
+int normalSubsteps(double dt, double h, double wN, double cfl) {
+    if (!(wN > 0) || !(dt > 0)) return 1;
+    const double s = stableDt(h, wN, 0.0, cfl);
+    return std::max(1, int(std::ceil(dt / s * (1.0 - 1e-12))));
 }
 
 } // namespace nb

@@ -43,14 +43,14 @@ FloatGrid::Ptr resample(const FloatGrid &src, double h, int halfWidth, const Coo
         h, halfWidth, box);
 }
 
-void convect(FloatGrid &phi, const FloatGrid &d, double c) {
+void convect(FloatGrid &phi, const DistanceField &df, double c) {
     const double h = phi.voxelSize()[0];
     using TreeT = FloatGrid::TreeType;
     using LeafT = TreeT::LeafNodeType;
     openvdb::tree::LeafManager<TreeT> lm(phi.tree(), 1);
     lm.foreach([&](LeafT &leaf, size_t n) {
         auto acc = phi.getConstAccessor();
-        auto dacc = d.getConstAccessor();
+        auto dacc = df.nearest->getConstAccessor();
         float *dst = lm.getBuffer(n, 1).data();
         std::copy(leaf.buffer().data(), leaf.buffer().data() + LeafT::SIZE, dst);
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
@@ -59,7 +59,9 @@ void convect(FloatGrid &phi, const FloatGrid &d, double c) {
             const double gy = acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0));
             const double gz = acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1));
             const double g = std::sqrt(gx * gx + gy * gy + gz * gz) / (2 * h);
-            dst[it.pos()] = float(*it + c * dacc.getValue(p) * g);
+            const int i = dacc.getValue(p);
+            const double d = i >= 0 ? (Vec3(p.x(), p.y(), p.z()) * h - df.points[size_t(i)]).length() : 0.0;
+            dst[it.pos()] = float(*it + c * d * g);
         }
     });
     lm.swapLeafBuffer(1);

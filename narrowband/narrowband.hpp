@@ -10,6 +10,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/LeafManager.h>
 
+#include <cstdint>
 #include <memory>
 
 #include <functional>
@@ -84,7 +85,7 @@ double halfSpacesSdf(const Vec3 &x, const std::vector<std::pair<Vec3, double>> &
 /// A caller's level set resampled (trilinear, world space) onto voxel size h.
 FloatGrid::Ptr resample(const FloatGrid &src, double h, int halfWidth, const CoordBBox &box);
 /// Passive convection (16): phi <- phi + c d |grad phi| on the active voxels.
-void convect(FloatGrid &phi, const FloatGrid &d, double c);
+void convect(FloatGrid &phi, const struct DistanceField &d, double c);
 
 // ---- The flow (flow.cpp) -----------------------------------------------------
 struct Ball {
@@ -93,11 +94,13 @@ struct Ball {
     double radius = 0; // world
 };
 
-/// Distance potential d to the point set and grad d, sampled on the band
-/// (for Zhao's flow (15) and the distance term (8)).
+/// Distance potential d to the point set and grad d on the band (for Zhao's
+/// flow (15) and the distance term (8)), held as the index of the nearest
+/// point per band voxel: d = |x - y| and grad d = (x - y)/d follow from it
+/// exactly, in one int per voxel instead of four floats.
 struct DistanceField {
-    FloatGrid::Ptr d;
-    openvdb::Vec3SGrid::Ptr grad;
+    openvdb::Int32Grid::Ptr nearest;
+    std::vector<Vec3> points;
     double maxInterfaceD = 0; // max d over voxels with |phi| < h
 };
 DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &points);
@@ -125,6 +128,10 @@ struct StepParams {
     bool volume = false;    // alpha*(kappa - kappaBar) instead of alpha*kappa
     double kappaBar = 0;    // surface mean of kappa (lagged one step)
     double wNormal = 0;     // weight of the normal term
+    /// The normal term is applied after the bulk step in this many
+    /// sub-steps of dt/normalSubsteps each (normalSubsteps() gives the
+    /// number its own stability needs).
+    int normalSubsteps = 1;
     double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
     int pointTerm = POINT_KERNEL;
     double wPoint = 0;      // weight of E_P (already scaled by the domain size)
@@ -133,6 +140,14 @@ struct StepParams {
     /// the Gaussian's support would grow a bubble around the point instead
     /// of moving the surface (measured: docs/method.md).
     double pointCapture = std::numeric_limits<double>::max();
+    /// The domain without its ghost layer. When set (not empty), voxels
+    /// outside it are not stepped and take, after each step, the value of
+    /// the nearest voxel inside (applyNeumann): the zero-flux condition
+    /// holds at every step, not only at band rebuilds.
+    CoordBBox interior;
+    /// Measure the step's change of phi at the interface (StepStats
+    /// maxChange, meanChange): one pass comparing the leaf buffers.
+    bool measureChange = false;
 };
 
 struct StepStats {
@@ -143,6 +158,10 @@ struct StepStats {
     double maxKernelMove = 0; // voxels: largest |dphi| at the interface, flow kernel only,
                               // outside the point supports
     bool finite = true;     // no NaN / inf produced
+    /// With measureChange: over the interior voxels with |phi| < h after the
+    /// step, the largest and the mean |change of phi| in the step (all
+    /// terms), in voxels.
+    double maxChange = 0, meanChange = 0;
 };
 
 /// Reused across steps (no allocation in the loop): the leaf manager of the
@@ -156,10 +175,8 @@ struct Workspace {
     /// straddling the origin allocates eight 32^3-entry top nodes, whose
     /// zeroing cost more than the flow step when made anew each step.
     struct NormalScratch {
-        FloatGrid::Ptr dist, speed;
-        openvdb::Int32Grid::Ptr owner;
-        openvdb::Vec3SGrid::Ptr V;
-        openvdb::BoolGrid::Ptr where;
+        FloatGrid::Ptr dist;
+        openvdb::Int32Grid::Ptr owner, index;
     } normal;
     void invalidate() { lm.reset(); }
 };
@@ -175,9 +192,26 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                    const std::vector<PointKernel> &points, const DistanceField *dist,
                    Workspace &ws);
 
+/// Takes back the last flowStep on this workspace's grid (its leaf buffers
+/// still hold the state before it): phi is again bit for bit what it was.
+/// Valid only right after the step, before any rebuild.
+void undoStep(Workspace &ws);
+
 /// Largest |phi_a - phi_b| over voxels with |phi_b| < h, in voxels (the
 /// interface speed used for the equilibrium test).
 double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b);
+
+/// The band's values quantised to 1/32 voxel (clamped at +-4 voxels), one
+/// byte a voxel: a quarter of a grid, enough to tell how far the zero set
+/// has moved since (the band rebuild's trigger) to within 1/64 voxel.
+struct FrontSnapshot {
+    std::vector<int8_t> q; // per leaf (LeafManager order), 512 values each
+    size_t leaves = 0;
+};
+FrontSnapshot snapshotFront(const FloatGrid &phi);
+/// maxInterfaceChange against a snapshot of the same topology (voxels; the
+/// largest double when the topology changed).
+double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &then);
 
 /// Energies of (13) without stepping: the sums of flowStep with dt = 0.
 StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
@@ -189,6 +223,8 @@ double volume(const FloatGrid &phi);
 /// Explicit stability limit of the diffusive (kappa) terms with total
 /// coefficient b and an advective speed a: cfl * min(h^2/(6b), h/a).
 double stableDt(double h, double b, double a, double cfl);
+/// Sub-steps the normal term of weight wN needs within a step dt.
+int normalSubsteps(double dt, double h, double wN, double cfl);
 
 } // namespace nb
 } // namespace vsi

@@ -31,6 +31,12 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh
          $<TARGET_FILE:vsi_cli> ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli PROPERTIES TIMEOUT 900)
 
+# Byte-identical outputs with 1 and 2 threads and across runs (cmp of every
+# output; the .vdb's content-derived UUID; --timings).
+add_test(NAME determinism COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/determinism_test.sh
+         $<TARGET_FILE:vsi_cli> ${CMAKE_SOURCE_DIR})
+set_tests_properties(determinism PROPERTIES TIMEOUT 300)
+
 # ---- the outputs (io/vdb_io, mesh, render, report) and the hull (core/hull) ----
 # Writers fed a hand-built result (a level-set sphere, constraints, residuals):
 # .vdb round trip and vdb_print, closed/oriented meshes and hull clipping,

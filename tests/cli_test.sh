@@ -8,16 +8,17 @@
 # --version prints the versions; a run writes a .vdb that re-reads as the
 # level set "surface" with the voxel size asked for, a report that parses and
 # names every constraint, a PNG of the asked size, a PLY, an EXR; SIGINT and
-# SIGTERM stop the solve, write the outputs from that state and exit 130; a
-# second signal quits at once leaving nothing partial; a failure while
-# writing leaves no output at all.
+# SIGTERM stop the solve, write the outputs from that state and exit 130;
+# `--init` of the interrupted .vdb resumes the flow (and lands where an
+# uninterrupted run does); a second signal quits at once leaving nothing
+# partial; a failure while writing leaves no output at all.
 #
 #   bash tests/cli_test.sh PATH/TO/vsi SOURCE_DIR --update-docs
 #
 # rewrites the --help blocks of docs/cli.md from the program instead.
 set -u
 VSI=${1:?usage: cli_test.sh PATH/TO/vsi [SOURCE_DIR] [--update-docs]}
-SRC=${2:-$(cd "$(dirname "$0")/.." && pwd)}
+SRC=$(cd "${2:-$(dirname "$0")/..}" && pwd)
 case $VSI in /*) ;; *) VSI=$PWD/$VSI ;; esac
 [ -x "$VSI" ] || { echo "cli_test: $VSI is not executable"; exit 1; }
 
@@ -433,6 +434,81 @@ EOF
     fi
     rm -rf out/* out/.[!.]*
 done
+
+# ---------------------------------------------------------------------------
+# Resuming: the outputs of an interrupted run are the state at the iteration
+# k where it stopped (its mesh is the same bytes as that of a run capped at
+# k), and `--init interrupted.vdb` continues the flow from it: the resumed
+# run of M iterations finishes normally and lands where one uninterrupted run
+# of k + M iterations does, much closer than M iterations from the usual
+# start get (the work before the interrupt is kept). --tolerance 0 makes
+# every run stop at its cap, whatever the convergence test does. The window
+# example: a plane start (area), 38 rays whose hit depths locate the surface.
+# ---------------------------------------------------------------------------
+cp "$SRC/examples/window.txt" window.txt
+RESUME=(window.txt --resolution 24 --tolerance 0)
+M=300
+k=
+for extra in 0 0.5 1.5; do # until the flow has done 50 iterations before the stop
+    "$VSI" reconstruct "${RESUME[@]}" -o out/i.vdb --report out/i.json --mesh out/i.ply \
+        --iterations 100000000 >/dev/null 2>"$T/i.err" &
+    pid=$!
+    wait_for_flow "$T/i.err" $pid || bad "resume: the solve did not start: $(cat "$T/i.err")"
+    sleep $extra
+    kill -INT $pid
+    wait $pid
+    rc=$?
+    k=$("$VSI" info out/i.vdb 2>/dev/null | sed -n 's/^ *vsi_iterations (int32) = //p')
+    [ $rc = 130 ] && [ -n "$k" ] && [ "$k" -ge 50 ] && break
+done
+[ $rc = 130 ] && ok || bad "resume: the interrupted run exited $rc, want 130: $(cat "$T/i.err")"
+if [ -n "$k" ] && [ "$k" -gt 0 ]; then
+    ok
+    run 0 "" reconstruct "${RESUME[@]}" -o out/k.vdb --mesh out/k.ply --iterations "$k" -q
+    cmp -s out/i.ply out/k.ply && ok ||
+        bad "resume: the interrupted mesh (after $k iterations) is not that of a run capped at $k"
+    run 0 "" reconstruct "${RESUME[@]}" -o out/r.vdb --report out/r.json --init out/i.vdb \
+        --iterations $M -q
+    run 0 "" reconstruct "${RESUME[@]}" -o out/f.vdb --report out/f.json --iterations $((k + M)) -q
+    run 0 "" reconstruct "${RESUME[@]}" -o out/m.vdb --report out/m.json --iterations $M -q
+    if command -v python3 >/dev/null; then
+        python3 - out/i.json out/r.json out/f.json out/m.json "$k" <<'EOF' && ok || bad "resume after $k iterations"
+import json, sys
+i, r, f, m = (json.load(open(p)) for p in sys.argv[1:5])
+k = int(sys.argv[5])
+assert i["run"]["interrupted"] is True and i["summary"]["stop_reason"] == "cancelled", i["summary"]
+assert i["summary"]["iterations"] == k, (i["summary"]["iterations"], k)
+# The resumed run started from the file and finished normally ...
+s = r["summary"]
+assert r["run"]["interrupted"] is False and r["run"]["init_vdb"] == "out/i.vdb", r["run"]
+assert s["init_used"] == "user" and m["summary"]["init_used"] == "plane", (s, m["summary"])
+assert s["stop_reason"] in ("max_iterations", "converged") and s["fault"] is None, s
+assert s["rays_hit"] == f["summary"]["rays_hit"] == s["rays_total"], (s, f["summary"])
+h = f["grid"]["voxel_size"]
+assert r["grid"]["voxel_size"] == h, (r["grid"], h)
+def worst(a, b):
+    w = {"depth": 0.0, "angle": 0.0, "phi": 0.0}
+    for x, y in zip(a["residuals"], b["residuals"]):
+        if x["kind"] == "point":
+            w["phi"] = max(w["phi"], abs(x["phi_voxels"] - y["phi_voxels"]))
+        else:
+            assert x["hit"] and y["hit"], (x, y)
+            w["depth"] = max(w["depth"], abs(x["depth"] - y["depth"]) / h)
+            w["angle"] = max(w["angle"], abs(x["angle_deg"] - y["angle_deg"]))
+    return w
+# ... where the uninterrupted run lands: along every ray the same first hit
+# to within 0.05 voxel and half the distance from M iterations of a fresh
+# start (measured: resumed 0.0003 to 0.018 voxel, fresh 0.03 to 0.14),
+# normals within 1 degree, points within 0.02 voxel.
+res, fresh = worst(r, f), worst(m, f)
+assert res["depth"] < 0.05 and res["depth"] < 0.5 * fresh["depth"], (res, fresh)
+assert res["angle"] < 1.0 and res["phi"] < 0.02, (res, fresh)
+EOF
+    fi
+else
+    bad "resume: no iteration count in out/i.vdb: $("$VSI" info out/i.vdb 2>&1 | head -c 300)"
+fi
+rm -rf out/* out/.[!.]*
 
 # A second signal quits at once: exit 130, nothing partial (no staging
 # directory; whatever exists re-reads whole).

@@ -1,9 +1,11 @@
 /* The public header from C only: normals of eqs. (1) and (2), refusals
- * with messages, parameters, and a small solve end to end. */
+ * with messages, parameters, a small solve end to end, and reproducible
+ * writers (the same bytes from 1 and 2 threads without VSI_WRITE_TIMINGS). */
 #include "vsi.h"
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static int failures = 0, checks = 0;
@@ -144,11 +146,84 @@ static void test_solve(void) {
     vsi_problem_free(p);
 }
 
+/* The whole file, NUL-terminated; *n its size. NULL if unreadable. */
+static char *slurp(const char *path, long *n) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    char *buf = NULL;
+    if (fseek(f, 0, SEEK_END) == 0 && (*n = ftell(f)) >= 0 && fseek(f, 0, SEEK_SET) == 0 &&
+        (buf = malloc((size_t)*n + 1)) != NULL) {
+        if (fread(buf, 1, (size_t)*n, f) != (size_t)*n) {
+            free(buf);
+            buf = NULL;
+        } else {
+            buf[*n] = '\0';
+        }
+    }
+    fclose(f);
+    return buf;
+}
+
+static int same_file(const char *a, const char *b) {
+    long na = 0, nb = 0;
+    char *x = slurp(a, &na), *y = slurp(b, &nb);
+    const int same = x && y && na == nb && memcmp(x, y, (size_t)na) == 0;
+    free(x);
+    free(y);
+    return same;
+}
+
+static void test_reproducible_writers(void) {
+    /* The same problem solved with 1 and with 2 threads: without
+     * VSI_WRITE_TIMINGS the .vdb and the report are the same bytes; with it
+     * (what the plain writers do) the report has the timings and threads. */
+    const char *vdb[2] = {"test_capi_repro_1.vdb", "test_capi_repro_2.vdb"};
+    const char *json[2] = {"test_capi_repro_1.json", "test_capi_repro_2.json"};
+    const char *timed = "test_capi_repro_t.json";
+    for (int t = 0; t < 2; ++t) {
+        vsi_problem *p = vsi_problem_new();
+        const double pts[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+        for (int i = 0; i < 6; ++i) vsi_add_point(p, pts[i], NULL);
+        const double o[3] = {0, 0, 5}, d[3] = {0.1, 0, -1}, l[3] = {-0.1, 0, 1};
+        vsi_add_specular(p, o, d, l, NULL);
+        vsi_set_param(p, VSI_PARAM_RESOLUTION, 24);
+        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 40);
+        vsi_set_param(p, VSI_PARAM_THREADS, t + 1);
+        vsi_result *r = NULL;
+        CHECK(vsi_solve(p, NULL, NULL, &r) == VSI_OK, "%s", vsi_last_error());
+        if (r) {
+            CHECK(vsi_result_write_vdb_ex(r, vdb[t], 0) == VSI_OK, "%s", vsi_last_error());
+            CHECK(vsi_result_write_report_ex(r, json[t], "{\"t\": 0}", 0) == VSI_OK, "%s",
+                  vsi_last_error());
+            if (t == 0)
+                CHECK(vsi_result_write_report(r, timed, NULL) == VSI_OK, "%s", vsi_last_error());
+        }
+        vsi_result_free(r);
+        vsi_problem_free(p);
+    }
+    CHECK(same_file(vdb[0], vdb[1]), "the .vdb of 1 and 2 threads differ");
+    CHECK(same_file(json[0], json[1]), "the reports of 1 and 2 threads differ");
+    long n = 0;
+    char *rep = slurp(json[0], &n), *rep_t = slurp(timed, &n);
+    CHECK(rep && !strstr(rep, "seconds_init") && !strstr(rep, "\"threads\""),
+          "a report written with flags 0 holds timings or the thread count");
+    CHECK(rep_t && strstr(rep_t, "\"seconds_init\"") && strstr(rep_t, "\"threads\": 1"),
+          "vsi_result_write_report lacks the timings or the thread count");
+    free(rep);
+    free(rep_t);
+    for (int t = 0; t < 2; ++t) {
+        remove(vdb[t]);
+        remove(json[t]);
+    }
+    remove(timed);
+}
+
 int main(void) {
     test_normals();
     test_refusals();
     test_params();
     test_solve();
+    test_reproducible_writers();
     printf("%d passed, %d failed\n", checks - failures, failures);
     return failures ? 1 : 0;
 }
