@@ -14,6 +14,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(VSI_BUILD_TESTS "Build the test suite" ON)
 option(VSI_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
+option(VSI_BUILD_BENCH "Build the benchmark and accuracy tools (bench/)" ON)
 
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
@@ -71,9 +72,10 @@ if(VSI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# The benchmark harness over grid sizes (issue 5): vsi_bench, `make bench`.
-add_subdirectory(bench)
+if(VSI_BUILD_BENCH)
+  # The benchmark harness over grid sizes (issue 5): vsi_bench, `make bench`.
+  add_subdirectory(bench)
 
-
-# Accuracy against analytic ground truth (issue 4): vsi_scene, vsi_score, `make accuracy`.
-add_subdirectory(bench/accuracy)
+  # Accuracy against analytic ground truth (issue 4): vsi_scene, vsi_score, `make accuracy`.
+  add_subdirectory(bench/accuracy)
+endif()

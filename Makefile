@@ -1,9 +1,13 @@
 # Thin wrapper over CMake. `make demo` installs what is missing, builds and
-# runs the shipped example; `make test` builds and runs the test suite.
+# runs the shipped example; `make test` builds and runs the test suite;
+# `make sanitize` and `make fuzz` run it under ASan/UBSan and the fuzzers.
 BUILD ?= build
 JOBS ?= 2
+FUZZ_BUILD ?= build-fuzz
+ASAN_BUILD ?= build-asan
+export JOBS
 
-.PHONY: all setup build demo test accuracy bench clean
+.PHONY: all setup build demo test accuracy bench fuzz sanitize clean
 
 all: build
 
@@ -31,6 +35,17 @@ accuracy: build
 # (build/bench/vsi_bench --help).
 bench: build
 	$(BUILD)/bench/vsi_bench $(BENCH_ARGS)
+
+# libFuzzer targets for the constraint parser and the C API (clang; tests/fuzz/,
+# docs/robustness.md): regression inputs, then FUZZ_RUNS executions each
+# (default 200000) from seeds made of examples/*.txt. Fails on any finding.
+fuzz:
+	bash tests/fuzz/run.sh $(FUZZ_BUILD)
+
+# The library and the ctest suite under AddressSanitizer + UBSan (gcc,
+# VSI_SANITIZE; tests/sanitize/, docs/robustness.md).
+sanitize:
+	bash tests/sanitize/run.sh $(ASAN_BUILD)
 
 clean:
 	rm -rf $(BUILD) out

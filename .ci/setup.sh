@@ -2,7 +2,10 @@
 # Installs what vsi needs on Debian 12 (as root, or with sudo), only what is missing.
 set -euo pipefail
 pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev libboost-iostreams-dev
-      libpng-dev libgtest-dev libopenvdb-tools python3)
+      libpng-dev libgtest-dev libopenvdb-tools python3
+      # `make sanitize` (gcc's ASan/UBSan runtimes) and `make fuzz` (clang, libFuzzer,
+      # clang's sanitizer runtimes, llvm-symbolizer for the reports)
+      libasan8 libubsan1 clang libclang-rt-14-dev llvm)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -904,6 +904,8 @@ const char *stopName(double v) {
         return "time limit";
     case VSI_STOP_FAULT:
         return "fault";
+    case VSI_STOP_SETTLED:
+        return "settled";
     default:
         return "?";
     }

@@ -330,6 +330,7 @@ const char *vsi_stop_reason_string(vsi_stop_reason r) {
     case VSI_STOP_MAX_ITERATIONS: return "max_iterations";
     case VSI_STOP_CANCELLED: return "cancelled";
     case VSI_STOP_FAULT: return "fault";
+    case VSI_STOP_SETTLED: return "settled";
     }
     return "unknown";
 }

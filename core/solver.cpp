@@ -7,6 +7,9 @@
 #include <tbb/global_control.h>
 
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -189,6 +192,12 @@ void Solver::rebuild(int extra) {
     ws_.invalidate();
     nb::rebuildBandInPlace(*phi_, rebuildOptions(extra));
     nb::applyNeumann(*phi_, interior_);
+#ifdef __GLIBC__
+    // Give the rebuild's freed nodes back to the system: without it the
+    // heap keeps them and the resident set creeps up rebuild after rebuild
+    // (docs/bench.md).
+    malloc_trim(0);
+#endif
 }
 
 vsi_status Solver::initialSurface() {
@@ -455,6 +464,7 @@ void Solver::mainFlow() {
     sp.kappaBar = s0.area > 0 ? s0.kappaArea / s0.area : 0.0;
     double moved = 0, t = 0;
     int sinceRebuild = 0, calm = 0, it = 0;
+    bool settled = false;
     const double rebuildAt = std::max(1.0, W_ - 3.0);
     // The band is rebuilt when the zero set has really moved a voxel since
     // the last rebuild (measured against that state every 5 iterations), not
@@ -518,10 +528,22 @@ void Solver::mainFlow() {
             energies_.push_back(r);
             prog_.max_speed = st.maxChange;
             prog_.mean_speed = st.meanChange;
-            // Equilibrium: the mean interface speed under the tolerance in
-            // three records in a row (the largest speed is not used: the
-            // ball voxels jump as the ray hits move between voxels).
+            // Equilibrium (docs/method.md): the mean zero-set speed under
+            // the tolerance in three records in a row, or no longer falling:
+            // its mean over the last 20 records within 3% of the 20 before
+            // and under ten times the tolerance (the normal term keeps a floor of ~1e-3 voxel per step in
+            // place, in proportion to the step). The largest speed is not
+            // used: the ball voxels jump as the ray hits move between voxels.
             calm = st.meanChange < tol ? calm + 1 : 0;
+            const size_t nr = energies_.size();
+            if (calm < 3 && nr >= 40 && tol > 0) {
+                double a = 0, b = 0;
+                for (size_t k = nr - 20; k < nr; ++k) a += energies_[k].mean_speed;
+                for (size_t k = nr - 40; k < nr - 20; ++k) b += energies_[k].mean_speed;
+                // ... and slow: a front in steady travel (a shrinking start)
+                // does not fall either.
+                if (a >= 0.97 * b && a < 20 * 10 * tol) settled = true;
+            }
         }
         prog_.time = t;
         prog_.e_total = etot;
@@ -536,8 +558,8 @@ void Solver::mainFlow() {
             sinceRebuild = 0;
         }
         findBalls();
-        if (calm >= 3) {
-            sum_.stop_reason = VSI_STOP_CONVERGED;
+        if (calm >= 3 || settled) {
+            sum_.stop_reason = calm >= 3 ? VSI_STOP_CONVERGED : VSI_STOP_SETTLED;
             ++it;
             break;
         }
@@ -581,7 +603,7 @@ vsi_result *Solver::makeResult() {
     sum_.area = st.area;
     sum_.e_total = sp.wNormal * st.eNormal + st.ePoint + sp.alpha * st.area;
     sum_.volume = nb::volume(*phi_);
-    sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED;
+    sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED || sum_.stop_reason == VSI_STOP_SETTLED;
     sum_.active_voxels = phi_->activeVoxelCount();
     sum_.grid_bytes = phi_->memUsage();
     double maxP = 0, sumA = 0, maxA = 0;

@@ -243,13 +243,16 @@ typedef enum vsi_stop_reason {
     VSI_STOP_CONVERGED = 0,  /* mean interface speed below the tolerance */
     VSI_STOP_MAX_ITERATIONS = 1,
     VSI_STOP_CANCELLED = 2,  /* the progress callback asked to stop */
-    VSI_STOP_FAULT = 3       /* numerical fault: this is the last good state */
+    VSI_STOP_FAULT = 3,      /* numerical fault: this is the last good state */
+    VSI_STOP_SETTLED = 4     /* the mean interface speed stopped falling (over 200
+                                iterations, by less than 3%): at the floor the normal
+                                term keeps, above the tolerance */
 } vsi_stop_reason;
 const char *vsi_stop_reason_string(vsi_stop_reason r);
 
 typedef struct vsi_summary {
     vsi_stop_reason stop_reason;
-    int converged;            /* stop_reason == VSI_STOP_CONVERGED */
+    int converged;            /* stop_reason is VSI_STOP_CONVERGED or VSI_STOP_SETTLED */
     int iterations;           /* of the main flow */
     int init_iterations;      /* of Zhao's flow, 0 for other initial surfaces */
     int coarse_levels;        /* coarser levels solved first (VSI_PARAM_COARSE_RESOLUTION) */

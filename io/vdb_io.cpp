@@ -305,7 +305,7 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
     std::string str;
     double v;
     if (metaString(m, "vsi_stop_reason", str))
-        for (int i = 0; i <= VSI_STOP_FAULT; ++i)
+        for (int i = 0; i <= VSI_STOP_SETTLED; ++i)
             if (str == vsi_stop_reason_string(vsi_stop_reason(i))) s.stop_reason = vsi_stop_reason(i);
     if (metaString(m, "vsi_init_used", str))
         for (int i = 0; i <= VSI_INIT_USER; ++i)
@@ -318,7 +318,8 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
         s.fault[sizeof(s.fault) - 1] = '\0';
     }
     s.converged = metaNumber(m, "vsi_converged", v) ? (v != 0)
-                                                     : (s.stop_reason == VSI_STOP_CONVERGED);
+                                                     : (s.stop_reason == VSI_STOP_CONVERGED ||
+                                                        s.stop_reason == VSI_STOP_SETTLED);
     if (metaNumber(m, "vsi_iterations", v)) s.iterations = int(v);
     if (metaNumber(m, "vsi_init_iterations", v)) s.init_iterations = int(v);
     if (metaNumber(m, "vsi_coarse_levels", v)) s.coarse_levels = int(v);

@@ -470,25 +470,41 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     }
     if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior);
 
-    // The step's change at the interface: the auxiliary buffers still hold
-    // the state before the step (swapped), so no copy is needed.
+    // How far the zero set moved in the step: the auxiliary buffers still
+    // hold the state before the step (swapped), so no copy is needed. On
+    // each grid edge inside a leaf that the zero set crosses before and
+    // after the step, the crossing's position (linear in phi along the
+    // edge) before and after. Not phi's change at the voxels near it:
+    // there phi keeps changing at rest (each level set of a distance
+    // function moves with its own curvature, ~alpha*2s/R^2 at distance s),
+    // which on a sphere at 64 across is a floor of 5e-4 voxel a step.
     if (p.measureChange) {
         std::vector<double> mx(nLeaves, 0.0), sum(nLeaves, 0.0);
         std::vector<size_t> cnt(nLeaves, 0);
         lm.foreach([&](const LeafT &leaf, size_t n) {
             const float *now = leaf.buffer().data();
             const float *old = lm.getBuffer(n, 1).data();
+            const auto &on = leaf.getValueMask();
             const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
             double m = 0, sm = 0;
             size_t c = 0;
             for (auto it = leaf.cbeginValueOn(); it; ++it) {
                 const openvdb::Index off = it.pos();
-                if (!(std::fabs(now[off]) < h)) continue;
+                const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
                 if (edge && !p.interior.isInside(it.getCoord())) continue;
-                const double d = std::fabs(double(now[off]) - double(old[off]));
-                m = std::max(m, d);
-                sm += d;
-                ++c;
+                const int step[3] = {64, 8, 1};
+                const bool inLeaf[3] = {x < 7, y < 7, z < 7};
+                for (int a = 0; a < 3; ++a) {
+                    if (!inLeaf[a]) continue;
+                    const openvdb::Index q = off + openvdb::Index(step[a]);
+                    if (!on.isOn(q)) continue;
+                    const double a0 = old[off], b0 = old[q], a1 = now[off], b1 = now[q];
+                    if ((a0 < 0) == (b0 < 0) || (a1 < 0) == (b1 < 0)) continue;
+                    const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0));
+                    m = std::max(m, d);
+                    sm += d;
+                    ++c;
+                }
             }
             mx[n] = m;
             sum[n] = sm;
@@ -497,11 +513,11 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         double s1 = 0;
         size_t c1 = 0;
         for (size_t n = 0; n < nLeaves; ++n) {
-            st.maxChange = std::max(st.maxChange, mx[n] / h);
+            st.maxChange = std::max(st.maxChange, mx[n]);
             s1 += sum[n];
             c1 += cnt[n];
         }
-        st.meanChange = c1 ? s1 / double(c1) / h : 0.0;
+        st.meanChange = c1 ? s1 / double(c1) : 0.0;
     }
     return st;
 }

@@ -158,9 +158,9 @@ struct StepStats {
     double maxKernelMove = 0; // voxels: largest |dphi| at the interface, flow kernel only,
                               // outside the point supports
     bool finite = true;     // no NaN / inf produced
-    /// With measureChange: over the interior voxels with |phi| < h after the
-    /// step, the largest and the mean |change of phi| in the step (all
-    /// terms), in voxels.
+    /// With measureChange: how far the zero set moved in the step (all
+    /// terms), in voxels, largest and mean over the grid edges it crosses
+    /// before and after the step (edges inside a leaf, in the interior).
     double maxChange = 0, meanChange = 0;
 };
 

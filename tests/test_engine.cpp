@@ -315,10 +315,11 @@ double ellipsoidRms(const FloatGrid &phi) {
 
 // The paper's claim: points and normals reconstruct better than the points
 // alone, and the constraints hold. Measured at 64 across with the defaults
-// (alpha 0.1, balls of 3 voxels; 4000 iterations, not converged): RMS 1.02
-// voxel with the normals against 1.52 without (ratio 0.67; asserted < 0.85);
-// normals: 25/25 rays hit, angle error mean 2.57 deg, max 4.91 (issue 2's
-// bounds were 2 and 5: the mean no longer meets 2, docs/method.md says why).
+// (alpha 0.1, balls of 3 voxels; the 4000-iteration cap, still inflating):
+// RMS 1.02 voxel with the normals against 1.23 without (ratio 0.83; asserted
+// < 0.85, thin); normals: 25/25 rays hit, angle error mean 2.57, max 4.91
+// (issue 2's bounds were 2 and 5: the mean no longer meets 2,
+// docs/method.md says why).
 TEST(Flow, NormalsImproveOnPointsAlone) {
     double rms[2];
     for (int withNormals = 0; withNormals < 2; ++withNormals) {
@@ -336,9 +337,9 @@ TEST(Flow, NormalsImproveOnPointsAlone) {
             RecordProperty("stop", std::to_string(int(s.stop_reason)));
             EXPECT_EQ(s.rays_hit, 25);
             // 2.57 measured (1.99 when the step was 11 times shorter: the
-            // same 4000 iterations then stopped at 1/11 of the flow time,
-            // before the fixed-volume flow had inflated the surface to
-            // its equilibrium; docs/method.md). Asserted as measured.
+            // same 4000 iterations then stopped at 1/11 of the flow time;
+            // the fixed-volume flow keeps inflating the surface,
+            // docs/method.md). Asserted as measured.
             EXPECT_LT(s.mean_angle_deg, 2.8);
             EXPECT_LT(s.max_angle_deg, 5.0);
         }

@@ -114,17 +114,18 @@ for pt in zhao paper sample; do
     solve oct_$pt "$FULL" "$W/octant.truth" --resolution $OCT_RES --iterations 300 --point-term $pt \
         --init "$W/octant_truth.vdb"
 done
-# measured 0.170 (0.137 / 0.808 degrees)
+# measured 0.058 (0.124 / 2.15 degrees; 0.170 before the normal term was
+# split from the bulk step, which now takes 11x longer steps)
 rcheck "octant: normal deviation at the points (deg), sample (9) / Zhao (8)" oct_sample oct_zhao \
     points_normal_mean_deg "<" 0.59 "holds for the engine's default point term"
-# measured 0.118 (0.0178 / 0.151 voxels)
+# measured 0.042 (0.0115 / 0.275 voxels; before: 0.118)
 rcheck "octant: RMS (voxels), sample (9) / Zhao (8)" oct_sample oct_zhao rms_voxels "<" 0.56 "holds"
-# measured 51.7 (41.8 / 0.808 degrees): (11) as written tilts the surface at
-# the points far more than (8) does
+# measured 19.2 (41.3 / 2.15 degrees; before: 51.7): (11) as written tilts
+# the surface at the points far more than (8) does
 rcheck "octant: normal deviation at the points (deg), paper (10)/(11) / Zhao (8)" oct_paper oct_zhao \
-    points_normal_mean_deg ">" 26 "does NOT hold for (11) as written: asserted as measured"
-# measured 4.03 (0.608 / 0.151 voxels)
-rcheck "octant: RMS (voxels), paper (10)/(11) / Zhao (8)" oct_paper oct_zhao rms_voxels ">" 2.5 \
+    points_normal_mean_deg ">" 9.6 "does NOT hold for (11) as written: asserted as measured"
+# measured 2.45 (0.672 / 0.275 voxels; before: 4.03)
+rcheck "octant: RMS (voxels), paper (10)/(11) / Zhao (8)" oct_paper oct_zhao rms_voxels ">" 1.2 \
     "does NOT hold for (11) as written: asserted as measured"
 
 printf '| check (reduced sizes: window and object %s across, octant %s) | measured | bound | | |\n' $RES $OCT_RES
