@@ -978,8 +978,9 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
       << " iterations (a lower bound on the interval, so an upper bound on the cost);\n"
       << "- *full iteration* = `flowStep` with all terms + rays + amortised rebuild; *solver "
          "iteration*: `vsi_solve`'s own loop, from its first to its last iteration (progress "
-         "callback), which adds its bookkeeping (energy records, copies of the grid for the "
-         "equilibrium and rebuild tests and for the fault fallback);\n"
+         "callback), which adds its bookkeeping (the energy records with the volume and the "
+         "zero set's motion every 10 iterations, the rebuild test against a byte snapshot "
+         "of the band every 5, the ray hits, the normal term's sub-steps);\n"
       << "- anchors on the same grid: `tools::LevelSetFilter::meanCurvature()` (one step and "
          "its own tracking), `tools::sdfToSdf`, and a plain 19-point stencil pass through a "
          "`ValueAccessor`.\n\n"
@@ -1050,8 +1051,9 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
 
     f << "\n## Time to solution\n\n"
       << "Default parameters (auto start: Zhao's flow from the hull, or a plane; coarse-to-fine), "
-         "wall clock from `vsi_solve` to its result, until the flow settles (interface speed "
-         "below 1e-3 voxel per iteration), the iteration cap, or "
+         "wall clock from `vsi_solve` to its result, until the flow converges (the zero set's "
+         "mean speed below 2e-4 voxel per iteration) or settles (that speed no longer falling), "
+         "the iteration cap, or "
       << o.ttsLimit
       << " s. Iterations: the finest level's (coarser levels: how many, their iterations "
          "together).\n\n"
@@ -1186,8 +1188,8 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
           << fixed(get(r, "rebuild_before_in_flow_steps"), 1) << ");\n"
           << "- the solver's own loop costs "
           << fixed(100 * (get(r, "ms_solver_iteration") / it - 1), 0)
-          << "% more than the full iteration (its bookkeeping: energy records, copies of the "
-             "grid for the equilibrium and rebuild tests and for the fault fallback);\n"
+          << "% more than the full iteration (its bookkeeping: energy records with the volume, "
+             "the rebuild test against a byte snapshot of the band, the ray hits);\n"
           << "- memory: the solve holds " << fixed(get(r, "grid_copies_at_peak"), 1)
           << " band-sized buffers at its peak (peak RSS less the process's RSS before the "
              "solve, over memUsage).\n";
