@@ -9,6 +9,7 @@
 #include <cstring>
 #include <new>
 #include <sstream>
+#include <type_traits>
 
 namespace vsi {
 
@@ -42,6 +43,18 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
 };
 
 constexpr double kMaxAbs = 1e15;
+
+// The value of an enum argument from a C caller, who may pass any int (C
+// allows it and vsi.h documents unknown keys). In C++ a value outside the
+// enum's range is undefined behaviour once loaded as the enum (UBSan:
+// "load of value ..., which is not a valid value for type"), so read its
+// bytes instead. Found by tests/fuzz/fuzz_api.c.
+template <typename E>
+long long enumArg(const E &e) {
+    std::underlying_type_t<E> v;
+    std::memcpy(&v, &e, sizeof v);
+    return static_cast<long long>(v);
+}
 
 // Validates a 3-vector argument; returns an error message or "".
 std::string checkVec(const char *what, const double *v, bool nonzero) {
@@ -81,6 +94,16 @@ Params::Params() {
     for (int i = 0; i < VSI_PARAM_COUNT_; ++i) v[i] = kParams[i].def;
 }
 
+// v / |v| for the vectors checkVec accepted (|v| > 1e-12), computed as
+// Vec3::normalize() does. normalize() itself leaves a vector shorter than
+// its tolerance (1e-7) unscaled: directions, lights and tangents of length
+// 1e-12..1e-7 were stored unnormalised and then refused as parallel or
+// perpendicular to the ray, or kept with a non-unit direction and normal.
+// Found by tests/fuzz/fuzz_api.c.
+static Vec3 unitVec(const Vec3 &v) {
+    return v * (1.0 / v.length());
+}
+
 // Validates a ray constraint and fills c (direction normalised). 'vec' is
 // the kind's third vector; the target normal follows eqs. (1) and (2).
 static vsi_status makeRay(vsi_constraint_kind kind, const double o[3], const double d[3],
@@ -92,10 +115,8 @@ static vsi_status makeRay(vsi_constraint_kind kind, const double o[3], const dou
     if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
     c.kind = kind;
     c.position = Vec3(o[0], o[1], o[2]);
-    Vec3 r(d[0], d[1], d[2]);
-    r.normalize();
-    Vec3 v(vec[0], vec[1], vec[2]);
-    v.normalize();
+    const Vec3 r = unitVec(Vec3(d[0], d[1], d[2]));
+    const Vec3 v = unitVec(Vec3(vec[0], vec[1], vec[2]));
     c.direction = r;
     c.raw = Vec3(vec[0], vec[1], vec[2]);
     const double kParallel = 1e-6; // radians: sin of the smallest angle accepted
@@ -158,8 +179,8 @@ const char *vsi_openvdb_file_version(void) {
 
 const char *vsi_last_error(void) { return tlsError.c_str(); }
 
-const char *vsi_status_string(vsi_status s) {
-    switch (s) {
+const char *vsi_status_string(vsi_status status) {
+    switch (enumArg(status)) {
     case VSI_OK: return "ok";
     case VSI_ERR_INVALID_ARGUMENT: return "invalid argument";
     case VSI_ERR_OUT_OF_MEMORY: return "out of memory";
@@ -263,8 +284,9 @@ vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_inf
     return VSI_OK;
 }
 
-vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value) {
+vsi_status vsi_set_param(vsi_problem *p, vsi_param keyArg, double value) {
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+    const long long key = enumArg(keyArg);
     if (key < 0 || key >= VSI_PARAM_COUNT_)
         return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
     const ParamSpec &s = kParams[key];
@@ -288,12 +310,14 @@ vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value) {
     return VSI_OK;
 }
 
-double vsi_get_param(const vsi_problem *p, vsi_param key) {
+double vsi_get_param(const vsi_problem *p, vsi_param keyArg) {
+    const long long key = enumArg(keyArg);
     if (!p || key < 0 || key >= VSI_PARAM_COUNT_) return NAN;
     return p->params.v[key];
 }
 
-vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def) {
+vsi_status vsi_param_bounds(vsi_param keyArg, double *lo, double *hi, double *def) {
+    const long long key = enumArg(keyArg);
     if (key < 0 || key >= VSI_PARAM_COUNT_)
         return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
     if (lo) *lo = kParams[key].lo;
@@ -302,7 +326,8 @@ vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def) 
     return VSI_OK;
 }
 
-const char *vsi_param_name(vsi_param key) {
+const char *vsi_param_name(vsi_param keyArg) {
+    const long long key = enumArg(keyArg);
     if (key < 0 || key >= VSI_PARAM_COUNT_) return nullptr;
     return kParams[key].name;
 }
@@ -324,8 +349,8 @@ vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user) {
     return VSI_OK;
 }
 
-const char *vsi_stop_reason_string(vsi_stop_reason r) {
-    switch (r) {
+const char *vsi_stop_reason_string(vsi_stop_reason reason) {
+    switch (enumArg(reason)) {
     case VSI_STOP_CONVERGED: return "converged";
     case VSI_STOP_MAX_ITERATIONS: return "max_iterations";
     case VSI_STOP_CANCELLED: return "cancelled";

@@ -9,6 +9,7 @@
 #
 # Environment:
 #   SANITIZE_CTEST_ARGS  extra ctest arguments (e.g. "-R engine")
+#   SANITIZE_FULL=1      also the three longest engine tests (see below)
 #   JOBS                 build parallelism (default 2)
 #
 # The bench/ tools and their tests are left out (VSI_BUILD_BENCH=OFF): they
@@ -37,6 +38,14 @@ echo "sanitize: build ${t_build}s"
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:strict_string_checks=1${ASAN_OPTIONS:+:$ASAN_OPTIONS}"
 export LSAN_OPTIONS="suppressions=$here/lsan.supp:print_suppressions=0${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/ubsan.supp${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
+
+# Reduced size: the three longest engine tests (full solves to equilibrium at
+# 48-64 voxels, 255 of the 465 s the suite takes under the sanitizers) are
+# left out; the same kernels run in the other Flow tests and in the cli and
+# determinism tests. SANITIZE_FULL=1 runs everything.
+if [ "${SANITIZE_FULL:-0}" != 1 ] && [ -z "${GTEST_FILTER:-}" ]; then
+  export GTEST_FILTER="-Flow.NormalsImproveOnPointsAlone:Flow.DensePointsReachTheSphere:Flow.FixedVolumeAndConvection"
+fi
 
 t1=$(date +%s)
 status=0
