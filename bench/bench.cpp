@@ -376,12 +376,10 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     FloatGrid::Ptr tmp = phi.deepCopy();
     nb::StepStats e = nb::evaluateEnergies(*tmp, sp, {}, {}, nullptr);
     sp.kappaBar = e.area > 0 ? e.kappaArea / e.area : 0.0;
-    // The solver's rule (core/solver.cpp): the bulk step of alpha, the
-    // normal term sub-cycled within it (at most 16 sub-steps).
+    // The solver's time step (core/solver.cpp).
     sp.interior = s.interior;
-    sp.dt = nb::stableDt(s.h, std::max(sp.alpha, s.rays.empty() ? 0.0 : sp.wNormal / 16),
-                         sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0, P[VSI_PARAM_CFL]);
-    sp.normalSubsteps = nb::normalSubsteps(sp.dt, s.h, sp.wNormal, P[VSI_PARAM_CFL]);
+    nb::setTimeStep(sp, s.h, sp.alpha, sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0,
+                    !s.rays.empty(), P[VSI_PARAM_CFL]);
     return s;
 }
 
@@ -564,7 +562,8 @@ Row measureSize(const Options &o, int N) {
     // rebuild, measured against that state every 5 iterations, or 200
     // iterations), to count the rebuilds.
     {
-        FloatGrid::Ptr phi = grid.deepCopy(), atRebuild = grid.deepCopy();
+        FloatGrid::Ptr phi = grid.deepCopy();
+        nb::FrontSnapshot atRebuild = nb::snapshotFront(*phi);
         nb::Workspace ws;
         nb::StepParams sp = s.sp;
         std::vector<nb::Ball> balls = balls0;
@@ -575,12 +574,12 @@ Row measureSize(const Options &o, int N) {
         for (int it = 0; it < o.iterations; ++it) {
             nb::StepStats st = nb::flowStep(*phi, sp, balls, s.kernels, nullptr, ws);
             sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
-            if (++since % 5 == 0) moved = nb::maxInterfaceChange(*phi, *atRebuild);
+            if (++since % 5 == 0) moved = nb::maxInterfaceChange(*phi, atRebuild);
             if (moved >= at || since >= 200) {
                 ws.invalidate();
-                phi = nb::rebuildBand(*phi, ro);
+                nb::rebuildBandInPlace(*phi, ro);
                 nb::applyNeumann(*phi, s.interior);
-                atRebuild = phi->deepCopy();
+                atRebuild = nb::snapshotFront(*phi);
                 moved = 0;
                 since = 0;
                 ++rebuilds;

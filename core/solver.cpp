@@ -30,8 +30,6 @@ double now() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-constexpr double kMaxNormalSubsteps = 16;
-
 struct Fault : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
@@ -475,14 +473,10 @@ void Solver::mainFlow() {
     const double tol = P(VSI_PARAM_TOLERANCE);
     for (; it < cap; ++it) {
         // The bulk step is limited by alpha (and Zhao's term); the normal
-        // term, of weight wN on the balls only, is sub-cycled within it
-        // (at most kMaxNormalSubsteps sub-steps: below alpha = wN/16 the
-        // bulk step shrinks instead).
-        const double b = std::max(alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0),
-                                  balls_.empty() ? 0.0 : wN / kMaxNormalSubsteps);
+        // term, on the balls only, is sub-cycled within it.
+        const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
         const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
-        sp.dt = nb::stableDt(h_, b, a, P(VSI_PARAM_CFL));
-        sp.normalSubsteps = nb::normalSubsteps(sp.dt, h_, wN, P(VSI_PARAM_CFL));
+        nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
         const bool rec = it % every == 0;
         sp.measureChange = rec;
         const double volBefore = rec ? nb::volume(*phi_) : 0.0;

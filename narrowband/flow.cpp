@@ -135,7 +135,7 @@ BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
 // m sub-steps of wN div(n - N)|grad phi| of length dts on the stencil's
 // halo voxels. E_N of the state before (over the ball voxels) in eN; the
 // largest total change of an interface voxel, in voxels, in maxMove.
-void normalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
+void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
                     double wN, double dts, int m, double &eN, double &maxMove) {
     const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
     auto acc = phi.getAccessor();
@@ -276,7 +276,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     if (normal) {
         bs = ballStencil(phi, balls, ws.normal);
         double eN = 0;
-        normalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
+        applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
         st.eNormal = eN;
     }
 
@@ -415,7 +415,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // The second half of the normal term's sub-steps.
     if (normal) {
         double eN = 0, mv = 0;
-        normalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mv);
+        applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mv);
         st.maxKernelMove = std::max(st.maxKernelMove, std::max(mvNormal, mv));
     }
 
@@ -534,24 +534,6 @@ StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vecto
     return flowStep(phi, q, balls, points, dist, ws);
 }
 
-double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b) {
-    const double h = b.voxelSize()[0];
-    openvdb::tree::LeafManager<const TreeT> lm(b.tree());
-    std::vector<double> m(lm.leafCount(), 0.0);
-    lm.foreach([&](const LeafT &leaf, size_t n) {
-        auto acc = a.getConstAccessor();
-        double mm = 0;
-        for (auto it = leaf.cbeginValueOn(); it; ++it) {
-            if (std::fabs(*it) >= h) continue;
-            mm = std::max(mm, double(std::fabs(acc.getValue(it.getCoord()) - *it)));
-        }
-        m[n] = mm;
-    });
-    double r = 0;
-    for (double v : m) r = std::max(r, v);
-    return r / h;
-}
-
 FrontSnapshot snapshotFront(const FloatGrid &phi) {
     FrontSnapshot f;
     const double h = phi.voxelSize()[0];
@@ -599,10 +581,13 @@ double stableDt(double h, double b, double a, double cfl) {
     return cfl * dt;
 }
 
-int normalSubsteps(double dt, double h, double wN, double cfl) {
-    if (!(wN > 0) || !(dt > 0)) return 1;
-    const double s = stableDt(h, wN, 0.0, cfl);
-    return std::max(1, int(std::ceil(dt / s * (1.0 - 1e-12))));
+void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl) {
+    p.dt = stableDt(h, std::max(b, balls ? p.wNormal / kMaxNormalSubsteps : 0.0), a, cfl);
+    p.normalSubsteps = 1;
+    if (p.wNormal > 0 && p.dt > 0) {
+        const double s = stableDt(h, p.wNormal, 0.0, cfl);
+        p.normalSubsteps = std::max(1, int(std::ceil(p.dt / s * (1.0 - 1e-12))));
+    }
 }
 
 } // namespace nb

@@ -128,9 +128,9 @@ struct StepParams {
     bool volume = false;    // alpha*(kappa - kappaBar) instead of alpha*kappa
     double kappaBar = 0;    // surface mean of kappa (lagged one step)
     double wNormal = 0;     // weight of the normal term
-    /// The normal term is applied after the bulk step in this many
-    /// sub-steps of dt/normalSubsteps each (normalSubsteps() gives the
-    /// number its own stability needs).
+    /// The normal term is applied around the bulk step in this many
+    /// sub-steps of dt/normalSubsteps each (setTimeStep() gives the number
+    /// its own stability needs).
     int normalSubsteps = 1;
     double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
     int pointTerm = POINT_KERNEL;
@@ -197,9 +197,6 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
 /// Valid only right after the step, before any rebuild.
 void undoStep(Workspace &ws);
 
-/// Largest |phi_a - phi_b| over voxels with |phi_b| < h, in voxels (the
-/// interface speed used for the equilibrium test).
-double maxInterfaceChange(const FloatGrid &a, const FloatGrid &b);
 
 /// The band's values quantised to 1/32 voxel (clamped at +-4 voxels), one
 /// byte a voxel: a quarter of a grid, enough to tell how far the zero set
@@ -223,8 +220,15 @@ double volume(const FloatGrid &phi);
 /// Explicit stability limit of the diffusive (kappa) terms with total
 /// coefficient b and an advective speed a: cfl * min(h^2/(6b), h/a).
 double stableDt(double h, double b, double a, double cfl);
-/// Sub-steps the normal term of weight wN needs within a step dt.
-int normalSubsteps(double dt, double h, double wN, double cfl);
+
+/// The flow's time step (docs/method.md): the bulk step of the diffusive
+/// coefficient b (alpha, plus Zhao's term) and the advective speed a, with
+/// the normal term of weight p.wNormal, when there are balls, split off and
+/// sub-cycled at its own stable step in at most kMaxNormalSubsteps
+/// sub-steps (below alpha = wN/16 the bulk step shrinks instead). Sets
+/// p.dt and p.normalSubsteps.
+constexpr double kMaxNormalSubsteps = 16;
+void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl);
 
 } // namespace nb
 } // namespace vsi
