@@ -468,7 +468,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                                                          std::exp(-dt * p.wPoint * k.w[i])));
         }
     }
-    if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior);
+    if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior, lm);
 
     // How far the zero set moved in the step: the auxiliary buffers still
     // hold the state before the step (swapped), so no copy is needed. On

@@ -67,6 +67,10 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt);
 /// outside it take the value of the nearest voxel inside. A surface that
 /// reaches the domain boundary meets it at a right angle.
 void applyNeumann(FloatGrid &phi, const CoordBBox &interior);
+/// The same over a leaf manager of phi's tree the caller keeps (the flow
+/// step's: no allocation).
+void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
+                  openvdb::tree::LeafManager<FloatGrid::TreeType> &lm);
 
 /// A level-set grid from a signed distance function sampled on the band of
 /// width halfWidth around its zero set, within `box` (index space).

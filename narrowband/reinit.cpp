@@ -667,25 +667,27 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
 }
 
 void applyNeumann(FloatGrid &phi, const CoordBBox &interior) {
-    auto &tree = phi.tree();
-    openvdb::tree::LeafManager<TreeT> lm(tree);
-    // Collect first (values read from the interior only), then write.
-    std::vector<std::vector<std::pair<Coord, float>>> out(lm.leafCount());
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    openvdb::tree::LeafManager<TreeT> lm(phi.tree());
+    applyNeumann(phi, interior, lm);
+}
+
+void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
+                  openvdb::tree::LeafManager<TreeT> &lm) {
+    // In place and in parallel: a ghost voxel (outside the interior) is
+    // written from the nearest interior voxel, and interior voxels are
+    // never written, so no voxel is both read and written.
+    lm.foreach([&](LeafT &leaf, size_t) {
         if (interior.isInside(leaf.getNodeBoundingBox())) return;
         auto acc = phi.getConstAccessor();
-        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+        for (auto it = leaf.beginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
             if (interior.isInside(p)) continue;
             Coord q;
             for (int a = 0; a < 3; ++a)
                 q[a] = std::min(std::max(p[a], interior.min()[a]), interior.max()[a]);
-            out[n].emplace_back(p, acc.getValue(q));
+            it.setValue(acc.getValue(q));
         }
     });
-    auto acc = phi.getAccessor();
-    for (const auto &v : out)
-        for (const auto &pv : v) acc.setValueOnly(pv.first, pv.second);
 }
 
 } // namespace nb
