@@ -563,13 +563,14 @@ Row measureSize(const Options &o, int N) {
     // iterations), to count the rebuilds.
     {
         FloatGrid::Ptr phi = grid.deepCopy();
-        nb::FrontSnapshot atRebuild = nb::snapshotFront(*phi);
         nb::Workspace ws;
         nb::StepParams sp = s.sp;
         std::vector<nb::Ball> balls = balls0;
         double moved = 0;
         int since = 0, rebuilds = 0;
         const double at = std::max(1.0, s.W - 3.0);
+        nb::FrontSnapshot atRebuild;
+        nb::snapshotFront(*phi, atRebuild, at + 1);
         const double t1 = now();
         for (int it = 0; it < o.iterations; ++it) {
             nb::StepStats st = nb::flowStep(*phi, sp, balls, s.kernels, nullptr, ws);
@@ -577,9 +578,10 @@ Row measureSize(const Options &o, int N) {
             if (++since % 5 == 0) moved = nb::maxInterfaceChange(*phi, atRebuild);
             if (moved >= at || since >= 200) {
                 ws.invalidate();
+                atRebuild.release();
                 nb::rebuildBandInPlace(*phi, ro);
                 nb::applyNeumann(*phi, s.interior);
-                atRebuild = nb::snapshotFront(*phi);
+                nb::snapshotFront(*phi, atRebuild, at + 1);
                 moved = 0;
                 since = 0;
                 ++rebuilds;

@@ -40,6 +40,7 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"cfl", 0.01, 100, 0.8, false, "fraction of the explicit stability limit (> 1 is unstable)"},
     {"memory_limit_mb", 0, 1e9, 0, false, "refuse problems estimated above this (0: RAM)"},
     {"coarse_resolution", 0, 4096, 48, true, "coarse-to-fine: coarser levels down to this (0: off)"},
+    {"max_stages", 1, 64, 1, true, "largest stage count of an RKL1 flow iteration (1: explicit)"},
 };
 
 constexpr double kMaxAbs = 1e15;

@@ -454,6 +454,12 @@ void Solver::mainFlow() {
     std::unique_ptr<nb::DistanceField> df;
     if (pt == nb::POINT_ZHAO) df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
     const std::vector<nb::PointKernel> &kern = kernels_;
+    for (const nb::PointKernel &k : kern) {
+        double rate = k.c; // phi(y) (sample) or phi_eps(y) (kernel) decays at wP c
+        if (pt == nb::POINT_PAPER)
+            for (float w : k.w) rate = std::max(rate, double(w));
+        if (pt != nb::POINT_ZHAO) sp.pointStiffness = std::max(sp.pointStiffness, sp.wPoint * rate);
+    }
 
     findBalls();
     nb::StepStats s0 = nb::evaluateEnergies(*phi_, sp, balls_, kern, df.get());
@@ -461,24 +467,43 @@ void Solver::mainFlow() {
     const double area0 = s0.area;
     sp.kappaBar = s0.area > 0 ? s0.kappaArea / s0.area : 0.0;
     double moved = 0, t = 0;
-    int sinceRebuild = 0, calm = 0, it = 0;
+    int sinceRebuild = 0, it = 0;
     bool settled = false;
     const double rebuildAt = std::max(1.0, W_ - 3.0);
     // The band is rebuilt when the zero set has really moved a voxel since
     // the last rebuild (measured against that state every 5 iterations), not
     // on the sum of per-step maxima: near the normal balls the front jitters
     // in place as the ray hits move, which the sum mistakes for travel.
-    nb::FrontSnapshot atRebuild = nb::snapshotFront(*phi_);
+    nb::FrontSnapshot atRebuild;
+    nb::snapshotFront(*phi_, atRebuild, rebuildAt + 1);
     sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
     const double tol = P(VSI_PARAM_TOLERANCE);
+    // Stages (docs/method.md): an iteration is one RKL1 super-step of S
+    // stages, S adapted to the zero set's motion between 1 and sMax.
+    const int sMax = int(P(VSI_PARAM_MAX_STAGES));
+    int S = 1;
+    // The stop rule's samples of the zero set's mean speed, in voxels per
+    // explicit step. With one stage, one sample a record, each of weight 1;
+    // with stages, one an iteration, weighted by the flow time it stands
+    // for in units of 10 explicit steps (the default record interval).
+    std::vector<std::pair<double, double>> samples; // (weight, speed)
+    double calmW = 0;
     for (; it < cap; ++it) {
         // The bulk step is limited by alpha (and Zhao's term); the normal
         // term, on the balls only, is sub-cycled within it.
         const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
         const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
+        sp.stages = 1;
         nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
+        const double dt1 = sp.dt;
+        if (S > 1) {
+            sp.stages = S;
+            nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
+        }
+        const double equiv = sp.dt / dt1; // explicit steps this iteration stands for
         const bool rec = it % every == 0;
-        sp.measureChange = rec;
+        const bool sample = rec || sMax > 1;
+        sp.measureChange = sample;
         const double volBefore = rec ? nb::volume(*phi_) : 0.0;
         nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get(), ws_);
         const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
@@ -486,11 +511,12 @@ void Solver::mainFlow() {
         if (!st.finite || !std::isfinite(etot)) {
             fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-        } else if (st.maxKernelMove > 2.0) {
+        } else if ((S > 1 ? st.maxChange : st.maxKernelMove) > 2.0) {
             // A stable explicit step moves the front well under a voxel;
             // more than two in one step is the time step (or a term) out of
-            // bounds.
-            fault_ = "unstable: the front moved " + std::to_string(st.maxKernelMove) +
+            // bounds. A super-step: its measured motion.
+            fault_ = "unstable: the front moved " +
+                     std::to_string(S > 1 ? st.maxChange : st.maxKernelMove) +
                      " voxels in one step at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
         } else if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {
@@ -505,8 +531,9 @@ void Solver::mainFlow() {
         }
         t += sp.dt;
         ++sinceRebuild;
-        if (sinceRebuild % 5 == 0) moved = nb::maxInterfaceChange(*phi_, atRebuild);
+        if (sinceRebuild % 5 == 0 || S > 1) moved = nb::maxInterfaceChange(*phi_, atRebuild);
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
+        const double vMax = st.maxChange / equiv, vMean = st.meanChange / equiv;
         if (rec) {
             vsi_energy_record r{};
             r.iteration = it;
@@ -516,27 +543,38 @@ void Solver::mainFlow() {
             r.area = st.area;
             r.e_total = etot;
             r.volume = volBefore;
-            r.max_speed = st.maxChange;
-            r.mean_speed = st.meanChange;
+            r.max_speed = vMax;
+            r.mean_speed = vMean;
             r.rays_hit = raysHit_;
             energies_.push_back(r);
-            prog_.max_speed = st.maxChange;
-            prog_.mean_speed = st.meanChange;
+            prog_.max_speed = vMax;
+            prog_.mean_speed = vMean;
+        }
+        if (sample) {
             // Equilibrium (docs/method.md): the mean zero-set speed under
-            // the tolerance in three records in a row, or no longer falling:
-            // its mean over the last 20 records within 3% of the 20 before
-            // and under ten times the tolerance (the normal term keeps a floor of ~1e-3 voxel per step in
+            // the tolerance for 3 units of flow time in a row (three records
+            // with one stage), or no longer falling: its mean over the last
+            // 20 units within 3% of the 20 before and under ten times the
+            // tolerance (the normal term keeps a floor of ~1e-3 voxel per step in
             // place, in proportion to the step). The largest speed is not
             // used: the ball voxels jump as the ray hits move between voxels.
-            calm = st.meanChange < tol ? calm + 1 : 0;
-            const size_t nr = energies_.size();
-            if (calm < 3 && nr >= 40 && tol > 0) {
-                double a = 0, b = 0;
-                for (size_t k = nr - 20; k < nr; ++k) a += energies_[k].mean_speed;
-                for (size_t k = nr - 40; k < nr - 20; ++k) b += energies_[k].mean_speed;
+            const double w = sMax > 1 ? equiv / 10.0 : 1.0;
+            samples.emplace_back(w, vMean);
+            calmW = vMean < tol ? calmW + w : 0;
+            const size_t ns = samples.size();
+            // Two windows of 20 units each, back from the last sample.
+            size_t k = ns;
+            double wa = 0, wb = 0;
+            while (k > 0 && wa < 20) wa += samples[--k].first;
+            const size_t ka = k;
+            while (k > 0 && wb < 20) wb += samples[--k].first;
+            if (calmW < 3 && wa >= 20 && wb >= 20 && tol > 0) {
+                double A = 0, B = 0;
+                for (size_t q = ka; q < ns; ++q) A += samples[q].first * samples[q].second;
+                for (size_t q = k; q < ka; ++q) B += samples[q].first * samples[q].second;
                 // ... and slow: a front in steady travel (a shrinking start)
                 // does not fall either.
-                if (a >= 0.97 * b && a < 20 * 10 * tol) settled = true;
+                if (A * wb >= 0.97 * B * wa && A < 10 * tol * wa) settled = true;
             }
         }
         prog_.time = t;
@@ -545,15 +583,24 @@ void Solver::mainFlow() {
         prog_.e_point = st.ePoint;
         prog_.area = st.area;
         if (moved >= rebuildAt || sinceRebuild >= 200) {
+            atRebuild.release(); // not held through the rebuild
             rebuild();
             if (df) *df = nb::distanceField(*phi_, points_);
-            atRebuild = nb::snapshotFront(*phi_);
+            nb::snapshotFront(*phi_, atRebuild, rebuildAt + 1);
             moved = 0;
             sinceRebuild = 0;
         }
         findBalls();
-        if (calm >= 3 || settled) {
-            sum_.stop_reason = calm >= 3 ? VSI_STOP_CONVERGED : VSI_STOP_SETTLED;
+        if (sMax > 1) {
+            // The stage count: up while the zero set moves under half a
+            // voxel an iteration at its fastest, halved above one voxel (the
+            // band is rebuilt when it has moved max(1, W-3) voxels; a
+            // super-step must not carry it out of the band).
+            if (st.maxChange > 1.0) S = std::max(1, S / 2);
+            else if (st.maxChange < 0.5 && S < sMax) ++S;
+        }
+        if (calmW >= 3 || settled) {
+            sum_.stop_reason = calmW >= 3 ? VSI_STOP_CONVERGED : VSI_STOP_SETTLED;
             ++it;
             break;
         }

@@ -151,6 +151,10 @@ typedef enum vsi_param {
                                       the resolution (recursively) while that is at least
                                       this many voxels across, and each finer level starts
                                       from the coarser result; 0 = off. default 48 */
+    VSI_PARAM_MAX_STAGES,          /* largest number of stages of a flow iteration: with
+                                      S > 1 stages an iteration is one Runge-Kutta-Legendre
+                                      super-step as long as (S^2+S)/2 explicit steps; the
+                                      solver adapts S (docs/method.md); 1 = explicit. default 1 */
     VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
 } vsi_param;
 

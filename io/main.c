@@ -460,7 +460,7 @@ typedef enum opt_id {
     O_RESOLUTION, O_VOXEL_SIZE, O_BAND, O_MARGIN, O_MEMORY_LIMIT, O_COARSE,
     O_INIT, O_INIT_ITERATIONS, O_CONVECT,
     O_ALPHA, O_ITERATIONS, O_TOLERANCE, O_SMOOTHING, O_POINT_TERM, O_BALL_RADIUS,
-    O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_RECORD_EVERY,
+    O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_STAGES, O_RECORD_EVERY,
     O_CLIP, O_SIZE, O_EYE, O_TARGET, O_UP, O_FOV, O_NO_MARKERS,
     O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE, O_HELP,
     O_COUNT
@@ -570,6 +570,11 @@ static const opt_spec OPTIONS[] = {
      VSI_PARAM_WEIGHT_POINT, NULL, NULL, NULL, NULL, "weight of the point energy E_P in (13)"},
     {O_CFL, "--cfl", NULL, "F", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_CFL, NULL, NULL, NULL, NULL,
      "time step as a fraction of the explicit stability limit"},
+    {O_STAGES, "--stages", NULL, "S", R | D, S_FLOW, K_PARAM_INT, VSI_PARAM_MAX_STAGES, NULL,
+     NULL, NULL, NULL,
+     "largest number of stages of an iteration: with S > 1 an iteration is one "
+     "Runge-Kutta-Legendre super-step as long as (S^2+S)/2 explicit steps, S adapted to "
+     "the motion of the zero set (1: explicit steps)"},
     {O_RECORD_EVERY, "--record-every", NULL, "N", R | D, S_FLOW, K_PARAM_INT,
      VSI_PARAM_RECORD_EVERY, NULL, NULL, NULL, NULL,
      "record the energies every N iterations (the report's history)"},

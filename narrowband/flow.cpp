@@ -14,6 +14,8 @@
 #include <openvdb/tools/LevelSetMeasure.h>
 #include <openvdb/tree/LeafManager.h>
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -53,19 +55,6 @@ inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
 // compact arrays with neighbour indices, so that each sub-step is a few
 // array passes (serial: the balls hold a few thousand voxels; fixed order,
 // so the sums are deterministic).
-// Turns every active voxel of a scratch grid off (back to its background),
-// keeping its nodes allocated.
-template <typename GridT>
-void resetScratch(typename GridT::Ptr &g, const typename GridT::ValueType &bg) {
-    if (!g) {
-        g = GridT::create(bg);
-        return;
-    }
-    for (auto it = g->tree().beginLeaf(); it; ++it) {
-        for (auto v = it->beginValueOn(); v; ++v) it->setValueOff(v.pos(), bg);
-    }
-}
-
 const Coord kFace6[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
                          Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
 
@@ -78,16 +67,17 @@ struct BallStencil {
 };
 
 BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
-                        Workspace::NormalScratch &ws) {
+                        Workspace::StencilScratch &ws) {
     BallStencil S;
     const double h = phi.voxelSize()[0];
-    resetScratch<FloatGrid>(ws.dist, std::numeric_limits<float>::max());
-    resetScratch<openvdb::Int32Grid>(ws.owner, -1);
-    resetScratch<openvdb::Int32Grid>(ws.index, -1);
     auto acc = phi.getConstAccessor();
-    // Owner: nearest ball centre (distance in voxels, ball index).
-    auto dAcc = ws.dist->getAccessor();
-    auto oAcc = ws.owner->getAccessor();
+    // Owner: nearest ball centre (distance in voxels, then the lower ball
+    // index); the ball voxels in index order (x, y, z), so that the sums
+    // over them have a fixed order.
+    std::vector<Coord> ownedAt;
+    std::vector<std::pair<float, int>> best; // per owned voxel: distance, ball
+    CoordIndex &own = ws.own;
+    own.reset(balls.size() * 64);
     for (size_t b = 0; b < balls.size(); ++b) {
         const Vec3 c = balls[b].center / h;
         const double r = balls[b].radius / h;
@@ -99,24 +89,31 @@ BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
                     const Coord p(i, j, k);
                     const double d = (Vec3(i, j, k) - c).length();
                     if (d > r || !acc.isValueOn(p)) continue;
-                    if (d < dAcc.getValue(p)) {
-                        dAcc.setValueOn(p, float(d));
-                        oAcc.setValueOn(p, int(b));
+                    bool fresh;
+                    const int at = own.insert(p, int(ownedAt.size()), fresh);
+                    if (fresh) {
+                        ownedAt.push_back(p);
+                        best.emplace_back(float(d), int(b));
+                    } else if (d < best[size_t(at)].first) {
+                        best[size_t(at)] = {float(d), int(b)};
                     }
                 }
     }
-    auto iAcc = ws.index->getAccessor();
+    std::vector<int> order(ownedAt.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = int(i);
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return ownedAt[size_t(a)] < ownedAt[size_t(b)]; });
+    CoordIndex &index = ws.index;
+    index.reset(ownedAt.size() * 3);
     auto add = [&](const Coord &p) {
-        const int i = iAcc.getValue(p);
-        if (i >= 0) return i;
-        const int n = int(S.ijk.size());
-        iAcc.setValueOn(p, n);
-        S.ijk.push_back(p);
-        return n;
+        bool fresh;
+        const int i = index.insert(p, int(S.ijk.size()), fresh);
+        if (fresh) S.ijk.push_back(p);
+        return i;
     };
-    for (auto it = ws.owner->tree().cbeginValueOn(); it; ++it) {
-        S.owned.push_back(add(it.getCoord()));
-        S.ball.push_back(*it);
+    for (int o : order) {
+        S.owned.push_back(add(ownedAt[size_t(o)]));
+        S.ball.push_back(best[size_t(o)].second);
     }
     // The halo: the ball voxels and their active face neighbours.
     const size_t nOwned = S.ijk.size();
@@ -132,54 +129,162 @@ BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
     return S;
 }
 
-// m sub-steps of wN div(n - N)|grad phi| of length dts on the stencil's
-// halo voxels. E_N of the state before (over the ball voxels) in eN; the
-// largest total change of an interface voxel, in voxels, in maxMove.
-void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
-                    double wN, double dts, int m, double &eN, double &maxMove) {
-    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
-    auto acc = phi.getAccessor();
-    std::vector<float> f(S.ijk.size()), f0(S.nHalo);
-    for (size_t i = 0; i < S.ijk.size(); ++i) f[i] = acc.getValue(S.ijk[i]);
-    std::copy(f.begin(), f.begin() + S.nHalo, f0.begin());
-    std::vector<openvdb::Vec3s> V(S.nHalo, openvdb::Vec3s(0.0f));
-    std::vector<float> speed(S.nHalo);
-    eN = 0;
+// div(n - N)|grad phi| on the stencil's halo voxels for the values f (all
+// its voxels), into speed; V = n - N on the ball voxels. With eN, E_N over
+// the ball voxels is added to it.
+void normalSpeed(const std::vector<float> &f, const BallStencil &S, const std::vector<Ball> &balls,
+                 double h, std::vector<openvdb::Vec3s> &V, std::vector<float> &speed, double *eN) {
+    const double h3 = h * h * h, w = 1.5 * h;
     auto grad = [&](size_t i) {
         const std::array<int, 6> &n = S.nb[i];
         return Vec3(f[n[0]] - f[n[1]], f[n[2]] - f[n[3]], f[n[4]] - f[n[5]]) / (2.0 * h);
     };
-    for (int s = 0; s < m; ++s) {
-        for (size_t o = 0; o < S.owned.size(); ++o) {
-            const size_t i = size_t(S.owned[o]);
-            const Vec3 g = grad(i);
-            const double gl = g.length();
-            if (!(gl > 1e-12)) {
-                V[i] = openvdb::Vec3s(0.0f);
-                continue;
-            }
-            const Vec3 n = g / gl;
-            const Vec3 &N = balls[size_t(S.ball[o])].N;
-            V[i] = openvdb::Vec3s(n - N);
-            if (s == 0) eN += (1.0 - N.dot(n)) * smearedDelta(f[i], w) * gl * h3;
+    for (size_t o = 0; o < S.owned.size(); ++o) {
+        const size_t i = size_t(S.owned[o]);
+        const Vec3 g = grad(i);
+        const double gl = g.length();
+        if (!(gl > 1e-12)) {
+            V[i] = openvdb::Vec3s(0.0f);
+            continue;
         }
-        if (dts <= 0) break;
-        auto Vat = [&](int j) { return size_t(j) < S.nHalo ? V[size_t(j)] : openvdb::Vec3s(0.0f); };
-        for (size_t i = 0; i < S.nHalo; ++i) {
-            const std::array<int, 6> &n = S.nb[i];
-            const double div = (Vat(n[0])[0] - Vat(n[1])[0] + Vat(n[2])[1] - Vat(n[3])[1] +
-                                Vat(n[4])[2] - Vat(n[5])[2]) /
-                               (2.0 * h);
-            speed[i] = float(div * grad(i).length());
-        }
-        for (size_t i = 0; i < S.nHalo; ++i) f[i] = float(f[i] + dts * wN * speed[i]);
+        const Vec3 n = g / gl;
+        const Vec3 &N = balls[size_t(S.ball[o])].N;
+        V[i] = openvdb::Vec3s(n - N);
+        if (eN) *eN += (1.0 - N.dot(n)) * smearedDelta(f[i], w) * gl * h3;
     }
-    maxMove = 0;
+    auto Vat = [&](int j) { return size_t(j) < S.nHalo ? V[size_t(j)] : openvdb::Vec3s(0.0f); };
+    for (size_t i = 0; i < S.nHalo; ++i) {
+        const std::array<int, 6> &n = S.nb[i];
+        const double div = (Vat(n[0])[0] - Vat(n[1])[0] + Vat(n[2])[1] - Vat(n[3])[1] +
+                            Vat(n[4])[2] - Vat(n[5])[2]) /
+                           (2.0 * h);
+        speed[i] = float(div * grad(i).length());
+    }
+}
+
+// The stencil's values from phi (all its voxels).
+std::vector<float> stencilValues(const FloatGrid &phi, const BallStencil &S) {
+    auto acc = phi.getConstAccessor();
+    std::vector<float> f(S.ijk.size());
+    for (size_t i = 0; i < S.ijk.size(); ++i) f[i] = acc.getValue(S.ijk[i]);
+    return f;
+}
+
+// The largest change of an interface voxel (voxels) and the new values
+// written back (when write).
+double writeBack(FloatGrid &phi, const BallStencil &S, const std::vector<float> &f,
+                 const std::vector<float> &f0, bool write) {
+    const double h = phi.voxelSize()[0];
+    auto acc = phi.getAccessor();
+    double maxMove = 0;
     for (size_t i = 0; i < S.nHalo; ++i) {
         if (std::fabs(f0[i]) < h)
             maxMove = std::max(maxMove, std::fabs(double(f[i]) - f0[i]) / h);
-        if (dts > 0) acc.setValueOnly(S.ijk[i], f[i]);
+        if (write) acc.setValueOnly(S.ijk[i], f[i]);
     }
+    return maxMove;
+}
+
+// m sub-steps of wN div(n - N)|grad phi| of length dts on the stencil's
+// halo voxels. E_N of the state before (over the ball voxels) in eN; the
+// largest total change of an interface voxel, in voxels, in maxMove.
+void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
+                         double wN, double dts, int m, double &eN, double &maxMove) {
+    const double h = phi.voxelSize()[0];
+    std::vector<float> f = stencilValues(phi, S), f0(f.begin(), f.begin() + S.nHalo);
+    std::vector<openvdb::Vec3s> V(S.nHalo, openvdb::Vec3s(0.0f));
+    std::vector<float> speed(S.nHalo);
+    eN = 0;
+    for (int s = 0; s < m; ++s) {
+        normalSpeed(f, S, balls, h, V, speed, s == 0 ? &eN : nullptr);
+        if (dts <= 0) break;
+        for (size_t i = 0; i < S.nHalo; ++i) f[i] = float(f[i] + dts * wN * speed[i]);
+    }
+    maxMove = writeBack(phi, S, f, f0, dts > 0);
+}
+
+// The point term as a speed (a multi-stage step takes it in every stage,
+// unsplit): d phi/dt at each support voxel of each point, in the order of
+// the kernels and their voxels, from the state phi. The linearisation of the
+// exact updates below: kernel -wP phi_eps(y) w, sample -wP (c/g) phi(y) w,
+// paper -wP w phi.
+void pointSpeeds(const FloatGrid &phi, const std::vector<PointKernel> &points, const StepParams &p,
+                 std::vector<float> &out) {
+    out.clear();
+    auto acc = phi.getConstAccessor();
+    for (const PointKernel &k : points) {
+        double r = 0; // d phi/dt = -r w (kernel, sample)
+        if (p.pointTerm == POINT_KERNEL) {
+            double s0 = 0, s1 = 0;
+            for (size_t i = 0; i < k.ijk.size(); ++i)
+                if (acc.isValueOn(k.ijk[i])) {
+                    s0 += k.w[i] * acc.getValue(k.ijk[i]);
+                    s1 += k.w[i];
+                }
+            const double pe = s1 > 0 ? s0 / s1 : 0.0;
+            if (s1 > 0 && std::fabs(pe) <= p.pointCapture) r = p.wPoint * pe;
+        } else if (p.pointTerm == POINT_SAMPLE) {
+            double pe = 0;
+            for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
+            if (std::fabs(pe) <= p.pointCapture && k.g > 0) r = p.wPoint * k.c / k.g * pe;
+        }
+        for (size_t i = 0; i < k.ijk.size(); ++i) {
+            double v = 0;
+            if (acc.isValueOn(k.ijk[i]))
+                v = p.pointTerm == POINT_PAPER ? -p.wPoint * k.w[i] * acc.getValue(k.ijk[i])
+                                               : -r * k.w[i];
+            out.push_back(float(v));
+        }
+    }
+}
+
+// The bulk speed of (14) / (15) at one voxel from its 3^3 neighbourhood
+// v(dx, dy, dz) (floats: the differences are taken in float, as they
+// always were; world units): alpha*kappa|grad phi| (minus kappaBar|grad
+// phi| at fixed volume) plus Zhao's term where a nearest point is given.
+struct BulkSpeed {
+    double speed = 0, grad = 0, kappa = 0;
+    double zhaoD = -1; // distance to the nearest point, when Zhao's term acts
+};
+template <typename V>
+inline BulkSpeed bulkSpeed(const V &v, const StepParams &p, double h, const DistanceField *dist,
+                           const Coord &ijk, int nearest) {
+    BulkSpeed r;
+    const double invH2 = 1.0 / (h * h);
+    const double c = v(0, 0, 0);
+    const double Dx = 0.5 * (v(1, 0, 0) - v(-1, 0, 0));
+    const double Dy = 0.5 * (v(0, 1, 0) - v(0, -1, 0));
+    const double Dz = 0.5 * (v(0, 0, 1) - v(0, 0, -1));
+    const double Dxx = v(1, 0, 0) - 2 * c + v(-1, 0, 0);
+    const double Dyy = v(0, 1, 0) - 2 * c + v(0, -1, 0);
+    const double Dzz = v(0, 0, 1) - 2 * c + v(0, 0, -1);
+    const double Dxy = 0.25 * (v(1, 1, 0) - v(1, -1, 0) - v(-1, 1, 0) + v(-1, -1, 0));
+    const double Dxz = 0.25 * (v(1, 0, 1) - v(1, 0, -1) - v(-1, 0, 1) + v(-1, 0, -1));
+    const double Dyz = 0.25 * (v(0, 1, 1) - v(0, 1, -1) - v(0, -1, 1) + v(0, -1, -1));
+    const double g2 = Dx * Dx + Dy * Dy + Dz * Dz;
+    double kGrad = 0;
+    if (g2 > 1e-20 * h * h) {
+        const double num = Dx * Dx * (Dyy + Dzz) + Dy * Dy * (Dxx + Dzz) + Dz * Dz * (Dxx + Dyy) -
+                           2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz);
+        kGrad = num / g2 * invH2; // kappa |grad phi|, world units
+        r.grad = std::sqrt(g2) / h; // |grad phi|
+        r.kappa = kGrad / r.grad;
+    }
+    r.speed = p.alpha * (p.volume ? kGrad - p.kappaBar * r.grad : kGrad);
+    if (dist && p.wZhao > 0 && nearest >= 0) {
+        const Vec3 xy = Vec3(ijk.x(), ijk.y(), ijk.z()) * h - dist->points[size_t(nearest)];
+        const double d = xy.length();
+        const Vec3 gd = d > 0 ? xy / d : Vec3(0.0);
+        // Upwind grad phi for the advection grad d . grad phi (velocity
+        // -grad d): backward difference where gd < 0.
+        const double px = gd[0] < 0 ? c - v(-1, 0, 0) : v(1, 0, 0) - c;
+        const double py = gd[1] < 0 ? c - v(0, -1, 0) : v(0, 1, 0) - c;
+        const double pz = gd[2] < 0 ? c - v(0, 0, -1) : v(0, 0, 1) - c;
+        const double adv = (gd[0] * px + gd[1] * py + gd[2] * pz) / h;
+        r.speed += p.wZhao * (adv + d * kGrad);
+        r.zhaoD = d;
+    }
+    return r;
 }
 
 } // namespace
@@ -250,19 +355,33 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
     return df;
 }
 
-openvdb::BoolGrid::Ptr pointMask(const std::vector<PointKernel> &points) {
-    openvdb::BoolGrid::Ptr m = openvdb::BoolGrid::create(false);
-    auto acc = m->getAccessor();
-    for (const PointKernel &k : points)
-        for (const Coord &c : k.ijk) acc.setValueOn(c, true);
+PointMask pointMask(const std::vector<PointKernel> &points) {
+    std::vector<Coord> all;
+    for (const PointKernel &k : points) all.insert(all.end(), k.ijk.begin(), k.ijk.end());
+    std::sort(all.begin(), all.end());
+    PointMask m;
+    for (const Coord &c : all) {
+        const Coord o(c.x() & ~7, c.y() & ~7, c.z() & ~7);
+        if (m.leaves.empty() || m.leaves.back().first != o) m.leaves.push_back({o, {}});
+        const unsigned off = unsigned(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+        m.leaves.back().second[off >> 6] |= uint64_t(1) << (off & 63);
+    }
+    std::sort(m.leaves.begin(), m.leaves.end(),
+              [](const auto &a, const auto &b) { return a.first < b.first; });
     return m;
+}
+
+const uint64_t *PointMask::find(const Coord &origin) const {
+    auto it = std::lower_bound(leaves.begin(), leaves.end(), origin,
+                               [](const auto &a, const Coord &o) { return a.first < o; });
+    return it != leaves.end() && it->first == origin ? it->second.data() : nullptr;
 }
 
 StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
                    const std::vector<PointKernel> &points, const DistanceField *dist,
                    Workspace &ws) {
     StepStats st;
-    const double h = phi.voxelSize()[0], h3 = h * h * h, invH2 = 1.0 / (h * h), w = 1.5 * h;
+    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
     const double dt = p.dt;
 
     // The normal term's stencil, on the state before the step, and the
@@ -273,10 +392,26 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     BallStencil bs;
     const int mHalf = (std::max(1, p.normalSubsteps) + 1) / 2, mAll = 2 * mHalf;
     double mvNormal = 0;
+    // With one stage the normal term is split off (Strang: half, the bulk
+    // step, half) and sub-cycled at its own stable step. With S > 1 stages
+    // it is part of every stage instead (unsplit): over a super-step the
+    // split parts each relax on their own and the split scheme rests away
+    // from the flow's equilibrium, the normal term having the last word on
+    // the balls (measured: docs/method.md).
+    const bool split = normal && p.stages <= 1;
+    std::vector<float> fN, sNormal;
+    std::vector<openvdb::Vec3s> VN;
     if (normal) {
-        bs = ballStencil(phi, balls, ws.normal);
+        bs = ballStencil(phi, balls, ws.stencil);
         double eN = 0;
-        applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
+        if (split) {
+            applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
+        } else {
+            fN = stencilValues(phi, bs);
+            sNormal.resize(bs.nHalo);
+            VN.assign(bs.nHalo, openvdb::Vec3s(0.0f));
+            normalSpeed(fN, bs, balls, h, VN, sNormal, &eN);
+        }
         st.eNormal = eN;
     }
 
@@ -311,17 +446,42 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // curvature and the point pull balance at rest, and the pull lies well
     // inside the band (captured points only), so it never needs a rebuild;
     // a rebuild while the pull has not yet made a zero crossing would erase it.
-    if (!points.empty() && !ws.pointMask) ws.pointMask = pointMask(points);
-    const openvdb::BoolTree *suppTree =
-        (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) ? &ws.pointMask->tree() : nullptr;
+    if (!points.empty() && !ws.pointMaskMade) {
+        ws.pointMask = pointMask(points);
+        ws.pointMaskMade = true;
+    }
+    const PointMask *supp =
+        (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) ? &ws.pointMask : nullptr;
 
-    if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree(), 1));
+    if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree()));
     openvdb::tree::LeafManager<TreeT> &lm = *ws.lm;
     const size_t nLeaves = lm.leafCount();
+    // The second buffer: one contiguous array, kept between steps and band
+    // rebuilds (docs/bench.md: per-leaf auxiliary buffers, freed at every
+    // rebuild, fragmented the heap between the new leaves).
+    const bool write = dt > 0;
+    if (write) ws.resizeOld(nLeaves);
     std::vector<double> area(nLeaves, 0.0), karea(nLeaves, 0.0), zE(nLeaves, 0.0),
         move(nLeaves, 0.0);
     std::vector<char> finite(nLeaves, 1);
 
+    // The bulk step: one explicit step, or S stages of the first-order
+    // Runge-Kutta-Legendre scheme (RKL1, Meyer, Balsara & Aslam 2012) over
+    // dt, stable up to (S^2+S)/2 explicit steps: Y1 = Y0 + w1 dt F(Y0),
+    // Yj = mu_j Y(j-1) + nu_j Y(j-2) + mu_j w1 dt F(Y(j-1)), mu_j =
+    // (2j-1)/j, nu_j = (1-j)/j, w1 = 2/(S^2+S). The two buffers hold
+    // Y(j-1) (the leaves) and Y(j-2) (the second buffer).
+    const int S = std::max(1, p.stages);
+    const double w1 = 2.0 / (double(S) * S + S);
+    FrontSnapshot *y0 = (p.measureChange && S > 1 && write) ? &ws.y0 : nullptr;
+    if (y0) snapshotFront(phi, *y0, 1.5, 4096);
+    const bool pointsInStages = S > 1 && p.wPoint > 0 && p.pointTerm != POINT_ZHAO && write;
+    std::vector<float> sPoint;
+    for (int j = 1; j <= S; ++j) {
+    const bool first = j == 1;
+    if (pointsInStages) pointSpeeds(phi, points, p, sPoint); // from Y(j-1)
+    const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
+    const double dtj = mu * w1 * dt;
     lm.foreach([&](LeafT &leaf, size_t n) {
         // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
         float B[10][10][10];
@@ -338,9 +498,11 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                         v = acc.getValue(o.offsetBy(i, j, k));
                     B[i + 1][j + 1][k + 1] = v;
                 }
-        const auto *sLeaf = suppTree ? suppTree->probeConstLeaf(o) : nullptr;
+        const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
         const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
-        float *dst = lm.getBuffer(n, 1).data();
+        float scratch[LeafT::SIZE], prev[LeafT::SIZE];
+        float *dst = write ? ws.old.data() + n * LeafT::SIZE : scratch;
+        if (!first) std::copy(dst, dst + LeafT::SIZE, prev); // Y(j-2)
         std::copy(src, src + LeafT::SIZE, dst);
         double sArea = 0, sK = 0, sZ = 0, sMove = 0;
         bool ok = true;
@@ -351,76 +513,79 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
             if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
             const double c = B[x][y][z];
-            const double Dx = 0.5 * (B[x + 1][y][z] - B[x - 1][y][z]);
-            const double Dy = 0.5 * (B[x][y + 1][z] - B[x][y - 1][z]);
-            const double Dz = 0.5 * (B[x][y][z + 1] - B[x][y][z - 1]);
-            const double Dxx = B[x + 1][y][z] - 2 * c + B[x - 1][y][z];
-            const double Dyy = B[x][y + 1][z] - 2 * c + B[x][y - 1][z];
-            const double Dzz = B[x][y][z + 1] - 2 * c + B[x][y][z - 1];
-            const double Dxy = 0.25 * (B[x + 1][y + 1][z] - B[x + 1][y - 1][z] -
-                                       B[x - 1][y + 1][z] + B[x - 1][y - 1][z]);
-            const double Dxz = 0.25 * (B[x + 1][y][z + 1] - B[x + 1][y][z - 1] -
-                                       B[x - 1][y][z + 1] + B[x - 1][y][z - 1]);
-            const double Dyz = 0.25 * (B[x][y + 1][z + 1] - B[x][y + 1][z - 1] -
-                                       B[x][y - 1][z + 1] + B[x][y - 1][z - 1]);
-            const double g2 = Dx * Dx + Dy * Dy + Dz * Dz;
-            double kGrad = 0, grad = 0, kappa = 0;
-            if (g2 > 1e-20 * h * h) {
-                const double num = Dx * Dx * (Dyy + Dzz) + Dy * Dy * (Dxx + Dzz) +
-                                   Dz * Dz * (Dxx + Dyy) -
-                                   2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz);
-                kGrad = num / g2 * invH2;    // kappa |grad phi|, world units
-                grad = std::sqrt(g2) / h;    // |grad phi|
-                kappa = kGrad / grad;
-            }
-            double speed = p.alpha * (p.volume ? kGrad - p.kappaBar * grad : kGrad);
-            if (dLeaf && p.wZhao > 0 && dLeaf->getValue(off) >= 0) {
-                const Vec3 xy = Vec3(o.x() + x - 1, o.y() + y - 1, o.z() + z - 1) * h -
-                                dist->points[size_t(dLeaf->getValue(off))];
-                const double d = xy.length();
-                const Vec3 gd = d > 0 ? xy / d : Vec3(0.0);
-                // Upwind grad phi for the advection grad d . grad phi
-                // (velocity -grad d): backward difference where gd < 0.
-                const double px = gd[0] < 0 ? c - B[x - 1][y][z] : B[x + 1][y][z] - c;
-                const double py = gd[1] < 0 ? c - B[x][y - 1][z] : B[x][y + 1][z] - c;
-                const double pz = gd[2] < 0 ? c - B[x][y][z - 1] : B[x][y][z + 1] - c;
-                const double adv = (gd[0] * px + gd[1] * py + gd[2] * pz) / h;
-                speed += p.wZhao * (adv + d * kGrad);
-                sZ += d * smearedDelta(c, w) * grad * h3;
-            }
-            const double nv = c + dt * speed;
+            const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
+            const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
+            const BulkSpeed bsp = bulkSpeed(
+                [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
+                dist, ijk, nearest);
+            const double speed = bsp.speed, grad = bsp.grad, kappa = bsp.kappa;
+            if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
+            const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
             dst[off] = float(nv);
             if (!std::isfinite(nv)) ok = false;
+            if (!first) continue;
             const double del = smearedDelta(c, w) * grad * h3;
             sArea += del;
             sK += kappa * del;
-            if (std::fabs(c) < h && !(sLeaf && sLeaf->isValueOn(off)))
+            if (std::fabs(c) < h && !(sLeaf && (sLeaf[off >> 6] >> (off & 63) & 1)))
                 sMove = std::max(sMove, std::fabs(dt * speed) / h);
         }
-        area[n] = sArea;
-        karea[n] = sK;
-        zE[n] = sZ;
-        move[n] = sMove;
+        if (first) {
+            area[n] = sArea;
+            karea[n] = sK;
+            zE[n] = sZ;
+            move[n] = sMove;
+        }
         finite[n] = ok;
     });
-    lm.swapLeafBuffer(1);
+    // The new values into the leaves, the old ones into the second buffer.
+    if (write) ws.swapOld();
     for (size_t n = 0; n < nLeaves; ++n) {
-        st.area += area[n];
-        st.kappaArea += karea[n];
-        st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
+        if (first) {
+            st.area += area[n];
+            st.kappaArea += karea[n];
+            st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
+            if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+        }
         if (!finite[n]) st.finite = false;
-        if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+    }
+    // A fault stops the stages: undoStep() then returns Y(j-1).
+    if (!st.finite || !write) break;
+    if (normal && !split) {
+        // The normal term's part of the stage, from Y(j-1) (fN, sNormal);
+        // its speed at Y(j) for the next stage below.
+        auto acc = phi.getAccessor();
+        for (size_t i = 0; i < bs.nHalo; ++i)
+            if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
+                acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
+                                                  dtj * p.wNormal * sNormal[i]));
+    }
+    if (pointsInStages) {
+        auto acc = phi.getAccessor();
+        size_t q = 0;
+        for (const PointKernel &k : points)
+            for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
+                if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
+                    acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) + dtj * sPoint[q]));
+    }
+    if (j < S && !p.interior.empty()) applyNeumann(phi, p.interior, lm);
+    if (normal && !split && j < S) {
+        auto acc = phi.getConstAccessor();
+        for (size_t i = 0; i < bs.ijk.size(); ++i) fN[i] = acc.getValue(bs.ijk[i]);
+        normalSpeed(fN, bs, balls, h, VN, sNormal, nullptr);
+    }
     }
 
     // The second half of the normal term's sub-steps.
-    if (normal) {
+    if (split) {
         double eN = 0, mv = 0;
         applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mv);
         st.maxKernelMove = std::max(st.maxKernelMove, std::max(mvNormal, mv));
     }
 
-    // Point term, integrated exactly over dt (serial: tens of points).
-    if (dt > 0 && p.wPoint > 0) {
+    // Point term, integrated exactly over dt (serial: tens of points); with
+    // stages, it was in every stage.
+    if (dt > 0 && p.wPoint > 0 && !pointsInStages) {
         auto acc = phi.getAccessor();
         if (p.pointTerm == POINT_KERNEL) {
             // E_P = 1/2 sum_y phi_eps(y)^2, phi_eps(y) = sum_x w(x) phi(x) h^3.
@@ -478,12 +643,20 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // there phi keeps changing at rest (each level set of a distance
     // function moves with its own curvature, ~alpha*2s/R^2 at distance s),
     // which on a sphere at 64 across is a floor of 5e-4 voxel a step.
-    if (p.measureChange) {
+    if (p.measureChange && write) {
         std::vector<double> mx(nLeaves, 0.0), sum(nLeaves, 0.0);
         std::vector<size_t> cnt(nLeaves, 0);
         lm.foreach([&](const LeafT &leaf, size_t n) {
             const float *now = leaf.buffer().data();
-            const float *old = lm.getBuffer(n, 1).data();
+            const float *old = ws.old.data() + n * LeafT::SIZE;
+            float fromY0[LeafT::SIZE];
+            if (y0) {
+                // Multi-stage: the state before the step from the snapshot
+                // (NaN where it kept nothing: that edge is left out).
+                std::fill(fromY0, fromY0 + LeafT::SIZE, std::numeric_limits<float>::quiet_NaN());
+                y0->unpack(n, fromY0, float(h));
+                old = fromY0;
+            }
             const auto &on = leaf.getValueMask();
             const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
             double m = 0, sm = 0;
@@ -499,6 +672,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                     const openvdb::Index q = off + openvdb::Index(step[a]);
                     if (!on.isOn(q)) continue;
                     const double a0 = old[off], b0 = old[q], a1 = now[off], b1 = now[q];
+                    if (!(a0 == a0) || !(b0 == b0)) continue;
                     if ((a0 < 0) == (b0 < 0) || (a1 < 0) == (b1 < 0)) continue;
                     const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0));
                     m = std::max(m, d);
@@ -523,7 +697,40 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
 }
 
 void undoStep(Workspace &ws) {
-    if (ws.lm) ws.lm->swapLeafBuffer(1);
+    if (ws.lm && ws.old.size() == ws.lm->leafCount() * LeafT::SIZE) ws.swapOld();
+}
+
+template <typename T> void PageArray<T>::resize(size_t n) {
+    if (n > cap_) {
+        release(); // no two at once
+        const size_t bytes = std::max<size_t>(n * sizeof(T), 1);
+        void *m = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (m == MAP_FAILED) throw std::bad_alloc();
+        p_ = static_cast<T *>(m);
+        cap_ = n;
+    }
+    n_ = n;
+}
+
+template <typename T> void PageArray<T>::release() {
+    if (p_) munmap(p_, std::max<size_t>(cap_ * sizeof(T), 1));
+    p_ = nullptr;
+    n_ = cap_ = 0;
+}
+
+template class PageArray<float>;
+template class PageArray<int16_t>;
+template class PageArray<uint32_t>;
+template class PageArray<uint64_t>;
+
+void Workspace::resizeOld(size_t leaves) { old.resize(leaves * LeafT::SIZE); }
+
+void Workspace::swapOld() {
+    float *o = old.data();
+    lm->foreach([o](LeafT &leaf, size_t n) {
+        float *v = leaf.buffer().data();
+        std::swap_ranges(v, v + LeafT::SIZE, o + n * LeafT::SIZE);
+    });
 }
 
 StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
@@ -534,36 +741,74 @@ StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vecto
     return flowStep(phi, q, balls, points, dist, ws);
 }
 
-FrontSnapshot snapshotFront(const FloatGrid &phi) {
-    FrontSnapshot f;
+void snapshotFront(const FloatGrid &phi, FrontSnapshot &f, double reach, double scale) {
+    f.scale = scale;
     const double h = phi.voxelSize()[0];
+    const double r = std::min(reach, FrontSnapshot::kMaxReach);
     openvdb::tree::LeafManager<const TreeT> lm(phi.tree());
     f.leaves = lm.leafCount();
-    f.q.resize(f.leaves * LeafT::SIZE);
+    f.mask.resize(f.leaves * 8);
+    f.start.resize(f.leaves + 1);
+    uint64_t *mask = f.mask.data();
+    uint32_t *start = f.start.data();
     lm.foreach([&](const LeafT &leaf, size_t n) {
-        const float *v = leaf.buffer().data();
-        int8_t *q = f.q.data() + n * LeafT::SIZE;
-        for (openvdb::Index i = 0; i < LeafT::SIZE; ++i)
-            q[i] = int8_t(std::lround(std::max(-127.0, std::min(127.0, double(v[i]) / h * 32.0))));
+        uint64_t *m = mask + n * 8;
+        std::fill(m, m + 8, uint64_t(0));
+        for (auto it = leaf.cbeginValueOn(); it; ++it)
+            if (std::fabs(*it / h) < r) m[it.pos() >> 6] |= uint64_t(1) << (it.pos() & 63);
+        uint32_t c = 0;
+        for (int w = 0; w < 8; ++w) c += uint32_t(__builtin_popcountll(m[w]));
+        start[n + 1] = c;
     });
-    return f;
+    start[0] = 0;
+    for (size_t n = 0; n < f.leaves; ++n) start[n + 1] += start[n];
+    f.q.resize(start[f.leaves]);
+    int16_t *q = f.q.data();
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        const uint64_t *m = mask + n * 8;
+        const float *v = leaf.buffer().data();
+        uint32_t k = start[n];
+        for (int w = 0; w < 8; ++w)
+            for (uint64_t b = m[w]; b; b &= b - 1) {
+                const int off = w * 64 + __builtin_ctzll(b);
+                q[k++] = int16_t(std::lround(double(v[off]) / h * scale));
+            }
+    });
+}
+
+void FrontSnapshot::unpack(size_t n, float *out, float h) const {
+    const uint64_t *m = mask.data() + n * 8;
+    const int16_t *v = q.data() + start.data()[n];
+    const float s = float(h / scale);
+    for (int w = 0; w < 8; ++w)
+        for (uint64_t b = m[w]; b; b &= b - 1) out[w * 64 + __builtin_ctzll(b)] = float(*v++) * s;
 }
 
 double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f) {
     const double h = now.voxelSize()[0];
     openvdb::tree::LeafManager<const TreeT> lm(now.tree());
     if (lm.leafCount() != f.leaves) return std::numeric_limits<double>::max();
+    const uint64_t *mask = f.mask.data();
+    const uint32_t *start = f.start.data();
+    const int16_t *q = f.q.data();
     std::vector<double> m(lm.leafCount(), 0.0);
     lm.foreach([&](const LeafT &leaf, size_t n) {
-        const int8_t *q = f.q.data() + n * LeafT::SIZE;
+        const uint64_t *mk = mask + n * 8;
         double mm = 0;
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const double v = *it / h;
             if (std::fabs(v) >= 1.0) continue;
-            const int qi = q[it.pos()];
-            // A clamped snapshot value was 4 voxels or more away.
-            const double was = std::abs(qi) == 127 ? (qi > 0 ? 1e3 : -1e3) : qi / 32.0;
-            mm = std::max(mm, std::fabs(v - was));
+            const openvdb::Index off = it.pos();
+            const int w = int(off >> 6);
+            const uint64_t bit = uint64_t(1) << (off & 63);
+            if (!(mk[w] & bit)) {
+                mm = 1e3; // was reach voxels away or more
+                break;
+            }
+            uint32_t k = start[n];
+            for (int u = 0; u < w; ++u) k += uint32_t(__builtin_popcountll(mk[u]));
+            k += uint32_t(__builtin_popcountll(mk[w] & (bit - 1)));
+            mm = std::max(mm, std::fabs(v - q[k] / f.scale));
         }
         m[n] = mm;
     });
@@ -582,7 +827,22 @@ double stableDt(double h, double b, double a, double cfl) {
 }
 
 void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl) {
-    p.dt = stableDt(h, std::max(b, balls ? p.wNormal / kMaxNormalSubsteps : 0.0), a, cfl);
+    const int S = std::max(1, p.stages);
+    // With stages the normal and point terms are in every stage: the
+    // explicit limit of the sum, 2/(12 (b + wN)/h^2 + pointStiffness).
+    const double e1 = cfl * 2.0 / (12.0 * (b + (balls ? p.wNormal : 0.0)) / (h * h) + p.pointStiffness);
+    if (S > 1)
+        p.dt = e1 * 0.5 * (double(S) * S + S);
+    else
+        p.dt = stableDt(h, std::max(b, balls ? p.wNormal / kMaxNormalSubsteps : 0.0), 0.0, cfl);
+    if (a > 0) p.dt = std::min(p.dt, cfl * h / a); // = stableDt's min when S = 1
+    if (S > 1) {
+        // The fewest stages stable over the step the advective limit left.
+        const double e = p.dt / e1;
+        int s = 1;
+        while (s < S && 0.5 * (double(s) * s + s) < e * (1.0 - 1e-12)) ++s;
+        p.stages = s;
+    }
     p.normalSubsteps = 1;
     if (p.wNormal > 0 && p.dt > 0) {
         const double s = stableDt(h, p.wNormal, 0.0, cfl);

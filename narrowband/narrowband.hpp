@@ -10,6 +10,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/LeafManager.h>
 
+#include <array>
 #include <cstdint>
 #include <memory>
 
@@ -19,6 +20,29 @@
 
 namespace vsi {
 namespace nb {
+
+/// A resizable array in pages of its own (mmap), not on the heap: the band
+/// buffers the flow keeps between rebuilds (the step's second buffer, the
+/// rebuild test's snapshot). Made and freed at every rebuild on the heap,
+/// they left holes between the new leaves that the heap could not give
+/// back (docs/bench.md, Memory); their own pages go back at once.
+template <typename T> class PageArray {
+public:
+    PageArray() = default;
+    PageArray(const PageArray &) = delete;
+    PageArray &operator=(const PageArray &) = delete;
+    ~PageArray() { release(); }
+    /// n elements, contents unspecified; keeps the pages if they suffice.
+    void resize(size_t n);
+    void release();
+    T *data() { return p_; }
+    const T *data() const { return p_; }
+    size_t size() const { return n_; }
+
+private:
+    T *p_ = nullptr;
+    size_t n_ = 0, cap_ = 0;
+};
 
 using openvdb::Coord;
 using openvdb::CoordBBox;
@@ -136,6 +160,13 @@ struct StepParams {
     /// sub-steps of dt/normalSubsteps each (setTimeStep() gives the number
     /// its own stability needs).
     int normalSubsteps = 1;
+    /// Stages of the bulk step: 1, one explicit step of length dt; S > 1,
+    /// one RKL1 super-step of length dt, stable up to (S^2+S)/2 explicit
+    /// steps, and the normal term's halves as RKL1 cycles too.
+    int stages = 1;
+    /// The point term's largest decay rate (1/time; with stages it limits
+    /// the step with the diffusive terms: setTimeStep).
+    double pointStiffness = 0;
     double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
     int pointTerm = POINT_KERNEL;
     double wPoint = 0;      // weight of E_P (already scaled by the domain size)
@@ -168,27 +199,120 @@ struct StepStats {
     double maxChange = 0, meanChange = 0;
 };
 
+/// Coord -> int, open addressing with linear probing: the ball stencil's
+/// index of a few thousand voxels, rebuilt every step and kept in the
+/// workspace (a scratch grid cost ~2 MB of top-level nodes, a node-based
+/// map an allocation a voxel).
+class CoordIndex {
+public:
+    /// Empties it, with room for about n entries (keeps its storage).
+    void reset(size_t n) { init(n); }
+    /// p's index, inserting next if absent (then inserted = true).
+    int insert(const Coord &p, int next, bool &inserted) {
+        size_t i = slot(p);
+        inserted = val_[i] < 0;
+        if (!inserted) return val_[i];
+        key_[i] = p;
+        val_[i] = next;
+        if (++count_ * 2 > key_.size()) grow();
+        return next;
+    }
+
+private:
+    void init(size_t n) {
+        size_t c = 64;
+        while (c < 2 * n) c <<= 1;
+        key_.resize(c);
+        val_.assign(c, -1);
+        mask_ = c - 1;
+        count_ = 0;
+    }
+    size_t slot(const Coord &p) const {
+        uint64_t h = uint64_t(uint32_t(p.x())) * 0x9E3779B97F4A7C15ull ^
+                     uint64_t(uint32_t(p.y())) * 0xC2B2AE3D27D4EB4Full ^
+                     uint64_t(uint32_t(p.z())) * 0x165667B19E3779F9ull;
+        size_t i = size_t(h ^ (h >> 31)) & mask_;
+        while (val_[i] >= 0 && key_[i] != p) i = (i + 1) & mask_;
+        return i;
+    }
+    void grow() {
+        std::vector<Coord> k;
+        std::vector<int> v;
+        k.swap(key_);
+        v.swap(val_);
+        init(k.size());
+        for (size_t i = 0; i < k.size(); ++i)
+            if (v[i] >= 0) {
+                const size_t j = slot(k[i]);
+                key_[j] = k[i];
+                val_[j] = v[i];
+                ++count_;
+            }
+    }
+    std::vector<Coord> key_;
+    std::vector<int> val_;
+    size_t mask_ = 0, count_ = 0;
+};
+
+/// The voxels of the point kernels' supports: per leaf origin (sorted), the
+/// 512-bit mask of its voxels in the supports.
+struct PointMask {
+    std::vector<std::pair<Coord, std::array<uint64_t, 8>>> leaves;
+    const uint64_t *find(const Coord &leafOrigin) const; // nullptr: none in it
+};
+/// The band's values near the zero set (|phi| < reach voxels, reach at
+/// most kMaxReach), quantised to 1/scale voxel in two bytes, packed leaf by
+/// leaf (LeafManager order) behind a per-leaf mask: how far the zero set
+/// has moved since (the band rebuild's trigger, at 1/32 voxel, and the
+/// motion of a multi-stage step, at 1/4096), in a tenth of a grid or less.
+struct FrontSnapshot {
+    static constexpr double kMaxReach = 7.99;
+    double scale = 32; // steps a voxel (32 or 4096: snapshotFront)
+    PageArray<uint64_t> mask;  // 8 words a leaf: the voxels kept
+    PageArray<uint32_t> start; // per leaf: its first value in q
+    PageArray<int16_t> q;      // the kept values, in offset order
+    size_t leaves = 0;
+    /// Leaf n's kept values into out (world units; the others untouched).
+    void unpack(size_t n, float *out, float h) const;
+    void release() {
+        mask.release();
+        start.release();
+        q.release();
+        leaves = 0;
+    }
+};
 /// Reused across steps (no allocation in the loop): the leaf manager of the
-/// current phi tree with its auxiliary buffer, and the mask of the point
-/// supports. Call invalidate() whenever phi is replaced or its topology
+/// current phi tree, the second buffer, the snapshot of a multi-stage
+/// step's start, the mask of the point supports and the ball stencil's
+/// indices. Call invalidate() whenever phi is replaced or its topology
 /// changes (a band rebuild).
 struct Workspace {
     std::unique_ptr<openvdb::tree::LeafManager<FloatGrid::TreeType>> lm;
-    openvdb::BoolGrid::Ptr pointMask; // supports of the point kernels (fixed points)
-    /// Scratch of the normal term, kept allocated between steps: a grid
-    /// straddling the origin allocates eight 32^3-entry top nodes, whose
-    /// zeroing cost more than the flow step when made anew each step.
-    struct NormalScratch {
-        FloatGrid::Ptr dist;
-        openvdb::Int32Grid::Ptr owner, index;
-    } normal;
-    void invalidate() { lm.reset(); }
+    PointMask pointMask; // supports of the point kernels (fixed points)
+    bool pointMaskMade = false;
+    struct StencilScratch {
+        CoordIndex own, index; // the normal term's ball stencil
+    } stencil;
+    /// The state before the last step, leaf by leaf in the leaf manager's
+    /// order (512 values a leaf).
+    PageArray<float> old;
+    void resizeOld(size_t leaves);
+    void swapOld(); // leaf buffers <-> old
+    /// Before the grid's topology changes (a rebuild): the leaf manager and
+    /// the buffers go.
+    /// With measureChange and stages > 1: the zero set before the step.
+    FrontSnapshot y0;
+    void invalidate() {
+        lm.reset();
+        old.release();
+        y0.release();
+    }
 };
-openvdb::BoolGrid::Ptr pointMask(const std::vector<PointKernel> &points);
+PointMask pointMask(const std::vector<PointKernel> &points);
 
-/// One explicit step of (14) (or (15) with wZhao > 0) on every active voxel:
-/// leaf by leaf on a dense 10^3 copy of each leaf and its halo, new values in
-/// the leaf manager's auxiliary buffer, then swapped. The normal term acts
+/// One step of (14) (or (15) with wZhao > 0) on every active voxel: leaf by
+/// leaf on a dense 10^3 copy of each leaf and its halo, new values in the
+/// workspace's second buffer, then swapped (p.stages times). The normal term acts
 /// only on the balls and their one-voxel halo; the point term is integrated
 /// exactly after the explicit part. Partial sums are per leaf and added in
 /// leaf order, so the result does not depend on the thread count.
@@ -196,22 +320,19 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                    const std::vector<PointKernel> &points, const DistanceField *dist,
                    Workspace &ws);
 
-/// Takes back the last flowStep on this workspace's grid (its leaf buffers
-/// still hold the state before it): phi is again bit for bit what it was.
-/// Valid only right after the step, before any rebuild.
+/// Takes back the last flowStep on this workspace's grid (its second buffer
+/// still holds the state before it): phi is again bit for bit what it was
+/// after the normal term's first half (with stages > 1: before the last
+/// stage). Valid only right after the step, before any rebuild.
 void undoStep(Workspace &ws);
 
 
-/// The band's values quantised to 1/32 voxel (clamped at +-4 voxels), one
-/// byte a voxel: a quarter of a grid, enough to tell how far the zero set
-/// has moved since (the band rebuild's trigger) to within 1/64 voxel.
-struct FrontSnapshot {
-    std::vector<int8_t> q; // per leaf (LeafManager order), 512 values each
-    size_t leaves = 0;
-};
-FrontSnapshot snapshotFront(const FloatGrid &phi);
-/// maxInterfaceChange against a snapshot of the same topology (voxels; the
-/// largest double when the topology changed).
+void snapshotFront(const FloatGrid &phi, FrontSnapshot &into, double reach = FrontSnapshot::kMaxReach,
+                   double scale = 32);
+/// The largest motion of the zero set since the snapshot, in voxels, over
+/// the voxels now within a voxel of it: |phi now - phi then|, and a large
+/// value (1e3) where such a voxel was not kept (it was reach voxels or
+/// more away) or when the topology changed.
 double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &then);
 
 /// Energies of (13) without stepping: the sums of flowStep with dt = 0.
@@ -229,8 +350,12 @@ double stableDt(double h, double b, double a, double cfl);
 /// coefficient b (alpha, plus Zhao's term) and the advective speed a, with
 /// the normal term of weight p.wNormal, when there are balls, split off and
 /// sub-cycled at its own stable step in at most kMaxNormalSubsteps
-/// sub-steps (below alpha = wN/16 the bulk step shrinks instead). Sets
-/// p.dt and p.normalSubsteps.
+/// sub-steps (below alpha = wN/16 the bulk step shrinks instead). With
+/// p.stages = S > 1 the diffusive limit is (S^2+S)/2 times longer (RKL1),
+/// the advective one is not, and p.stages is lowered to the fewest stages
+/// stable over the step that limit leaves. Sets p.dt, p.stages and
+/// p.normalSubsteps (the explicit sub-steps the normal term would need over
+/// p.dt, split off with one stage).
 constexpr double kMaxNormalSubsteps = 16;
 void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl);
 

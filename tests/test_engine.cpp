@@ -509,3 +509,51 @@ TEST(Flow, FixedVolumeAndConvection) {
     EXPECT_LT(conv.maxP, 0.5);
     EXPECT_LT(conv.volume, 0.97 * vol.volume);
 }
+
+// Super-steps (VSI_PARAM_MAX_STAGES): the multi-stage iteration (RKL1, the
+// normal and point terms in every stage) rests where the explicit flow
+// rests. 30 points on the unit sphere, the sphere start, 40 across: the
+// explicit flow for 5000 iterations (flow time 36) against up to 8 stages
+// for 150 iterations (at most 1200 bulk passes; flow time 9.1), both long
+// past their transients; the zero sets compared along 400 rays. Measured:
+// mean 0.017, max 0.067 voxel; points held (the explicit step's limit must
+// include the point term's decay rate: without it a point sat 0.9 voxel
+// off, docs/method.md).
+TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
+    FloatGrid::Ptr g[2];
+    int iterations[2] = {5000, 150}, stages[2] = {1, 8};
+    for (int k = 0; k < 2; ++k) {
+        vsi_problem *p = pointsProblem(spherePoints(30, 1.0, 7));
+        vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
+        vsi_set_param(p, VSI_PARAM_INIT, VSI_INIT_SPHERE);
+        vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 0);
+        vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
+        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, iterations[k]);
+        vsi_set_param(p, VSI_PARAM_MAX_STAGES, stages[k]);
+        vsi_result *r = nullptr;
+        ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+        vsi_summary s;
+        vsi_result_summary(r, &s);
+        EXPECT_LT(s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
+        g[k] = r->grid;
+        RecordProperty(k ? "time_stages" : "time_explicit", std::to_string(r->energies.back().time));
+        vsi_result_free(r);
+        vsi_problem_free(p);
+    }
+    const double h = g[0]->voxelSize()[0];
+    openvdb::BBoxd box(Vec3(-4), Vec3(4));
+    double sum = 0, mx = 0;
+    for (int i = 0; i < 400; ++i) {
+        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 400.0;
+        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
+        RayHit a = firstCrossing(*g[0], 3 * d, -d, box), b = firstCrossing(*g[1], 3 * d, -d, box);
+        ASSERT_TRUE(a.hit && b.hit);
+        const double e = std::fabs(a.t - b.t) / h;
+        sum += e;
+        mx = std::max(mx, e);
+    }
+    RecordProperty("mean_voxels", std::to_string(sum / 400));
+    RecordProperty("max_voxels", std::to_string(mx));
+    EXPECT_LT(sum / 400, 0.1);
+    EXPECT_LT(mx, 0.3);
+}
