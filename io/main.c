@@ -1623,10 +1623,14 @@ static int run_reconstruct(const run_cfg *cfg, vsi_problem *p)
              * the report says stop_reason "fault" with the message. */
             run_json = build_run_json(cfg, p, &info, 0);
             const int wrote = run_json && write_outputs(cfg, r, run_json);
-            fail_msg("the flow failed after %d iterations: %s; %s (try a smaller --cfl or a "
-                     "larger --alpha)",
-                     s.iterations, s.fault,
-                     wrote ? "the outputs hold the last good state" : "nothing written");
+            /* A vanished surface is the model, not the step: Zhao's term
+             * (8) shrinks what few points do not hold. */
+            const int vanished = strstr(s.fault, "vanished") != NULL;
+            fail_msg("the flow failed after %d iterations: %s; %s (%s)", s.iterations, s.fault,
+                     wrote ? "the outputs hold the last good state" : "nothing written",
+                     vanished ? "the smoothing and the point term shrank it: try a larger "
+                                "--weight-point, or --point-term sample"
+                              : "try a smaller --cfl or a larger --alpha");
         } else
             fail_msg("%s", msg && *msg ? msg : vsi_status_string(st));
         /* A problem refused before any work (bad input, or a grid whose

@@ -817,7 +817,12 @@ double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f) {
     return r;
 }
 
-double volume(const FloatGrid &phi) { return openvdb::tools::levelSetVolume(phi, true); }
+double volume(const FloatGrid &phi) {
+    // LevelSetMeasure throws on a grid without active voxels (a surface
+    // that shrank away: the flow reports that as a fault itself).
+    if (phi.tree().activeLeafVoxelCount() == 0) return 0.0;
+    return openvdb::tools::levelSetVolume(phi, true);
+}
 
 double stableDt(double h, double b, double a, double cfl) {
     double dt = std::numeric_limits<double>::max();

@@ -559,5 +559,15 @@ check "fault report does not parse" json_ok out/fault.json
 grep -qF '"stop_reason": "fault"' out/fault.json && ok || bad "fault report lacks stop_reason fault"
 rm -rf out/*
 
+# A surface that shrinks away (Zhao's term on the open octant: a few
+# points do not hold it): a fault with the reason and the model's hint, not
+# OpenVDB's "LevelSetMeasure does not support empty grids".
+cp "$SRC/examples/sphere_octant.txt" octant.txt
+run 1 "the surface vanished" reconstruct octant.txt -o out/gone.vdb --resolution 32 --coarse 0 \
+    --point-term zhao
+grep -qF "point term shrank it" "$T/stderr" && ok || bad "vanished: $(cat "$T/stderr")"
+grep -qF "internal error" "$T/stderr" && bad "vanished: internal error: $(cat "$T/stderr")" || ok
+rm -rf out/*
+
 echo "cli_test: $checks checks, $failures failures"
 [ "$failures" = 0 ]
