@@ -358,16 +358,19 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
 PointMask pointMask(const std::vector<PointKernel> &points) {
     std::vector<Coord> all;
     for (const PointKernel &k : points) all.insert(all.end(), k.ijk.begin(), k.ijk.end());
-    std::sort(all.begin(), all.end());
+    auto leafOf = [](const Coord &c) { return Coord(c.x() & ~7, c.y() & ~7, c.z() & ~7); };
+    // By leaf (then voxel), so that each leaf's voxels are consecutive.
+    std::sort(all.begin(), all.end(), [&](const Coord &a, const Coord &b) {
+        const Coord la = leafOf(a), lb = leafOf(b);
+        return la != lb ? la < lb : a < b;
+    });
     PointMask m;
     for (const Coord &c : all) {
-        const Coord o(c.x() & ~7, c.y() & ~7, c.z() & ~7);
+        const Coord o = leafOf(c);
         if (m.leaves.empty() || m.leaves.back().first != o) m.leaves.push_back({o, {}});
         const unsigned off = unsigned(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
         m.leaves.back().second[off >> 6] |= uint64_t(1) << (off & 63);
     }
-    std::sort(m.leaves.begin(), m.leaves.end(),
-              [](const auto &a, const auto &b) { return a.first < b.first; });
     return m;
 }
 

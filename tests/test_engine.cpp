@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <random>
+#include <set>
+#include <tuple>
 #include <vector>
 
 using namespace vsi;
@@ -556,4 +558,35 @@ TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
     RecordProperty("max_voxels", std::to_string(mx));
     EXPECT_LT(sum / 400, 0.1);
     EXPECT_LT(mx, 0.3);
+}
+
+// The point supports' mask: every voxel of every kernel is in it, and the
+// voxels next to the supports are not (kernels straddling leaf boundaries,
+// negative coordinates; a mask with a leaf listed twice once hid voxels
+// from the flow's motion check).
+TEST(Flow, PointMaskHoldsTheSupports) {
+    std::vector<PointKernel> ks;
+    const double h = 0.1;
+    for (const Vec3 &y : {Vec3(0.0, 0.0, 0.0), Vec3(-0.75, 0.41, 0.8), Vec3(0.79, -0.8, -0.05)})
+        ks.push_back(pointKernel(y, 1.5 * h, h));
+    const PointMask m = pointMask(ks);
+    std::set<std::tuple<int, int, int>> in;
+    for (const PointKernel &k : ks)
+        for (const Coord &c : k.ijk) in.insert({c.x(), c.y(), c.z()});
+    auto has = [&](const Coord &c) {
+        const uint64_t *w = m.find(Coord(c.x() & ~7, c.y() & ~7, c.z() & ~7));
+        const unsigned off = unsigned(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+        return w && (w[off >> 6] >> (off & 63) & 1);
+    };
+    size_t hits = 0, outside = 0;
+    for (int i = -20; i <= 20; ++i)
+        for (int j = -20; j <= 20; ++j)
+            for (int k = -20; k <= 20; ++k) {
+                const bool want = in.count({i, j, k}) > 0;
+                EXPECT_EQ(has(Coord(i, j, k)), want) << i << " " << j << " " << k;
+                (want ? hits : outside) += 1;
+            }
+    EXPECT_EQ(hits, in.size());
+    EXPECT_GT(outside, 0u);
+    for (size_t a = 1; a < m.leaves.size(); ++a) EXPECT_LT(m.leaves[a - 1].first, m.leaves[a].first);
 }
