@@ -548,7 +548,8 @@ static const opt_spec OPTIONS[] = {
     {O_TOLERANCE, "--tolerance", NULL, "T", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_TOLERANCE, NULL,
      NULL, NULL, NULL,
      "stop when the zero set's mean speed stays below T voxels per iteration (three "
-     "records in a row), or has stopped falling below 10 T ('settled')"},
+     "records in a row; with --stages, per explicit step over 30 explicit steps), or has "
+     "stopped falling below 10 T ('settled')"},
     {O_SMOOTHING, "--smoothing", NULL, "auto|area|volume", R | D, S_FLOW, K_PARAM_ENUM,
      VSI_PARAM_SMOOTHING, SMOOTH_CHOICES, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
