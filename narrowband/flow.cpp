@@ -787,7 +787,7 @@ void FrontSnapshot::unpack(size_t n, float *out, float h) const {
         for (uint64_t b = m[w]; b; b &= b - 1) out[w * 64 + __builtin_ctzll(b)] = float(*v++) * s;
 }
 
-double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f) {
+double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f, const PointMask *skip) {
     const double h = now.voxelSize()[0];
     openvdb::tree::LeafManager<const TreeT> lm(now.tree());
     if (lm.leafCount() != f.leaves) return std::numeric_limits<double>::max();
@@ -797,11 +797,13 @@ double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f) {
     std::vector<double> m(lm.leafCount(), 0.0);
     lm.foreach([&](const LeafT &leaf, size_t n) {
         const uint64_t *mk = mask + n * 8;
+        const uint64_t *sk = skip ? skip->find(leaf.origin()) : nullptr;
         double mm = 0;
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const double v = *it / h;
             if (std::fabs(v) >= 1.0) continue;
             const openvdb::Index off = it.pos();
+            if (sk && (sk[off >> 6] >> (off & 63) & 1)) continue;
             const int w = int(off >> 6);
             const uint64_t bit = uint64_t(1) << (off & 63);
             if (!(mk[w] & bit)) {

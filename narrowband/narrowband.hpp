@@ -332,8 +332,11 @@ void snapshotFront(const FloatGrid &phi, FrontSnapshot &into, double reach = Fro
 /// The largest motion of the zero set since the snapshot, in voxels, over
 /// the voxels now within a voxel of it: |phi now - phi then|, and a large
 /// value (1e3) where such a voxel was not kept (it was reach voxels or
-/// more away) or when the topology changed.
-double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &then);
+/// more away) or when the topology changed. Voxels in skip (the point
+/// supports) are left out: there the pull makes a new zero crossing, which
+/// a rebuild would erase before it is complete.
+double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &then,
+                          const PointMask *skip = nullptr);
 
 /// Energies of (13) without stepping: the sums of flowStep with dt = 0.
 StepStats evaluateEnergies(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,

@@ -6,7 +6,8 @@
 #
 # Two shipped examples (Zhao's start, fixed volume, coarse-to-fine; a plane
 # start, area, a clipped OBJ and an EXR) are reconstructed with --threads 1,
-# --threads 2 and --threads 2 again, each run in its own directory with the
+# --threads 2 and --threads 2 again (the window also with --stages 8), each
+# run in its own directory with the
 # same relative paths (the report records the paths it was given); every
 # output (.vdb, mesh, report, picture) and a `vsi render` of the .vdb must be
 # the same bytes (cmp). Then: the .vdb header's UUID is the one derived from
@@ -72,10 +73,13 @@ for run in t1:1 t2:2 t2again:2; do
     n=${run#*:}
     reconstruct "$dir" "${OBJECT[@]}" --threads "$n"
     reconstruct "$dir" "${WINDOW[@]}" --threads "$n"
+    # The super-steps too (RKL stages, the normal and point terms in each).
+    reconstruct "$dir" ../window.txt -o s.vdb --report s.json --resolution 24 --stages 8 \
+        --iterations 40 --threads "$n"
     (cd "$dir" && "$VSI" render o.vdb -o r.png --constraints ../object.txt --size 120x90 -q) ||
         bad "(in $dir) vsi render o.vdb failed"
 done
-for f in o.vdb o.ply o.json o.png w.vdb w.obj w.json w.exr r.png; do
+for f in o.vdb o.ply o.json o.png w.vdb w.obj w.json w.exr r.png s.vdb s.json; do
     [ -s "t1/$f" ] && ok || bad "t1/$f not written"
 done
 same_outputs t1 t2      # 1 and 2 threads
