@@ -42,16 +42,7 @@
 #include "vsi.h"
 #include "fuzz_api_ops.h"
 
-#define REQUIRE(cond, ...)                                                                \
-    do {                                                                                  \
-        if (!(cond)) {                                                                    \
-            fprintf(stderr, "fuzz_api: check failed at %s:%d: %s\n  ", __FILE__, __LINE__, \
-                    #cond);                                                               \
-            fprintf(stderr, __VA_ARGS__);                                                 \
-            fputc('\n', stderr);                                                          \
-            abort();                                                                      \
-        }                                                                                 \
-    } while (0)
+#include "fuzz_require.h"
 
 /* ---- decoding ------------------------------------------------------------ */
 

@@ -36,16 +36,7 @@
 #include "parse.h"
 #include "vsi.h"
 
-#define REQUIRE(cond, ...)                                                                  \
-    do {                                                                                    \
-        if (!(cond)) {                                                                      \
-            fprintf(stderr, "fuzz_parse: check failed at %s:%d: %s\n  ", __FILE__, __LINE__, \
-                    #cond);                                                                 \
-            fprintf(stderr, __VA_ARGS__);                                                   \
-            fputc('\n', stderr);                                                            \
-            abort();                                                                        \
-        }                                                                                   \
-    } while (0)
+#include "fuzz_require.h"
 
 enum { ERRLEN = 1024 };
 
