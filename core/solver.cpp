@@ -476,7 +476,6 @@ void Solver::mainFlow() {
     // in place as the ray hits move, which the sum mistakes for travel.
     nb::FrontSnapshot atRebuild;
     nb::snapshotFront(*phi_, atRebuild, rebuildAt + 1);
-    const nb::PointMask pointSupports = nb::pointMask(kern);
     sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
     const double tol = P(VSI_PARAM_TOLERANCE);
     // Stages (docs/method.md): an iteration is one RKL1 super-step of S
@@ -533,12 +532,13 @@ void Solver::mainFlow() {
         t += sp.dt;
         ++sinceRebuild;
         // With stages, tested every iteration, and not on the point
-        // supports (the flow step's own motion test leaves them out too):
+        // supports (the flow step's own motion test leaves them out too;
+        // its workspace made their mask at the first step):
         // there the pulls make new crossings, and on the octant the band
         // was rebuilt almost every iteration (one in three without them).
         if (sinceRebuild % 5 == 0 || S > 1)
             moved = nb::maxInterfaceChange(*phi_, atRebuild,
-                                           sMax > 1 && !kern.empty() ? &pointSupports : nullptr);
+                                           sMax > 1 && ws_.pointMaskMade ? &ws_.pointMask : nullptr);
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
         const double vMax = st.maxChange / equiv, vMean = st.meanChange / equiv;
         if (rec) {

@@ -162,12 +162,11 @@ void normalSpeed(const std::vector<float> &f, const BallStencil &S, const std::v
     }
 }
 
-// The stencil's values from phi (all its voxels).
-std::vector<float> stencilValues(const FloatGrid &phi, const BallStencil &S) {
+// The stencil's values from phi (all its voxels), into f.
+void stencilValues(const FloatGrid &phi, const BallStencil &S, std::vector<float> &f) {
     auto acc = phi.getConstAccessor();
-    std::vector<float> f(S.ijk.size());
+    f.resize(S.ijk.size());
     for (size_t i = 0; i < S.ijk.size(); ++i) f[i] = acc.getValue(S.ijk[i]);
-    return f;
 }
 
 // The largest change of an interface voxel (voxels) and the new values
@@ -191,7 +190,9 @@ double writeBack(FloatGrid &phi, const BallStencil &S, const std::vector<float> 
 void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector<Ball> &balls,
                          double wN, double dts, int m, double &eN, double &maxMove) {
     const double h = phi.voxelSize()[0];
-    std::vector<float> f = stencilValues(phi, S), f0(f.begin(), f.begin() + S.nHalo);
+    std::vector<float> f;
+    stencilValues(phi, S, f);
+    const std::vector<float> f0(f.begin(), f.begin() + S.nHalo);
     std::vector<openvdb::Vec3s> V(S.nHalo, openvdb::Vec3s(0.0f));
     std::vector<float> speed(S.nHalo);
     eN = 0;
@@ -201,6 +202,29 @@ void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector
         for (size_t i = 0; i < S.nHalo; ++i) f[i] = float(f[i] + dts * wN * speed[i]);
     }
     maxMove = writeBack(phi, S, f, f0, dts > 0);
+}
+
+// phi at the point y, trilinear (the sample variant's phi(y)).
+template <typename Acc> double sampleAtPoint(const Acc &acc, const PointKernel &k) {
+    double pe = 0;
+    for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
+    return pe;
+}
+
+// Over the active part of the kernel's support: sum w phi, sum w, sum w^2
+// (the kernel variant's phi_eps(y) = s0/s1 and its decay rate s2/s1).
+struct KernelSums {
+    double s0 = 0, s1 = 0, s2 = 0;
+};
+template <typename Acc> KernelSums kernelSums(const Acc &acc, const PointKernel &k) {
+    KernelSums r;
+    for (size_t i = 0; i < k.ijk.size(); ++i)
+        if (acc.isValueOn(k.ijk[i])) {
+            r.s0 += k.w[i] * acc.getValue(k.ijk[i]);
+            r.s1 += k.w[i];
+            r.s2 += double(k.w[i]) * k.w[i];
+        }
+    return r;
 }
 
 // The point term as a speed (a multi-stage step takes it in every stage,
@@ -215,17 +239,11 @@ void pointSpeeds(const FloatGrid &phi, const std::vector<PointKernel> &points, c
     for (const PointKernel &k : points) {
         double r = 0; // d phi/dt = -r w (kernel, sample)
         if (p.pointTerm == POINT_KERNEL) {
-            double s0 = 0, s1 = 0;
-            for (size_t i = 0; i < k.ijk.size(); ++i)
-                if (acc.isValueOn(k.ijk[i])) {
-                    s0 += k.w[i] * acc.getValue(k.ijk[i]);
-                    s1 += k.w[i];
-                }
-            const double pe = s1 > 0 ? s0 / s1 : 0.0;
-            if (s1 > 0 && std::fabs(pe) <= p.pointCapture) r = p.wPoint * pe;
+            const KernelSums ks = kernelSums(acc, k);
+            const double pe = ks.s1 > 0 ? ks.s0 / ks.s1 : 0.0;
+            if (ks.s1 > 0 && std::fabs(pe) <= p.pointCapture) r = p.wPoint * pe;
         } else if (p.pointTerm == POINT_SAMPLE) {
-            double pe = 0;
-            for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
+            const double pe = sampleAtPoint(acc, k);
             if (std::fabs(pe) <= p.pointCapture && k.g > 0) r = p.wPoint * k.c / k.g * pe;
         }
         for (size_t i = 0; i < k.ijk.size(); ++i) {
@@ -410,7 +428,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         if (split) {
             applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
         } else {
-            fN = stencilValues(phi, bs);
+            stencilValues(phi, bs, fN);
             sNormal.resize(bs.nHalo);
             VN.assign(bs.nHalo, openvdb::Vec3s(0.0f));
             normalSpeed(fN, bs, balls, h, VN, sNormal, &eN);
@@ -422,19 +440,14 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     auto acc0 = phi.getConstAccessor();
     if (p.pointTerm == POINT_KERNEL) {
         for (const PointKernel &k : points) {
-            double s0 = 0, s1 = 0;
-            for (size_t i = 0; i < k.ijk.size(); ++i)
-                if (acc0.isValueOn(k.ijk[i])) {
-                    s0 += k.w[i] * acc0.getValue(k.ijk[i]);
-                    s1 += k.w[i];
-                }
-            const double pe = s1 > 0 ? s0 / s1 : acc0.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
+            const KernelSums ks = kernelSums(acc0, k);
+            const double pe = ks.s1 > 0 ? ks.s0 / ks.s1
+                                        : acc0.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
             st.ePoint += 0.5 * p.wPoint * pe * pe;
         }
     } else if (p.pointTerm == POINT_SAMPLE) {
         for (const PointKernel &k : points) {
-            double pe = 0;
-            for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc0.getValue(k.corner[q]);
+            const double pe = sampleAtPoint(acc0, k);
             st.ePoint += 0.5 * p.wPoint * pe * pe;
         }
     } else if (p.pointTerm == POINT_PAPER) {
@@ -463,7 +476,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // rebuilds (docs/bench.md: per-leaf auxiliary buffers, freed at every
     // rebuild, fragmented the heap between the new leaves).
     const bool write = dt > 0;
-    if (write) ws.resizeOld(nLeaves);
+    if (write) ws.old.resize(nLeaves * LeafT::SIZE);
     std::vector<double> area(nLeaves, 0.0), karea(nLeaves, 0.0), zE(nLeaves, 0.0),
         move(nLeaves, 0.0);
     std::vector<char> finite(nLeaves, 1);
@@ -481,102 +494,101 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     const bool pointsInStages = S > 1 && p.wPoint > 0 && p.pointTerm != POINT_ZHAO && write;
     std::vector<float> sPoint;
     for (int j = 1; j <= S; ++j) {
-    const bool first = j == 1;
-    if (pointsInStages) pointSpeeds(phi, points, p, sPoint); // from Y(j-1)
-    const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
-    const double dtj = mu * w1 * dt;
-    lm.foreach([&](LeafT &leaf, size_t n) {
-        // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
-        float B[10][10][10];
-        const Coord o = leaf.origin();
-        const float *src = leaf.buffer().data();
-        auto acc = phi.getConstAccessor();
-        for (int i = -1; i <= 8; ++i)
-            for (int j = -1; j <= 8; ++j)
-                for (int k = -1; k <= 8; ++k) {
-                    float v;
-                    if (i >= 0 && i < 8 && j >= 0 && j < 8 && k >= 0 && k < 8)
-                        v = src[(i << 6) | (j << 3) | k];
-                    else
-                        v = acc.getValue(o.offsetBy(i, j, k));
-                    B[i + 1][j + 1][k + 1] = v;
-                }
-        const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
-        const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
-        float scratch[LeafT::SIZE], prev[LeafT::SIZE];
-        float *dst = write ? ws.old.data() + n * LeafT::SIZE : scratch;
-        if (!first) std::copy(dst, dst + LeafT::SIZE, prev); // Y(j-2)
-        std::copy(src, src + LeafT::SIZE, dst);
-        double sArea = 0, sK = 0, sZ = 0, sMove = 0;
-        bool ok = true;
-        // Leaves that reach outside the interior: skip its ghost voxels.
-        const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
-        for (auto it = leaf.cbeginValueOn(); it; ++it) {
-            const openvdb::Index off = it.pos();
-            const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
-            if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
-            const double c = B[x][y][z];
-            const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
-            const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
-            const BulkSpeed bsp = bulkSpeed(
-                [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
-                dist, ijk, nearest);
-            const double speed = bsp.speed, grad = bsp.grad, kappa = bsp.kappa;
-            if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
-            const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
-            dst[off] = float(nv);
-            if (!std::isfinite(nv)) ok = false;
-            if (!first) continue;
-            const double del = smearedDelta(c, w) * grad * h3;
-            sArea += del;
-            sK += kappa * del;
-            if (std::fabs(c) < h && !(sLeaf && (sLeaf[off >> 6] >> (off & 63) & 1)))
-                sMove = std::max(sMove, std::fabs(dt * speed) / h);
+        const bool first = j == 1;
+        if (pointsInStages) pointSpeeds(phi, points, p, sPoint); // from Y(j-1)
+        const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
+        const double dtj = mu * w1 * dt;
+        lm.foreach([&](LeafT &leaf, size_t n) {
+            // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
+            float B[10][10][10];
+            const Coord o = leaf.origin();
+            const float *src = leaf.buffer().data();
+            auto acc = phi.getConstAccessor();
+            for (int i = -1; i <= 8; ++i)
+                for (int j = -1; j <= 8; ++j)
+                    for (int k = -1; k <= 8; ++k) {
+                        float v;
+                        if (i >= 0 && i < 8 && j >= 0 && j < 8 && k >= 0 && k < 8)
+                            v = src[(i << 6) | (j << 3) | k];
+                        else
+                            v = acc.getValue(o.offsetBy(i, j, k));
+                        B[i + 1][j + 1][k + 1] = v;
+                    }
+            const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
+            const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
+            float scratch[LeafT::SIZE], prev[LeafT::SIZE];
+            float *dst = write ? ws.old.data() + n * LeafT::SIZE : scratch;
+            if (!first) std::copy(dst, dst + LeafT::SIZE, prev); // Y(j-2)
+            std::copy(src, src + LeafT::SIZE, dst);
+            double sArea = 0, sK = 0, sZ = 0, sMove = 0;
+            bool ok = true;
+            // Leaves that reach outside the interior: skip its ghost voxels.
+            const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const openvdb::Index off = it.pos();
+                const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
+                if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
+                const double c = B[x][y][z];
+                const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
+                const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
+                const BulkSpeed bsp = bulkSpeed(
+                    [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
+                    dist, ijk, nearest);
+                const double speed = bsp.speed, grad = bsp.grad, kappa = bsp.kappa;
+                if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
+                const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
+                dst[off] = float(nv);
+                if (!std::isfinite(nv)) ok = false;
+                if (!first) continue;
+                const double del = smearedDelta(c, w) * grad * h3;
+                sArea += del;
+                sK += kappa * del;
+                if (std::fabs(c) < h && !(sLeaf && (sLeaf[off >> 6] >> (off & 63) & 1)))
+                    sMove = std::max(sMove, std::fabs(dt * speed) / h);
+            }
+            if (first) {
+                area[n] = sArea;
+                karea[n] = sK;
+                zE[n] = sZ;
+                move[n] = sMove;
+            }
+            finite[n] = ok;
+        });
+        // The new values into the leaves, the old ones into the second buffer.
+        if (write) ws.swapOld();
+        for (size_t n = 0; n < nLeaves; ++n) {
+            if (first) {
+                st.area += area[n];
+                st.kappaArea += karea[n];
+                st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
+                if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+            }
+            if (!finite[n]) st.finite = false;
         }
-        if (first) {
-            area[n] = sArea;
-            karea[n] = sK;
-            zE[n] = sZ;
-            move[n] = sMove;
+        // A fault stops the stages: undoStep() then returns Y(j-1).
+        if (!st.finite || !write) break;
+        if (normal && !split) {
+            // The normal term's part of the stage, from Y(j-1) (fN, sNormal);
+            // its speed at Y(j) for the next stage below.
+            auto acc = phi.getAccessor();
+            for (size_t i = 0; i < bs.nHalo; ++i)
+                if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
+                    acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
+                                                      dtj * p.wNormal * sNormal[i]));
         }
-        finite[n] = ok;
-    });
-    // The new values into the leaves, the old ones into the second buffer.
-    if (write) ws.swapOld();
-    for (size_t n = 0; n < nLeaves; ++n) {
-        if (first) {
-            st.area += area[n];
-            st.kappaArea += karea[n];
-            st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
-            if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+        if (pointsInStages) {
+            auto acc = phi.getAccessor();
+            size_t q = 0;
+            for (const PointKernel &k : points)
+                for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
+                    if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
+                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) + dtj * sPoint[q]));
         }
-        if (!finite[n]) st.finite = false;
-    }
-    // A fault stops the stages: undoStep() then returns Y(j-1).
-    if (!st.finite || !write) break;
-    if (normal && !split) {
-        // The normal term's part of the stage, from Y(j-1) (fN, sNormal);
-        // its speed at Y(j) for the next stage below.
-        auto acc = phi.getAccessor();
-        for (size_t i = 0; i < bs.nHalo; ++i)
-            if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
-                acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
-                                                  dtj * p.wNormal * sNormal[i]));
-    }
-    if (pointsInStages) {
-        auto acc = phi.getAccessor();
-        size_t q = 0;
-        for (const PointKernel &k : points)
-            for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
-                if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
-                    acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) + dtj * sPoint[q]));
-    }
-    if (j < S && !p.interior.empty()) applyNeumann(phi, p.interior, lm);
-    if (normal && !split && j < S) {
-        auto acc = phi.getConstAccessor();
-        for (size_t i = 0; i < bs.ijk.size(); ++i) fN[i] = acc.getValue(bs.ijk[i]);
-        normalSpeed(fN, bs, balls, h, VN, sNormal, nullptr);
-    }
+        if (j < S && !p.interior.empty()) applyNeumann(phi, p.interior, lm);
+        if (normal && !split && j < S) {
+            stencilValues(phi, bs, fN);
+            normalSpeed(fN, bs, balls, h, VN, sNormal, nullptr);
+        }
     }
 
     // The second half of the normal term's sub-steps.
@@ -598,15 +610,9 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             // Over the active part of the support only (a point near the
             // band's edge): pe is the w-weighted mean of phi, c = S2/S1.
             for (const PointKernel &k : points) {
-                double s0 = 0, s1 = 0, s2 = 0;
-                for (size_t i = 0; i < k.ijk.size(); ++i)
-                    if (acc.isValueOn(k.ijk[i])) {
-                        s0 += k.w[i] * acc.getValue(k.ijk[i]);
-                        s1 += k.w[i];
-                        s2 += double(k.w[i]) * k.w[i];
-                    }
-                if (!(s1 > 0)) continue;
-                const double pe = s0 / s1, c = s2 * h3 / (s1 * h3);
+                const KernelSums ks = kernelSums(acc, k);
+                if (!(ks.s1 > 0)) continue;
+                const double pe = ks.s0 / ks.s1, c = ks.s2 * h3 / (ks.s1 * h3);
                 if (!(std::fabs(pe) <= p.pointCapture)) continue;
                 const double f = pe * (1.0 - std::exp(-dt * p.wPoint * c)) / c;
                 for (size_t i = 0; i < k.ijk.size(); ++i)
@@ -619,8 +625,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             // phi(y) to 0 at the rate wP c of the kernel variant, exactly:
             // phi(y) <- phi(y) exp(-dt wP c), f = phi(y)(1 - exp(..))/g.
             for (const PointKernel &k : points) {
-                double pe = 0;
-                for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
+                const double pe = sampleAtPoint(acc, k);
                 if (!(std::fabs(pe) <= p.pointCapture) || !(k.g > 0)) continue;
                 const double f = pe * (1.0 - std::exp(-dt * p.wPoint * k.c)) / k.g;
                 for (size_t i = 0; i < k.ijk.size(); ++i)
@@ -725,8 +730,6 @@ template class PageArray<float>;
 template class PageArray<int16_t>;
 template class PageArray<uint32_t>;
 template class PageArray<uint64_t>;
-
-void Workspace::resizeOld(size_t leaves) { old.resize(leaves * LeafT::SIZE); }
 
 void Workspace::swapOld() {
     float *o = old.data();

@@ -296,7 +296,6 @@ struct Workspace {
     /// The state before the last step, leaf by leaf in the leaf manager's
     /// order (512 values a leaf).
     PageArray<float> old;
-    void resizeOld(size_t leaves);
     void swapOld(); // leaf buffers <-> old
     /// Before the grid's topology changes (a rebuild): the leaf manager and
     /// the buffers go.
