@@ -37,7 +37,7 @@ FloatGrid::Ptr resample(const FloatGrid &src, double h, int halfWidth, const Coo
     const openvdb::math::Transform &xf = src.transform();
     return sampleFunction(
         [&](const Vec3 &x) {
-            auto acc = src.getConstAccessor(); // per call: thread-safe
+            ConstAccessor acc(src.tree()); // per call: thread-safe
             return double(openvdb::tools::BoxSampler::sample(acc, xf.worldToIndex(x)));
         },
         h, halfWidth, box);
@@ -49,7 +49,7 @@ void convect(FloatGrid &phi, const DistanceField &df, double c) {
     using LeafT = TreeT::LeafNodeType;
     openvdb::tree::LeafManager<TreeT> lm(phi.tree(), 1);
     lm.foreach([&](LeafT &leaf, size_t n) {
-        auto acc = phi.getConstAccessor();
+        ConstAccessor acc(phi.tree());
         auto dacc = df.nearest->getConstAccessor();
         float *dst = lm.getBuffer(n, 1).data();
         std::copy(leaf.buffer().data(), leaf.buffer().data() + LeafT::SIZE, dst);

@@ -48,6 +48,10 @@ using openvdb::Coord;
 using openvdb::CoordBBox;
 using openvdb::FloatGrid;
 using Vec3 = openvdb::Vec3d;
+/// A read accessor the tree does not register: made per leaf (or per call)
+/// in parallel loops, where a registered one costs a hash-map insert and
+/// erase each time. Valid while the tree's topology does not change.
+using ConstAccessor = openvdb::tree::ValueAccessor<const FloatGrid::TreeType, false>;
 
 // ---- Sampling and rays (rays.cpp) -------------------------------------------
 /// phi at a world position, trilinear.

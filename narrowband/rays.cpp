@@ -10,13 +10,13 @@ namespace vsi {
 namespace nb {
 
 double sample(const FloatGrid &phi, const Vec3 &world) {
-    auto acc = phi.getConstAccessor();
+    ConstAccessor acc(phi.tree());
     const Vec3 ijk = world / phi.voxelSize()[0];
     return openvdb::tools::BoxSampler::sample(acc, ijk);
 }
 
 Vec3 gradient(const FloatGrid &phi, const Vec3 &world) {
-    auto acc = phi.getConstAccessor();
+    ConstAccessor acc(phi.tree());
     const double h = phi.voxelSize()[0];
     const Vec3 p = world / h;
     const Coord base(int(std::floor(p.x())), int(std::floor(p.y())), int(std::floor(p.z())));
@@ -50,7 +50,7 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
         t1 = std::min(t1, tb);
     }
     if (!(t0 < t1)) return out;
-    auto acc = phi.getConstAccessor();
+    ConstAccessor acc(phi.tree());
     const double h = phi.voxelSize()[0];
     auto f = [&](double t) {
         return openvdb::tools::BoxSampler::sample(acc, (o + t * r) / h);

@@ -678,7 +678,7 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
     // never written, so no voxel is both read and written.
     lm.foreach([&](LeafT &leaf, size_t) {
         if (interior.isInside(leaf.getNodeBoundingBox())) return;
-        auto acc = phi.getConstAccessor();
+        ConstAccessor acc(phi.tree());
         for (auto it = leaf.beginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
             if (interior.isInside(p)) continue;
