@@ -153,8 +153,13 @@ bad_file cr.txt 'point 0 0 0\rpoint 1 1 1\r' "cr.txt:1: carriage return inside t
 { printf 'point 0 0 0\npoint 1 1 1 #'; head -c 10485760 /dev/zero | tr '\0' 'a'; printf '\n'; } >long.txt
 run 2 "long.txt:2: line is longer than 4096 bytes" reconstruct long.txt -o out/x.vdb
 no_output out
-# Random binary garbage.
-head -c 65536 /dev/urandom >garbage.bin
+# Binary garbage: 4096 pseudo-random bytes from a fixed seed (from
+# /dev/urandom, a carriage return after two text bytes came up about once in
+# a thousand runs and was reported as such, rightly, instead of as binary).
+RANDOM=7
+g=""
+for _ in $(seq 4096); do printf -v b '\\%03o' $((RANDOM % 256)); g+=$b; done
+printf "$g" >garbage.bin
 run 2 "garbage.bin:" reconstruct garbage.bin -o out/x.vdb
 grep -qF "binary data" "$T/stderr" && ok || bad "garbage: no 'binary data' in $(head -c 300 "$T/stderr")"
 no_output out
