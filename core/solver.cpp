@@ -481,6 +481,9 @@ void Solver::mainFlow() {
     // Stages (docs/method.md): an iteration is one RKL1 super-step of S
     // stages, S adapted to the zero set's motion between 1 and sMax.
     const int sMax = int(P(VSI_PARAM_MAX_STAGES));
+    // With stages the flow is preconditioned: every term in every stage,
+    // each voxel's speed scaled by its mobility (docs/method.md).
+    sp.precondition = sMax > 1;
     int S = 1;
     // The stop rule's samples of the zero set's mean speed, in voxels per
     // explicit step. With one stage, one sample a record, each of weight 1;
@@ -511,12 +514,12 @@ void Solver::mainFlow() {
         if (!st.finite || !std::isfinite(etot)) {
             fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-        } else if ((S > 1 ? st.maxChange : st.maxKernelMove) > 2.0) {
+        } else if ((sp.precondition ? st.maxChange : st.maxKernelMove) > 2.0) {
             // A stable explicit step moves the front well under a voxel;
             // more than two in one step is the time step (or a term) out of
             // bounds. A super-step: its measured motion.
             fault_ = "unstable: the front moved " +
-                     std::to_string(S > 1 ? st.maxChange : st.maxKernelMove) +
+                     std::to_string(sp.precondition ? st.maxChange : st.maxKernelMove) +
                      " voxels in one step at iteration " + std::to_string(it) +
                      " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
         } else if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {

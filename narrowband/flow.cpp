@@ -408,6 +408,10 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
 PointMask pointMask(const std::vector<PointKernel> &points) {
     std::vector<Coord> all;
     for (const PointKernel &k : points) all.insert(all.end(), k.ijk.begin(), k.ijk.end());
+    return voxelMask(std::move(all));
+}
+
+PointMask voxelMask(std::vector<Coord> all) {
     auto leafOf = [](const Coord &c) { return Coord(c.x() & ~7, c.y() & ~7, c.z() & ~7); };
     // By leaf (then voxel), so that each leaf's voxels are consecutive.
     std::sort(all.begin(), all.end(), [&](const Coord &a, const Coord &b) {
@@ -422,6 +426,13 @@ PointMask pointMask(const std::vector<PointKernel> &points) {
         m.leaves.back().second[off >> 6] |= uint64_t(1) << (off & 63);
     }
     return m;
+}
+
+bool maskHas(const PointMask &m, const Coord &c) {
+    const uint64_t *l = m.find(Coord(c.x() & ~7, c.y() & ~7, c.z() & ~7));
+    if (!l) return false;
+    const unsigned off = unsigned(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
+    return l[off >> 6] >> (off & 63) & 1;
 }
 
 const uint64_t *PointMask::find(const Coord &origin) const {
@@ -445,13 +456,14 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     BallStencil bs;
     const int mHalf = (std::max(1, p.normalSubsteps) + 1) / 2, mAll = 2 * mHalf;
     double mvNormal = 0;
-    // With one stage the normal term is split off (Strang: half, the bulk
-    // step, half) and sub-cycled at its own stable step. With S > 1 stages
-    // it is part of every stage instead (unsplit): over a super-step the
-    // split parts each relax on their own and the split scheme rests away
-    // from the flow's equilibrium, the normal term having the last word on
-    // the balls (measured: docs/method.md).
-    const bool split = normal && p.stages <= 1;
+    // Explicit, the normal term is split off (Strang: half, the bulk step,
+    // half) and sub-cycled at its own stable step. Preconditioned (the
+    // stage path) it is part of every stage instead (unsplit, slowed by
+    // its mobility): over a super-step the split parts each relax on their
+    // own and the split scheme rests away from the flow's equilibrium, the
+    // normal term having the last word on the balls (measured:
+    // docs/method.md).
+    const bool split = normal && !p.precondition;
     std::vector<float> fN, sNormal;
     std::vector<openvdb::Vec3s> VN;
     if (normal) {
@@ -513,17 +525,37 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         move(nLeaves, 0.0);
     std::vector<char> finite(nLeaves, 1);
 
-    // The bulk step: one explicit step, or S stages of the first-order
+    // The bulk step: one explicit step, or (preconditioned) S stages of the first-order
     // Runge-Kutta-Legendre scheme (RKL1, Meyer, Balsara & Aslam 2012) over
     // dt, stable up to (S^2+S)/2 explicit steps: Y1 = Y0 + w1 dt F(Y0),
     // Yj = mu_j Y(j-1) + nu_j Y(j-2) + mu_j w1 dt F(Y(j-1)), mu_j =
     // (2j-1)/j, nu_j = (1-j)/j, w1 = 2/(S^2+S). The two buffers hold
     // Y(j-1) (the leaves) and Y(j-2) (the second buffer).
-    const int S = std::max(1, p.stages);
+    const int S = p.precondition ? std::max(1, p.stages) : 1;
     const double w1 = 2.0 / (double(S) * S + S);
     FrontSnapshot *y0 = (p.measureChange && S > 1 && write) ? &ws.y0 : nullptr;
     if (y0) snapshotFront(phi, *y0, 1.5, 4096);
-    const bool pointsInStages = S > 1 && p.wPoint > 0 && p.pointTerm != POINT_ZHAO && write;
+    const bool pointsInStages = p.precondition && p.wPoint > 0 && p.pointTerm != POINT_ZHAO && write;
+    // Preconditioning: the mobility of a voxel by whether it is on the
+    // balls (their stencil's moving voxels) and on the point supports.
+    const bool pre = p.precondition && p.bulkStiffness > 0;
+    double mob[4] = {1, 1, 1, 1}; // [onBall + 2 onPoint]
+    PointMask ballMask;
+    std::vector<float> mobN, mobP; // per ball-stencil voxel, per point-support voxel
+    if (pre) {
+        const double D0 = p.bulkStiffness, nS = 12.0 * p.wNormal / (h * h);
+        const double pS = pointsInStages ? p.pointStiffness : 0.0;
+        for (int f = 0; f < 4; ++f) mob[f] = D0 / (D0 + ((f & 1) ? nS : 0.0) + ((f & 2) ? pS : 0.0));
+        if (normal) {
+            ballMask = voxelMask(std::vector<Coord>(bs.ijk.begin(), bs.ijk.begin() + long(bs.nHalo)));
+            mobN.resize(bs.nHalo);
+            for (size_t i = 0; i < bs.nHalo; ++i)
+                mobN[i] = float(mob[1 + (pointsInStages && maskHas(ws.pointMask, bs.ijk[i]) ? 2 : 0)]);
+        }
+        if (pointsInStages)
+            for (const PointKernel &k : points)
+                for (const Coord &c : k.ijk) mobP.push_back(float(mob[2 + (maskHas(ballMask, c) ? 1 : 0)]));
+    }
     std::vector<float> sPoint;
     for (int j = 1; j <= S; ++j) {
         const bool first = j == 1;
@@ -537,6 +569,8 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             const float *src = leaf.buffer().data();
             denseWithHalo(phi.tree(), leaf, B);
             const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
+            const uint64_t *bLeaf = pre && normal ? ballMask.find(o) : nullptr;
+            const uint64_t *pLeaf = pre && pointsInStages ? ws.pointMask.find(o) : nullptr;
             const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
             float scratch[LeafT::SIZE], prev[LeafT::SIZE];
             float *dst = write ? ws.old.data() + n * LeafT::SIZE : scratch;
@@ -556,7 +590,13 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                 const BulkSpeed bsp = bulkSpeed(
                     [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
                     dist, ijk, nearest);
-                const double speed = bsp.speed, grad = bsp.grad, kappa = bsp.kappa;
+                double speed = bsp.speed;
+                if (bLeaf || pLeaf) {
+                    const int f = ((bLeaf && (bLeaf[off >> 6] >> (off & 63) & 1)) ? 1 : 0) +
+                                  ((pLeaf && (pLeaf[off >> 6] >> (off & 63) & 1)) ? 2 : 0);
+                    speed *= mob[f];
+                }
+                const double grad = bsp.grad, kappa = bsp.kappa;
                 if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
                 const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
                 dst[off] = float(nv);
@@ -596,7 +636,8 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             for (size_t i = 0; i < bs.nHalo; ++i)
                 if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
                     acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
-                                                      dtj * p.wNormal * sNormal[i]));
+                                                      dtj * p.wNormal * sNormal[i] *
+                                                          (pre ? mobN[i] : 1.0f)));
         }
         if (pointsInStages) {
             auto acc = phi.getAccessor();
@@ -604,7 +645,8 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             for (const PointKernel &k : points)
                 for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
                     if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
-                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) + dtj * sPoint[q]));
+                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) +
+                                                         dtj * sPoint[q] * (pre ? mobP[q] : 1.0f)));
         }
         if (j < S && !p.interior.empty()) applyNeumann(phi, p.interior, lm);
         if (normal && !split && j < S) {
@@ -620,8 +662,8 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         st.maxKernelMove = std::max(st.maxKernelMove, std::max(mvNormal, mv));
     }
 
-    // Point term, integrated exactly over dt (serial: tens of points); with
-    // stages, it was in every stage.
+    // Point term, integrated exactly over dt (serial: tens of points);
+    // preconditioned, it was in every stage.
     if (dt > 0 && p.wPoint > 0 && !pointsInStages) {
         auto acc = phi.getAccessor();
         if (p.pointTerm == POINT_KERNEL) {
@@ -689,6 +731,8 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
             }
             const auto &on = leaf.getValueMask();
             const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
+            const uint64_t *bLeaf = pre && normal ? ballMask.find(leaf.origin()) : nullptr;
+            const uint64_t *pLeaf = pre && pointsInStages ? ws.pointMask.find(leaf.origin()) : nullptr;
             double m = 0, sm = 0;
             size_t c = 0;
             for (auto it = leaf.cbeginValueOn(); it; ++it) {
@@ -704,9 +748,30 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                     const double a0 = old[off], b0 = old[q], a1 = now[off], b1 = now[q];
                     if (!(a0 == a0) || !(b0 == b0)) continue;
                     if ((a0 < 0) == (b0 < 0) || (a1 < 0) == (b1 < 0)) continue;
-                    const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0));
+                    // Preconditioned (the stage path): the crossing's
+                    // shift along the edge times the normal's component
+                    // along it (|a1 - b1|/h with |grad phi| = 1, at most 1),
+                    // the zero set's motion along its normal. Where an edge
+                    // nearly lies in the surface the crossing slides far for
+                    // a tiny normal motion: unweighted, the largest motion
+                    // stayed at 0.5-1 voxel an iteration on the window at
+                    // rest and held the stage count at 5 (docs/method.md).
+                    // The explicit path keeps the unweighted shift, which
+                    // its stop rule's tested bounds were measured with.
+                    const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0)) *
+                                     (p.precondition ? std::min(1.0, std::fabs(a1 - b1) / h) : 1.0);
                     m = std::max(m, d);
-                    sm += d;
+                    // The mean (the stop rule's) is of the flow's own
+                    // speed: the motion over the voxel's mobility, the
+                    // speed the explicit flow would have there. The largest
+                    // (the stage count's) is of the motion.
+                    double mo = 1;
+                    if (bLeaf || pLeaf) {
+                        const int f = ((bLeaf && (bLeaf[off >> 6] >> (off & 63) & 1)) ? 1 : 0) +
+                                      ((pLeaf && (pLeaf[off >> 6] >> (off & 63) & 1)) ? 2 : 0);
+                        mo = mob[f];
+                    }
+                    sm += d / mo;
                     ++c;
                 }
             }
@@ -862,22 +927,25 @@ double stableDt(double h, double b, double a, double cfl) {
 }
 
 void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl) {
-    const int S = std::max(1, p.stages);
-    // With stages the normal and point terms are in every stage: the
-    // explicit limit of the sum, 2/(12 (b + wN)/h^2 + pointStiffness).
-    const double e1 = cfl * 2.0 / (12.0 * (b + (balls ? p.wNormal : 0.0)) / (h * h) + p.pointStiffness);
-    if (S > 1)
+    p.bulkStiffness = 12.0 * b / (h * h);
+    if (p.precondition) {
+        // The mobility brings every voxel to the bulk term's stiffness: a
+        // stage's explicit limit is the bulk's, 2/(12 b/h^2), whatever the
+        // normal and point terms' weights.
+        const int S = std::max(1, p.stages);
+        const double e1 = cfl * 2.0 / p.bulkStiffness;
         p.dt = e1 * 0.5 * (double(S) * S + S);
-    else
-        p.dt = stableDt(h, std::max(b, balls ? p.wNormal / kMaxNormalSubsteps : 0.0), 0.0, cfl);
-    if (a > 0) p.dt = std::min(p.dt, cfl * h / a); // = stableDt's min when S = 1
-    if (S > 1) {
+        if (a > 0) p.dt = std::min(p.dt, cfl * h / a);
         // The fewest stages stable over the step the advective limit left.
         const double e = p.dt / e1;
         int s = 1;
         while (s < S && 0.5 * (double(s) * s + s) < e * (1.0 - 1e-12)) ++s;
         p.stages = s;
+        p.normalSubsteps = 1;
+        return;
     }
+    p.stages = 1;
+    p.dt = stableDt(h, std::max(b, balls ? p.wNormal / kMaxNormalSubsteps : 0.0), a, cfl);
     p.normalSubsteps = 1;
     if (p.wNormal > 0 && p.dt > 0) {
         const double s = stableDt(h, p.wNormal, 0.0, cfl);

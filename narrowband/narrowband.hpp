@@ -164,13 +164,21 @@ struct StepParams {
     /// sub-steps of dt/normalSubsteps each (setTimeStep() gives the number
     /// its own stability needs).
     int normalSubsteps = 1;
-    /// Stages of the bulk step: 1, one explicit step of length dt; S > 1,
-    /// one RKL1 super-step of length dt, stable up to (S^2+S)/2 explicit
-    /// steps, and the normal term's halves as RKL1 cycles too.
+    /// Preconditioned (the stage path, docs/method.md): every term in
+    /// every stage, unsplit (the point term as the linearisation of its
+    /// exact update), and the speed at each voxel scaled by its mobility
+    /// bulkStiffness / (bulkStiffness + 12 wN/h^2 on the balls' voxels +
+    /// pointStiffness on the point supports), so that a stage's stable
+    /// step is the bulk term's everywhere. The fixed points are the flow's;
+    /// only the way there changes. Not set: the explicit step (one stage,
+    /// the normal term split, the point term's exact update after it).
+    bool precondition = false;
+    /// Stages of a preconditioned step: one RKL1 super-step of length dt,
+    /// stable up to (S^2+S)/2 bulk steps (ignored when not preconditioned).
     int stages = 1;
-    /// The point term's largest decay rate (1/time; with stages it limits
-    /// the step with the diffusive terms: setTimeStep).
+    /// The point term's largest decay rate (1/time: its mobility).
     double pointStiffness = 0;
+    double bulkStiffness = 0; // 12 b/h^2, b the bulk's diffusive coefficient (setTimeStep)
     double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
     int pointTerm = POINT_KERNEL;
     double wPoint = 0;      // weight of E_P (already scaled by the domain size)
@@ -303,7 +311,7 @@ struct Workspace {
     void swapOld(); // leaf buffers <-> old
     /// Before the grid's topology changes (a rebuild): the leaf manager and
     /// the buffers go.
-    /// With measureChange and stages > 1: the zero set before the step.
+    /// With measureChange and more than one stage: the zero set before the step.
     FrontSnapshot y0;
     void invalidate() {
         lm.reset();
@@ -312,20 +320,25 @@ struct Workspace {
     }
 };
 PointMask pointMask(const std::vector<PointKernel> &points);
+/// The mask of a set of voxels (any order, repeats allowed).
+PointMask voxelMask(std::vector<Coord> voxels);
+/// Whether the voxel p is in the mask.
+bool maskHas(const PointMask &m, const Coord &p);
 
 /// One step of (14) (or (15) with wZhao > 0) on every active voxel: leaf by
 /// leaf on a dense 10^3 copy of each leaf and its halo, new values in the
-/// workspace's second buffer, then swapped (p.stages times). The normal term acts
-/// only on the balls and their one-voxel halo; the point term is integrated
-/// exactly after the explicit part. Partial sums are per leaf and added in
-/// leaf order, so the result does not depend on the thread count.
+/// workspace's second buffer, then swapped (p.stages times when
+/// preconditioned). The normal term acts only on the balls and their
+/// one-voxel halo; the point term is integrated exactly after the explicit
+/// part (preconditioned: in every stage). Partial sums are per leaf and
+/// added in leaf order, so the result does not depend on the thread count.
 StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
                    const std::vector<PointKernel> &points, const DistanceField *dist,
                    Workspace &ws);
 
 /// Takes back the last flowStep on this workspace's grid (its second buffer
 /// still holds the state before it): phi is again bit for bit what it was
-/// after the normal term's first half (with stages > 1: before the last
+/// after the normal term's first half (preconditioned: before the last
 /// stage). Valid only right after the step, before any rebuild.
 void undoStep(Workspace &ws);
 
@@ -352,16 +365,15 @@ double volume(const FloatGrid &phi);
 /// coefficient b and an advective speed a: cfl * min(h^2/(6b), h/a).
 double stableDt(double h, double b, double a, double cfl);
 
-/// The flow's time step (docs/method.md): the bulk step of the diffusive
-/// coefficient b (alpha, plus Zhao's term) and the advective speed a, with
-/// the normal term of weight p.wNormal, when there are balls, split off and
-/// sub-cycled at its own stable step in at most kMaxNormalSubsteps
-/// sub-steps (below alpha = wN/16 the bulk step shrinks instead). With
-/// p.stages = S > 1 the diffusive limit is (S^2+S)/2 times longer (RKL1),
-/// the advective one is not, and p.stages is lowered to the fewest stages
-/// stable over the step that limit leaves. Sets p.dt, p.stages and
-/// p.normalSubsteps (the explicit sub-steps the normal term would need over
-/// p.dt, split off with one stage).
+/// The flow's time step (docs/method.md), for the bulk's diffusive
+/// coefficient b (alpha, plus Zhao's term) and advective speed a. Explicit:
+/// cfl * min(h^2/(6b), h/a), with the normal term of weight p.wNormal,
+/// when there are balls, split off and sub-cycled at its own stable step
+/// in at most kMaxNormalSubsteps sub-steps (below alpha = wN/16 the bulk
+/// step shrinks instead); sets p.normalSubsteps. Preconditioned with up to
+/// p.stages = S stages: (S^2+S)/2 bulk steps, the advective limit h/a
+/// still binding, and p.stages lowered to the fewest stages stable over
+/// the step that limit leaves. Sets p.dt, p.stages, p.bulkStiffness.
 constexpr double kMaxNormalSubsteps = 16;
 void setTimeStep(StepParams &p, double h, double b, double a, bool balls, double cfl);
 

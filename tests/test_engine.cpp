@@ -513,14 +513,16 @@ TEST(Flow, FixedVolumeAndConvection) {
 }
 
 // Super-steps (VSI_PARAM_MAX_STAGES): the multi-stage iteration (RKL1, the
-// normal and point terms in every stage) rests where the explicit flow
-// rests. 30 points on the unit sphere, the sphere start, 40 across: the
-// explicit flow for 5000 iterations (flow time 36) against up to 8 stages
-// for 150 iterations (at most 1200 bulk passes; flow time 9.1), both long
+// preconditioned flow: the normal and point terms in every stage at their
+// mobility) rests where the explicit flow rests. 30 points on the unit
+// sphere, the sphere start, 40 across: the explicit flow for 5000
+// iterations (flow time 36) against up to 8 stages for 150 iterations
+// (flow time 37: with the point term's mobility a stage is as long as a
+// bulk step; 9.1 when the term's decay rate limited the stages), both long
 // past their transients; the zero sets compared along 400 rays. Measured:
-// mean 0.017, max 0.067 voxel; points held (the explicit step's limit must
-// include the point term's decay rate: without it a point sat 0.9 voxel
-// off, docs/method.md).
+// mean 0.049, max 0.22 voxel (0.017 and 0.067 before the preconditioning;
+// the explicit rest carries the exact point update's splitting); points
+// held.
 TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
     FloatGrid::Ptr g[2];
     int iterations[2] = {5000, 150}, stages[2] = {1, 8};
@@ -558,6 +560,65 @@ TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
     RecordProperty("max_voxels", std::to_string(mx));
     EXPECT_LT(sum / 400, 0.1);
     EXPECT_LT(mx, 0.3);
+}
+
+// Super-steps with normals (the preconditioned flow: the normal term in
+// every stage at its mobility, so that a stage is as long as a bulk step):
+// the ellipsoid's 22 points and 25 highlights, area smoothing (a closed
+// surface held by its points has a rest, which the fixed-volume flow's
+// inflation does not), Zhao's start, 40 across. The explicit flow for 6000
+// iterations against up to 8 stages for 300: both at rest (12000 and 600
+// iterations give the same grids), the super-steps over 1.77 times the
+// explicit flow time. The rests differ by the explicit step's splitting
+// (the normal term Strang-split, the point term's exact update after the
+// bulk step, docs/method.md): measured 0.084 voxel mean, 0.47 max along
+// 400 rays, and the unsplit rest meets the highlights better (angle error
+// 5.75/12.4 deg mean/max against 7.19/14.7).
+TEST(Flow, SuperStepsWithNormalsRestWhereTheExplicitFlowRests) {
+    FloatGrid::Ptr g[2];
+    double time[2], angle[2];
+    int iterations[2] = {6000, 300}, stages[2] = {1, 8};
+    for (int k = 0; k < 2; ++k) {
+        vsi_problem *p = ellipsoidProblem(25);
+        vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
+        vsi_set_param(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_AREA);
+        vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 0);
+        vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
+        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, iterations[k]);
+        vsi_set_param(p, VSI_PARAM_MAX_STAGES, stages[k]);
+        vsi_result *r = nullptr;
+        ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+        vsi_summary s;
+        vsi_result_summary(r, &s);
+        EXPECT_EQ(s.rays_hit, 25) << "stages " << stages[k];
+        EXPECT_LT(s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
+        RecordProperty(k ? "angle_stages" : "angle_explicit",
+                       std::to_string(s.mean_angle_deg) + "/" + std::to_string(s.max_angle_deg));
+        angle[k] = s.mean_angle_deg;
+        g[k] = r->grid;
+        time[k] = r->energies.back().time;
+        vsi_result_free(r);
+        vsi_problem_free(p);
+    }
+    const double h = g[0]->voxelSize()[0];
+    openvdb::BBoxd box(Vec3(-4), Vec3(4));
+    double sum = 0, mx = 0;
+    for (int i = 0; i < 400; ++i) {
+        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 400.0;
+        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
+        RayHit a = firstCrossing(*g[0], 3 * d, -d, box), b = firstCrossing(*g[1], 3 * d, -d, box);
+        ASSERT_TRUE(a.hit && b.hit);
+        const double e = std::fabs(a.t - b.t) / h;
+        sum += e;
+        mx = std::max(mx, e);
+    }
+    RecordProperty("mean_voxels", std::to_string(sum / 400));
+    RecordProperty("max_voxels", std::to_string(mx));
+    RecordProperty("time_ratio", std::to_string(time[1] / time[0]));
+    EXPECT_GT(time[1], time[0]);
+    EXPECT_LT(angle[1], angle[0]);
+    EXPECT_LT(sum / 400, 0.15);
+    EXPECT_LT(mx, 0.7);
 }
 
 // The point supports' mask: every voxel of every kernel is in it, and the
