@@ -548,8 +548,8 @@ static const opt_spec OPTIONS[] = {
     {O_TOLERANCE, "--tolerance", NULL, "T", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_TOLERANCE, NULL,
      NULL, NULL, NULL,
      "stop when the zero set's mean speed stays below T voxels per iteration (three "
-     "records in a row; with --stages, per explicit step over 30 explicit steps), or has "
-     "stopped falling below 10 T ('settled')"},
+     "records in a row; with --stages, the unpreconditioned speed per explicit step over "
+     "30 explicit steps), or has stopped falling below 10 T ('settled')"},
     {O_SMOOTHING, "--smoothing", NULL, "auto|area|volume", R | D, S_FLOW, K_PARAM_ENUM,
      VSI_PARAM_SMOOTHING, SMOOTH_CHOICES, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
@@ -574,8 +574,10 @@ static const opt_spec OPTIONS[] = {
     {O_STAGES, "--stages", NULL, "S", R | D, S_FLOW, K_PARAM_INT, VSI_PARAM_MAX_STAGES, NULL,
      NULL, NULL, NULL,
      "largest number of stages of an iteration: with S > 1 an iteration is one "
-     "Runge-Kutta-Legendre super-step as long as (S^2+S)/2 explicit steps, S adapted to "
-     "the motion of the zero set (1: explicit steps)"},
+     "Runge-Kutta-Legendre super-step of the preconditioned flow (every term in every "
+     "stage, slowed on the normal balls and the point supports to the smoothing's "
+     "stiffness), as long as (S^2+S)/2 explicit steps, S adapted to the motion of the "
+     "zero set (1: explicit steps); check the point residuals (docs/method.md)"},
     {O_RECORD_EVERY, "--record-every", NULL, "N", R | D, S_FLOW, K_PARAM_INT,
      VSI_PARAM_RECORD_EVERY, NULL, NULL, NULL, NULL,
      "record the energies every N iterations (the report's history)"},
