@@ -512,6 +512,33 @@ TEST(Flow, FixedVolumeAndConvection) {
     EXPECT_LT(conv.volume, 0.97 * vol.volume);
 }
 
+namespace {
+// The distance between two zero sets around the origin, in voxels: along
+// 400 rays from 3 units out (a Fibonacci sphere of directions), the first
+// crossings' gap, mean and largest; 1e9 (and a failure) if a ray misses.
+struct RayGap {
+    double mean = 0, max = 0;
+};
+RayGap gapAlongRays(const FloatGrid &g0, const FloatGrid &g1) {
+    const double h = g0.voxelSize()[0];
+    openvdb::BBoxd box(Vec3(-4), Vec3(4));
+    RayGap r;
+    for (int i = 0; i < 400; ++i) {
+        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 400.0;
+        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
+        RayHit a = firstCrossing(g0, 3 * d, -d, box), b = firstCrossing(g1, 3 * d, -d, box);
+        if (!(a.hit && b.hit)) {
+            ADD_FAILURE() << "ray " << i << " misses a surface";
+            return RayGap{1e9, 1e9};
+        }
+        const double e = std::fabs(a.t - b.t) / h;
+        r.mean += e / 400;
+        r.max = std::max(r.max, e);
+    }
+    return r;
+}
+} // namespace
+
 // Super-steps (VSI_PARAM_MAX_STAGES): the multi-stage iteration (RKL1, the
 // preconditioned flow: the normal and point terms in every stage at their
 // mobility) rests where the explicit flow rests. 30 points on the unit
@@ -544,22 +571,11 @@ TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
         vsi_result_free(r);
         vsi_problem_free(p);
     }
-    const double h = g[0]->voxelSize()[0];
-    openvdb::BBoxd box(Vec3(-4), Vec3(4));
-    double sum = 0, mx = 0;
-    for (int i = 0; i < 400; ++i) {
-        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 400.0;
-        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
-        RayHit a = firstCrossing(*g[0], 3 * d, -d, box), b = firstCrossing(*g[1], 3 * d, -d, box);
-        ASSERT_TRUE(a.hit && b.hit);
-        const double e = std::fabs(a.t - b.t) / h;
-        sum += e;
-        mx = std::max(mx, e);
-    }
-    RecordProperty("mean_voxels", std::to_string(sum / 400));
-    RecordProperty("max_voxels", std::to_string(mx));
-    EXPECT_LT(sum / 400, 0.1);
-    EXPECT_LT(mx, 0.3);
+    const RayGap gap = gapAlongRays(*g[0], *g[1]);
+    RecordProperty("mean_voxels", std::to_string(gap.mean));
+    RecordProperty("max_voxels", std::to_string(gap.max));
+    EXPECT_LT(gap.mean, 0.1);
+    EXPECT_LT(gap.max, 0.3);
 }
 
 // Super-steps with normals (the preconditioned flow: the normal term in
@@ -600,25 +616,14 @@ TEST(Flow, SuperStepsWithNormalsRestWhereTheExplicitFlowRests) {
         vsi_result_free(r);
         vsi_problem_free(p);
     }
-    const double h = g[0]->voxelSize()[0];
-    openvdb::BBoxd box(Vec3(-4), Vec3(4));
-    double sum = 0, mx = 0;
-    for (int i = 0; i < 400; ++i) {
-        const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / 400.0;
-        const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
-        RayHit a = firstCrossing(*g[0], 3 * d, -d, box), b = firstCrossing(*g[1], 3 * d, -d, box);
-        ASSERT_TRUE(a.hit && b.hit);
-        const double e = std::fabs(a.t - b.t) / h;
-        sum += e;
-        mx = std::max(mx, e);
-    }
-    RecordProperty("mean_voxels", std::to_string(sum / 400));
-    RecordProperty("max_voxels", std::to_string(mx));
+    const RayGap gap = gapAlongRays(*g[0], *g[1]);
+    RecordProperty("mean_voxels", std::to_string(gap.mean));
+    RecordProperty("max_voxels", std::to_string(gap.max));
     RecordProperty("time_ratio", std::to_string(time[1] / time[0]));
     EXPECT_GT(time[1], time[0]);
     EXPECT_LT(angle[1], angle[0]);
-    EXPECT_LT(sum / 400, 0.15);
-    EXPECT_LT(mx, 0.7);
+    EXPECT_LT(gap.mean, 0.15);
+    EXPECT_LT(gap.max, 0.7);
 }
 
 // The point supports' mask: every voxel of every kernel is in it, and the
