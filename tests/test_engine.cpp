@@ -537,6 +537,32 @@ RayGap gapAlongRays(const FloatGrid &g0, const FloatGrid &g1) {
     }
     return r;
 }
+
+// A fixed-length run of the flow (no coarse levels, no stop rule) with up
+// to `stages` stages; the problem is freed. grid is null if the solve failed.
+struct FixedRun {
+    FloatGrid::Ptr grid;
+    vsi_summary s{};
+    double time = 0; // flow time reached
+};
+FixedRun runFixed(vsi_problem *p, int iterations, int stages) {
+    vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 0);
+    vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
+    vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, iterations);
+    vsi_set_param(p, VSI_PARAM_MAX_STAGES, stages);
+    FixedRun out;
+    vsi_result *r = nullptr;
+    if (vsi_solve(p, nullptr, nullptr, &r) != VSI_OK) {
+        ADD_FAILURE() << "stages " << stages << ": " << vsi_last_error();
+    } else {
+        vsi_result_summary(r, &out.s);
+        out.grid = r->grid;
+        out.time = r->energies.back().time;
+    }
+    vsi_result_free(r);
+    vsi_problem_free(p);
+    return out;
+}
 } // namespace
 
 // Super-steps (VSI_PARAM_MAX_STAGES): the multi-stage iteration (RKL1, the
@@ -557,19 +583,11 @@ TEST(Flow, SuperStepsRestWhereTheExplicitFlowRests) {
         vsi_problem *p = pointsProblem(spherePoints(30, 1.0, 7));
         vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
         vsi_set_param(p, VSI_PARAM_INIT, VSI_INIT_SPHERE);
-        vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 0);
-        vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
-        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, iterations[k]);
-        vsi_set_param(p, VSI_PARAM_MAX_STAGES, stages[k]);
-        vsi_result *r = nullptr;
-        ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
-        vsi_summary s;
-        vsi_result_summary(r, &s);
-        EXPECT_LT(s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
-        g[k] = r->grid;
-        RecordProperty(k ? "time_stages" : "time_explicit", std::to_string(r->energies.back().time));
-        vsi_result_free(r);
-        vsi_problem_free(p);
+        const FixedRun run = runFixed(p, iterations[k], stages[k]);
+        ASSERT_TRUE(run.grid);
+        EXPECT_LT(run.s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
+        g[k] = run.grid;
+        RecordProperty(k ? "time_stages" : "time_explicit", std::to_string(run.time));
     }
     const RayGap gap = gapAlongRays(*g[0], *g[1]);
     RecordProperty("mean_voxels", std::to_string(gap.mean));
@@ -598,23 +616,15 @@ TEST(Flow, SuperStepsWithNormalsRestWhereTheExplicitFlowRests) {
         vsi_problem *p = ellipsoidProblem(25);
         vsi_set_param(p, VSI_PARAM_RESOLUTION, 40);
         vsi_set_param(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_AREA);
-        vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 0);
-        vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
-        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, iterations[k]);
-        vsi_set_param(p, VSI_PARAM_MAX_STAGES, stages[k]);
-        vsi_result *r = nullptr;
-        ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
-        vsi_summary s;
-        vsi_result_summary(r, &s);
-        EXPECT_EQ(s.rays_hit, 25) << "stages " << stages[k];
-        EXPECT_LT(s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
+        const FixedRun run = runFixed(p, iterations[k], stages[k]);
+        ASSERT_TRUE(run.grid);
+        EXPECT_EQ(run.s.rays_hit, 25) << "stages " << stages[k];
+        EXPECT_LT(run.s.max_point_residual_voxels, 0.5) << "stages " << stages[k];
         RecordProperty(k ? "angle_stages" : "angle_explicit",
-                       std::to_string(s.mean_angle_deg) + "/" + std::to_string(s.max_angle_deg));
-        angle[k] = s.mean_angle_deg;
-        g[k] = r->grid;
-        time[k] = r->energies.back().time;
-        vsi_result_free(r);
-        vsi_problem_free(p);
+                       std::to_string(run.s.mean_angle_deg) + "/" + std::to_string(run.s.max_angle_deg));
+        angle[k] = run.s.mean_angle_deg;
+        g[k] = run.grid;
+        time[k] = run.time;
     }
     const RayGap gap = gapAlongRays(*g[0], *g[1]);
     RecordProperty("mean_voxels", std::to_string(gap.mean));
