@@ -256,37 +256,6 @@ void pointSpeeds(const FloatGrid &phi, const std::vector<PointKernel> &points, c
     }
 }
 
-// The leaf's values and its one-voxel halo into B (B[i+1][j+1][k+1] is
-// voxel (i,j,k) of the leaf, i in [-1, 8]): the halo from the 26
-// neighbouring leaves' buffers, or the tile (background) value where there
-// is no leaf, the same values as a getValue per voxel. An unregistered
-// accessor: the tree is not changed while the step reads it.
-void denseWithHalo(const TreeT &tree, const LeafT &leaf, float (&B)[10][10][10]) {
-    ConstAccessor acc(tree);
-    const Coord o = leaf.origin();
-    const float *src = leaf.buffer().data();
-    for (int i = 0; i < 8; ++i)
-        for (int j = 0; j < 8; ++j)
-            for (int k = 0; k < 8; ++k) B[i + 1][j + 1][k + 1] = src[(i << 6) | (j << 3) | k];
-    for (int di = -1; di <= 1; ++di)
-        for (int dj = -1; dj <= 1; ++dj)
-            for (int dk = -1; dk <= 1; ++dk) {
-                if (!di && !dj && !dk) continue;
-                const Coord no = o.offsetBy(8 * di, 8 * dj, 8 * dk);
-                const LeafT *nl = acc.probeConstLeaf(no);
-                const float tile = nl ? 0.0f : acc.getValue(no);
-                const float *nv = nl ? nl->buffer().data() : nullptr;
-                // The halo voxels this neighbour holds, and where they are in it.
-                const int i0 = di < 0 ? -1 : di > 0 ? 8 : 0, i1 = di ? i0 + 1 : 8;
-                const int j0 = dj < 0 ? -1 : dj > 0 ? 8 : 0, j1 = dj ? j0 + 1 : 8;
-                const int k0 = dk < 0 ? -1 : dk > 0 ? 8 : 0, k1 = dk ? k0 + 1 : 8;
-                for (int i = i0; i < i1; ++i)
-                    for (int j = j0; j < j1; ++j)
-                        for (int k = k0; k < k1; ++k)
-                            B[i + 1][j + 1][k + 1] =
-                                nv ? nv[((i & 7) << 6) | ((j & 7) << 3) | (k & 7)] : tile;
-            }
-}
 
 // The bulk speed of (14) / (15) at one voxel from its 3^3 neighbourhood
 // v(dx, dy, dz) (floats: the differences are taken in float, as they
@@ -338,6 +307,33 @@ inline BulkSpeed bulkSpeed(const V &v, const StepParams &p, double h, const Dist
 }
 
 } // namespace
+
+void denseWithHalo(const TreeT &tree, const LeafT &leaf, float (&B)[10][10][10]) {
+    ConstAccessor acc(tree);
+    const Coord o = leaf.origin();
+    const float *src = leaf.buffer().data();
+    for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 8; ++j)
+            for (int k = 0; k < 8; ++k) B[i + 1][j + 1][k + 1] = src[(i << 6) | (j << 3) | k];
+    for (int di = -1; di <= 1; ++di)
+        for (int dj = -1; dj <= 1; ++dj)
+            for (int dk = -1; dk <= 1; ++dk) {
+                if (!di && !dj && !dk) continue;
+                const Coord no = o.offsetBy(8 * di, 8 * dj, 8 * dk);
+                const LeafT *nl = acc.probeConstLeaf(no);
+                const float tile = nl ? 0.0f : acc.getValue(no);
+                const float *nv = nl ? nl->buffer().data() : nullptr;
+                // The halo voxels this neighbour holds, and where they are in it.
+                const int i0 = di < 0 ? -1 : di > 0 ? 8 : 0, i1 = di ? i0 + 1 : 8;
+                const int j0 = dj < 0 ? -1 : dj > 0 ? 8 : 0, j1 = dj ? j0 + 1 : 8;
+                const int k0 = dk < 0 ? -1 : dk > 0 ? 8 : 0, k1 = dk ? k0 + 1 : 8;
+                for (int i = i0; i < i1; ++i)
+                    for (int j = j0; j < j1; ++j)
+                        for (int k = k0; k < k1; ++k)
+                            B[i + 1][j + 1][k + 1] =
+                                nv ? nv[((i & 7) << 6) | ((j & 7) << 3) | (k & 7)] : tile;
+            }
+}
 
 PointKernel pointKernel(const Vec3 &y, double sigma, double h) {
     PointKernel k;

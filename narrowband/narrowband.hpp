@@ -325,6 +325,14 @@ PointMask voxelMask(std::vector<Coord> voxels);
 /// Whether the voxel p is in the mask.
 bool maskHas(const PointMask &m, const Coord &p);
 
+/// The leaf's values and its one-voxel halo into B (B[i+1][j+1][k+1] is
+/// voxel (i,j,k) of the leaf, i in [-1, 8]): the halo from the 26
+/// neighbouring leaves' buffers, or the tile (background) value where there
+/// is no leaf; the same values as a getValue per voxel (test_perf_equiv).
+/// Read only: an unregistered accessor.
+void denseWithHalo(const FloatGrid::TreeType &tree, const FloatGrid::TreeType::LeafNodeType &leaf,
+                   float (&B)[10][10][10]);
+
 /// One step of (14) (or (15) with wZhao > 0) on every active voxel: leaf by
 /// leaf on a dense 10^3 copy of each leaf and its halo, new values in the
 /// workspace's second buffer, then swapped (p.stages times when

@@ -2,7 +2,9 @@
 // (narrowband/reinit.cpp, fast sweeping leaf by leaf on dense copies) must
 // give the grid that the tools::sdfToSdf path it replaced gives, bit for bit
 // (values, active set, inactive signs, tree shape), whatever the thread
-// count; and, unlike sdfToSdf, the same grid in any unit of length.
+// count; and, unlike sdfToSdf, the same grid in any unit of length. The
+// flow step's dense leaf copy with its halo (narrowband/flow.cpp) must read
+// what a getValue per voxel reads.
 #include "core/internal.hpp"
 #include "bench/reference_rebuild.hpp"
 #include "narrowband/narrowband.hpp"
@@ -190,4 +192,35 @@ TEST(PerfEquiv, RebuildInvariantUnderAChangeOfUnits) {
     const Diff d = compare(*r, *a);
     EXPECT_GT(d.values, 1000u);
     EXPECT_GT(d.maxAbs, 0.5 * h * S);
+}
+
+// The flow step's dense copy of a leaf and its halo, taken from the
+// neighbouring leaves' buffers and the tiles, against a getValue per voxel:
+// a sphere's band (inside and outside tiles, leaves with missing
+// neighbours), with values set on inactive voxels too (the halo reads them).
+TEST(PerfEquiv, LeafHaloMatchesPerVoxelReads) {
+    const double h = 0.03;
+    FloatGrid::Ptr g = sphere(Vec3(0.013, -0.02, 0.007), 0.61, h, 3, CoordBBox(Coord(-30), Coord(30)));
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> U(-0.1f, 0.1f);
+    for (auto it = g->tree().beginLeaf(); it; ++it)
+        for (auto v = it->beginValueOff(); v; ++v) v.setValue(U(rng));
+    auto acc = g->getConstAccessor();
+    size_t leaves = 0, tiles = 0, differ = 0;
+    for (auto it = g->tree().cbeginLeaf(); it; ++it, ++leaves) {
+        float B[10][10][10];
+        denseWithHalo(g->tree(), *it, B);
+        const Coord o = it->origin();
+        for (int i = -1; i <= 8; ++i)
+            for (int j = -1; j <= 8; ++j)
+                for (int k = -1; k <= 8; ++k) {
+                    const Coord p = o.offsetBy(i, j, k);
+                    const float v = acc.getValue(p);
+                    if (std::memcmp(&v, &B[i + 1][j + 1][k + 1], sizeof v) != 0) ++differ;
+                    if (!acc.probeConstLeaf(p)) ++tiles;
+                }
+    }
+    EXPECT_GT(leaves, 100u);
+    EXPECT_GT(tiles, 1000u); // the halo did reach tiles and the background
+    EXPECT_EQ(differ, 0u);
 }
