@@ -1334,13 +1334,19 @@ static int on_progress(const vsi_progress *info, void *user)
         snprintf(eta, sizeof eta, "?");
     char rays[32] = "";
     if (info->rays_total > 0) snprintf(rays, sizeof rays, "  rays %d/%d", info->rays_hit, info->rays_total);
+    /* The main flow's speed is the mean over the zero set, what --tolerance
+     * is compared with (the largest jumps as ray hits cross voxels); the
+     * initial surface's flow has only its largest. */
+    const int flow = info->stage == VSI_STAGE_FLOW;
+    const double speed = flow ? info->mean_speed : info->max_speed;
+    const char *what = flow ? "mean speed" : "max speed";
     if (ps->tty) {
         if (t - ps->last_print < 0.1 && it + 1 < max) return 0;
         ps->last_print = t;
         /* One terminal row, or the \r would only rewind its last one. */
         char line[256];
-        int n = snprintf(line, sizeof line, "%s %d/%d  E %.4g  speed %.3g vox/it%s  ETA<=%s", stage,
-                         it + 1, max, info->e_total, info->max_speed, rays, eta);
+        int n = snprintf(line, sizeof line, "%s %d/%d  E %.4g  %s %.3g vox/it%s  ETA<=%s", stage,
+                         it + 1, max, info->e_total, what, speed, rays, eta);
         struct winsize ws;
         int cols = ioctl(STDERR_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0 ? ws.ws_col : 80;
         if (n > cols - 1) n = cols - 1;
@@ -1355,8 +1361,8 @@ static int on_progress(const vsi_progress *info, void *user)
             return 0;
         ps->last_print = t;
         ps->last_decile = decile;
-        fprintf(stderr, "vsi: %s %d/%d  E %.6g  speed %.4g vox/it%s  %.1fs  ETA<=%s\n", stage,
-                it + 1, max, info->e_total, info->max_speed, rays, t, eta);
+        fprintf(stderr, "vsi: %s %d/%d  E %.6g  %s %.4g vox/it%s  %.1fs  ETA<=%s\n", stage,
+                it + 1, max, info->e_total, what, speed, rays, t, eta);
     }
     return 0;
 }
