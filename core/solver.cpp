@@ -493,7 +493,8 @@ void Solver::mainFlow() {
     double calmW = 0;
     for (; it < cap; ++it) {
         // The bulk step is limited by alpha (and Zhao's term); the normal
-        // term, on the balls only, is sub-cycled within it.
+        // term, on the balls only, is sub-cycled within it (explicit) or
+        // slowed to it by its mobility (with stages).
         const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
         const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
         sp.stages = 1;

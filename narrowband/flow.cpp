@@ -55,6 +55,18 @@ inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
 // compact arrays with neighbour indices, so that each sub-step is a few
 // array passes (serial: the balls hold a few thousand voxels; fixed order,
 // so the sums are deterministic).
+// Whether bit off (a voxel's offset in its leaf) is set in a leaf's
+// 512-bit mask (PointMask, FrontSnapshot); a null mask has none.
+inline bool maskBit(const uint64_t *m, openvdb::Index off) {
+    return m && (m[off >> 6] >> (off & 63) & 1);
+}
+
+// A voxel's mobility class (the index into the step's mob[]): 1 if on the
+// balls' voxels, plus 2 if on the point supports.
+inline int mobilityClass(const uint64_t *ballLeaf, const uint64_t *pointLeaf, openvdb::Index off) {
+    return (maskBit(ballLeaf, off) ? 1 : 0) + (maskBit(pointLeaf, off) ? 2 : 0);
+}
+
 const Coord kFace6[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
                          Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
 
@@ -428,7 +440,7 @@ bool maskHas(const PointMask &m, const Coord &c) {
     const uint64_t *l = m.find(Coord(c.x() & ~7, c.y() & ~7, c.z() & ~7));
     if (!l) return false;
     const unsigned off = unsigned(((c.x() & 7) << 6) | ((c.y() & 7) << 3) | (c.z() & 7));
-    return l[off >> 6] >> (off & 63) & 1;
+    return maskBit(l, off);
 }
 
 const uint64_t *PointMask::find(const Coord &origin) const {
@@ -587,11 +599,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                     [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
                     dist, ijk, nearest);
                 double speed = bsp.speed;
-                if (bLeaf || pLeaf) {
-                    const int f = ((bLeaf && (bLeaf[off >> 6] >> (off & 63) & 1)) ? 1 : 0) +
-                                  ((pLeaf && (pLeaf[off >> 6] >> (off & 63) & 1)) ? 2 : 0);
-                    speed *= mob[f];
-                }
+                if (bLeaf || pLeaf) speed *= mob[mobilityClass(bLeaf, pLeaf, off)];
                 const double grad = bsp.grad, kappa = bsp.kappa;
                 if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
                 const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
@@ -601,7 +609,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                 const double del = smearedDelta(c, w) * grad * h3;
                 sArea += del;
                 sK += kappa * del;
-                if (std::fabs(c) < h && !(sLeaf && (sLeaf[off >> 6] >> (off & 63) & 1)))
+                if (std::fabs(c) < h && !maskBit(sLeaf, off))
                     sMove = std::max(sMove, std::fabs(dt * speed) / h);
             }
             if (first) {
@@ -761,13 +769,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                     // speed: the motion over the voxel's mobility, the
                     // speed the explicit flow would have there. The largest
                     // (the stage count's) is of the motion.
-                    double mo = 1;
-                    if (bLeaf || pLeaf) {
-                        const int f = ((bLeaf && (bLeaf[off >> 6] >> (off & 63) & 1)) ? 1 : 0) +
-                                      ((pLeaf && (pLeaf[off >> 6] >> (off & 63) & 1)) ? 2 : 0);
-                        mo = mob[f];
-                    }
-                    sm += d / mo;
+                    sm += d / mob[mobilityClass(bLeaf, pLeaf, off)];
                     ++c;
                 }
             }
@@ -889,7 +891,7 @@ double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f, const Po
             const double v = *it / h;
             if (std::fabs(v) >= 1.0) continue;
             const openvdb::Index off = it.pos();
-            if (sk && (sk[off >> 6] >> (off & 63) & 1)) continue;
+            if (maskBit(sk, off)) continue;
             const int w = int(off >> 6);
             const uint64_t bit = uint64_t(1) << (off & 63);
             if (!(mk[w] & bit)) {
