@@ -375,7 +375,7 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     nb::StepParams &sp = s.sp;
     const int pt = int(P[VSI_PARAM_POINT_TERM]);
     sp.alpha = P[VSI_PARAM_ALPHA];
-    sp.volume = sum.smoothing_used == VSI_SMOOTH_VOLUME;
+    sp.smoothing = sum.smoothing_used;
     sp.wNormal = P[VSI_PARAM_WEIGHT_NORMAL];
     sp.pointTerm = pt;
     sp.wPoint =
@@ -386,7 +386,7 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     sp.kappaBar = e.area > 0 ? e.kappaArea / e.area : 0.0;
     // The solver's time step (core/solver.cpp).
     sp.interior = s.interior;
-    nb::setTimeStep(sp, s.h, sp.alpha, sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0,
+    nb::setTimeStep(sp, s.h, sp.alpha, nb::smoothingAdvection(sp),
                     !s.rays.empty(), P[VSI_PARAM_CFL]);
     return s;
 }

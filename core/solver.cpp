@@ -443,7 +443,7 @@ void Solver::mainFlow() {
     nb::StepParams sp;
     sp.interior = interior_;
     sp.alpha = alpha;
-    sp.volume = sm == VSI_SMOOTH_VOLUME;
+    sp.smoothing = sm;
     sp.wNormal = wN;
     sp.pointTerm = pt;
     // E_P is scaled by the domain size L so that (13) is invariant under a
@@ -454,12 +454,7 @@ void Solver::mainFlow() {
     std::unique_ptr<nb::DistanceField> df;
     if (pt == nb::POINT_ZHAO) df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
     const std::vector<nb::PointKernel> &kern = kernels_;
-    for (const nb::PointKernel &k : kern) {
-        double rate = k.c; // phi(y) (sample) or phi_eps(y) (kernel) decays at wP c
-        if (pt == nb::POINT_PAPER)
-            for (float w : k.w) rate = std::max(rate, double(w));
-        if (pt != nb::POINT_ZHAO) sp.pointStiffness = std::max(sp.pointStiffness, sp.wPoint * rate);
-    }
+    sp.pointStiffness = nb::pointStiffness(sp, kern);
 
     findBalls();
     nb::StepStats s0 = nb::evaluateEnergies(*phi_, sp, balls_, kern, df.get());
@@ -496,7 +491,7 @@ void Solver::mainFlow() {
         // term, on the balls only, is sub-cycled within it (explicit) or
         // slowed to it by its mobility (with stages).
         const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
-        const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
+        const double a = (df ? sp.wZhao : 0.0) + nb::smoothingAdvection(sp);
         sp.stages = 1;
         nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
         const double dt1 = sp.dt;

@@ -10,6 +10,7 @@
 // balls (DESIGN.md), so the normal term is non-zero only on the balls and
 // their one-voxel halo.
 #include "narrowband.hpp"
+#include "terms.hpp"
 
 #include <openvdb/tools/LevelSetMeasure.h>
 #include <openvdb/tree/LeafManager.h>
@@ -216,58 +217,17 @@ void applyNormalSubsteps(FloatGrid &phi, const BallStencil &S, const std::vector
     maxMove = writeBack(phi, S, f, f0, dts > 0);
 }
 
-// phi at the point y, trilinear (the sample variant's phi(y)).
-template <typename Acc> double sampleAtPoint(const Acc &acc, const PointKernel &k) {
-    double pe = 0;
-    for (int q = 0; q < 8; ++q) pe += k.tri[q] * acc.getValue(k.corner[q]);
-    return pe;
-}
-
-// Over the active part of the kernel's support: sum w phi, sum w, sum w^2
-// (the kernel variant's phi_eps(y) = s0/s1 and its decay rate s2/s1).
-struct KernelSums {
-    double s0 = 0, s1 = 0, s2 = 0;
-};
-template <typename Acc> KernelSums kernelSums(const Acc &acc, const PointKernel &k) {
-    KernelSums r;
-    for (size_t i = 0; i < k.ijk.size(); ++i)
-        if (acc.isValueOn(k.ijk[i])) {
-            r.s0 += k.w[i] * acc.getValue(k.ijk[i]);
-            r.s1 += k.w[i];
-            r.s2 += double(k.w[i]) * k.w[i];
-        }
-    return r;
-}
-
 // The point term as a speed (a multi-stage step takes it in every stage,
 // unsplit): d phi/dt at each support voxel of each point, in the order of
-// the kernels and their voxels, from the state phi. The linearisation of the
-// exact updates below: kernel -wP phi_eps(y) w, sample -wP (c/g) phi(y) w,
-// paper -wP w phi.
+// the kernels and their voxels, from the state phi: the linearisation of
+// the term's exact update.
+template <typename Term>
 void pointSpeeds(const FloatGrid &phi, const std::vector<PointKernel> &points, const StepParams &p,
                  std::vector<float> &out) {
     out.clear();
     auto acc = phi.getConstAccessor();
-    for (const PointKernel &k : points) {
-        double r = 0; // d phi/dt = -r w (kernel, sample)
-        if (p.pointTerm == POINT_KERNEL) {
-            const KernelSums ks = kernelSums(acc, k);
-            const double pe = ks.s1 > 0 ? ks.s0 / ks.s1 : 0.0;
-            if (ks.s1 > 0 && std::fabs(pe) <= p.pointCapture) r = p.wPoint * pe;
-        } else if (p.pointTerm == POINT_SAMPLE) {
-            const double pe = sampleAtPoint(acc, k);
-            if (std::fabs(pe) <= p.pointCapture && k.g > 0) r = p.wPoint * k.c / k.g * pe;
-        }
-        for (size_t i = 0; i < k.ijk.size(); ++i) {
-            double v = 0;
-            if (acc.isValueOn(k.ijk[i]))
-                v = p.pointTerm == POINT_PAPER ? -p.wPoint * k.w[i] * acc.getValue(k.ijk[i])
-                                               : -r * k.w[i];
-            out.push_back(float(v));
-        }
-    }
+    for (const PointKernel &k : points) Term::speed(acc, k, p, out);
 }
-
 
 // The bulk speed of (14) / (15) at one voxel from its 3^3 neighbourhood
 // v(dx, dy, dz) (floats: the differences are taken in float, as they
@@ -277,7 +237,7 @@ struct BulkSpeed {
     double speed = 0, grad = 0, kappa = 0;
     double zhaoD = -1; // distance to the nearest point, when Zhao's term acts
 };
-template <typename V>
+template <typename Smoothing, typename V>
 inline BulkSpeed bulkSpeed(const V &v, const StepParams &p, double h, const DistanceField *dist,
                            const Coord &ijk, int nearest) {
     BulkSpeed r;
@@ -301,7 +261,7 @@ inline BulkSpeed bulkSpeed(const V &v, const StepParams &p, double h, const Dist
         r.grad = std::sqrt(g2) / h; // |grad phi|
         r.kappa = kGrad / r.grad;
     }
-    r.speed = p.alpha * (p.volume ? kGrad - p.kappaBar * r.grad : kGrad);
+    r.speed = Smoothing::speed(p, kGrad, r.grad);
     if (dist && p.wZhao > 0 && nearest >= 0) {
         const Vec3 xy = Vec3(ijk.x(), ijk.y(), ijk.z()) * h - dist->points[size_t(nearest)];
         const double d = xy.length();
@@ -449,9 +409,14 @@ const uint64_t *PointMask::find(const Coord &origin) const {
     return it != leaves.end() && it->first == origin ? it->second.data() : nullptr;
 }
 
-StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
-                   const std::vector<PointKernel> &points, const DistanceField *dist,
-                   Workspace &ws) {
+namespace {
+
+// The explicit (or preconditioned multi-stage) step for one smoothing
+// model and one point term (flowStep's dispatch).
+template <typename Smoothing, typename Term>
+StepStats explicitStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                       const std::vector<PointKernel> &points, const DistanceField *dist,
+                       Workspace &ws) {
     StepStats st;
     const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
     const double dt = p.dt;
@@ -488,26 +453,10 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         st.eNormal = eN;
     }
 
-    // Energy of the point term before the update (all variants).
-    auto acc0 = phi.getConstAccessor();
-    if (p.pointTerm == POINT_KERNEL) {
-        for (const PointKernel &k : points) {
-            const KernelSums ks = kernelSums(acc0, k);
-            const double pe = ks.s1 > 0 ? ks.s0 / ks.s1
-                                        : acc0.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
-            st.ePoint += 0.5 * p.wPoint * pe * pe;
-        }
-    } else if (p.pointTerm == POINT_SAMPLE) {
-        for (const PointKernel &k : points) {
-            const double pe = sampleAtPoint(acc0, k);
-            st.ePoint += 0.5 * p.wPoint * pe * pe;
-        }
-    } else if (p.pointTerm == POINT_PAPER) {
-        for (const PointKernel &k : points)
-            for (size_t i = 0; i < k.ijk.size(); ++i) {
-                const double v = acc0.getValue(k.ijk[i]);
-                st.ePoint += 0.5 * p.wPoint * v * v * k.w[i] * h3;
-            }
+    // Energy of the point term before the update.
+    {
+        auto acc0 = phi.getConstAccessor();
+        for (const PointKernel &k : points) Term::energy(acc0, k, p, h3, st.ePoint);
     }
 
     // Voxels of the point supports are left out of maxKernelMove: there the
@@ -519,7 +468,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         ws.pointMaskMade = true;
     }
     const PointMask *supp =
-        (!points.empty() && p.wPoint > 0 && p.pointTerm != POINT_ZHAO) ? &ws.pointMask : nullptr;
+        (!points.empty() && p.wPoint > 0 && Term::kSupport) ? &ws.pointMask : nullptr;
 
     if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree()));
     openvdb::tree::LeafManager<TreeT> &lm = *ws.lm;
@@ -543,7 +492,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     const double w1 = 2.0 / (double(S) * S + S);
     FrontSnapshot *y0 = (p.measureChange && S > 1 && write) ? &ws.y0 : nullptr;
     if (y0) snapshotFront(phi, *y0, 1.5, 4096);
-    const bool pointsInStages = p.precondition && p.wPoint > 0 && p.pointTerm != POINT_ZHAO && write;
+    const bool pointsInStages = p.precondition && p.wPoint > 0 && Term::kSupport && write;
     // Preconditioning: the mobility of a voxel by whether it is on the
     // balls (their stencil's moving voxels) and on the point supports.
     const bool pre = p.precondition && p.bulkStiffness > 0;
@@ -567,7 +516,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     std::vector<float> sPoint;
     for (int j = 1; j <= S; ++j) {
         const bool first = j == 1;
-        if (pointsInStages) pointSpeeds(phi, points, p, sPoint); // from Y(j-1)
+        if (pointsInStages) pointSpeeds<Term>(phi, points, p, sPoint); // from Y(j-1)
         const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
         const double dtj = mu * w1 * dt;
         lm.foreach([&](LeafT &leaf, size_t n) {
@@ -595,7 +544,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                 const double c = B[x][y][z];
                 const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
                 const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
-                const BulkSpeed bsp = bulkSpeed(
+                const BulkSpeed bsp = bulkSpeed<Smoothing>(
                     [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
                     dist, ijk, nearest);
                 double speed = bsp.speed;
@@ -627,7 +576,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
                 st.area += area[n];
                 st.kappaArea += karea[n];
                 st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
-                if (p.pointTerm == POINT_ZHAO) st.ePoint += p.wPoint * zE[n];
+                if (!Term::kSupport) st.ePoint += p.wPoint * zE[n];
             }
             if (!finite[n]) st.finite = false;
         }
@@ -670,44 +619,7 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
     // preconditioned, it was in every stage.
     if (dt > 0 && p.wPoint > 0 && !pointsInStages) {
         auto acc = phi.getAccessor();
-        if (p.pointTerm == POINT_KERNEL) {
-            // E_P = 1/2 sum_y phi_eps(y)^2, phi_eps(y) = sum_x w(x) phi(x) h^3.
-            // Descent: dphi(x)/dt = -phi_eps(y) w(x); alone, phi_eps(y)
-            // decays as exp(-c t), c = sum w^2 h^3, so the exact update is
-            // phi -= phi_eps (1 - exp(-dt wP c))/c * w.
-            // Over the active part of the support only (a point near the
-            // band's edge): pe is the w-weighted mean of phi, c = S2/S1.
-            for (const PointKernel &k : points) {
-                const KernelSums ks = kernelSums(acc, k);
-                if (!(ks.s1 > 0)) continue;
-                const double pe = ks.s0 / ks.s1, c = ks.s2 * h3 / (ks.s1 * h3);
-                if (!(std::fabs(pe) <= p.pointCapture)) continue;
-                const double f = pe * (1.0 - std::exp(-dt * p.wPoint * c)) / c;
-                for (size_t i = 0; i < k.ijk.size(); ++i)
-                    if (acc.isValueOn(k.ijk[i]))
-                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
-            }
-        } else if (p.pointTerm == POINT_SAMPLE) {
-            // E_P = 1/2 sum_y phi(y)^2, (9) with phi(y) read trilinearly,
-            // descended along the Gaussian profile w: phi -= f w drives
-            // phi(y) to 0 at the rate wP c of the kernel variant, exactly:
-            // phi(y) <- phi(y) exp(-dt wP c), f = phi(y)(1 - exp(..))/g.
-            for (const PointKernel &k : points) {
-                const double pe = sampleAtPoint(acc, k);
-                if (!(std::fabs(pe) <= p.pointCapture) || !(k.g > 0)) continue;
-                const double f = pe * (1.0 - std::exp(-dt * p.wPoint * k.c)) / k.g;
-                for (size_t i = 0; i < k.ijk.size(); ++i)
-                    if (acc.isValueOn(k.ijk[i]))
-                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
-            }
-        } else if (p.pointTerm == POINT_PAPER) {
-            // (11): dphi/dt = -phi delta_eps(x, S): phi <- phi exp(-dt wP delta).
-            for (const PointKernel &k : points)
-                for (size_t i = 0; i < k.ijk.size(); ++i)
-                    if (acc.isValueOn(k.ijk[i]))
-                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) *
-                                                         std::exp(-dt * p.wPoint * k.w[i])));
-        }
+        for (const PointKernel &k : points) Term::update(acc, k, p, dt, h3);
     }
     if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior, lm);
 
@@ -787,6 +699,37 @@ StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> 
         st.meanChange = c1 ? s1 / double(c1) : 0.0;
     }
     return st;
+}
+
+} // namespace
+
+StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
+                   const std::vector<PointKernel> &points, const DistanceField *dist,
+                   Workspace &ws) {
+    // Once per step: the smoothing model and the point term as types (the
+    // leaf kernels are instantiated for them; no per-voxel dispatch).
+    return terms::withSmoothing(p, [&](auto model) {
+        using Smoothing = decltype(model);
+        if constexpr (Smoothing::kOwnsStep) {
+            return Smoothing::step(phi, p, balls, points, dist, ws);
+        } else {
+            return terms::withPointTerm(p.pointTerm, [&](auto term) {
+                return explicitStep<Smoothing, decltype(term)>(phi, p, balls, points, dist, ws);
+            });
+        }
+    });
+}
+
+double smoothingAdvection(const StepParams &p) {
+    return terms::withSmoothing(p, [&](auto model) { return decltype(model)::advection(p); });
+}
+
+double pointStiffness(const StepParams &p, const std::vector<PointKernel> &points) {
+    return terms::withPointTerm(p.pointTerm, [&](auto term) {
+        double s = 0;
+        for (const PointKernel &k : points) s = std::max(s, p.wPoint * decltype(term)::rate(k));
+        return s;
+    });
 }
 
 void undoStep(Workspace &ws) {

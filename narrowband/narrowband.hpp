@@ -151,13 +151,17 @@ struct PointKernel {
 };
 PointKernel pointKernel(const Vec3 &y, double sigma, double h);
 
-/// The point term's variants (values of vsi.h's vsi_point_term).
+/// The point term's variants (values of vsi.h's vsi_point_term); each is a
+/// type in terms.hpp, registered in terms::withPointTerm.
 enum PointTerm { POINT_KERNEL = 0, POINT_PAPER = 1, POINT_ZHAO = 2, POINT_SAMPLE = 3 };
+/// The smoothing models (values of vsi.h's vsi_smoothing, AUTO resolved);
+/// each is a type in terms.hpp, registered in terms::withSmoothing.
+enum SmoothingModel { SMOOTH_AREA = 1, SMOOTH_VOLUME = 2 };
 
 struct StepParams {
     double dt = 0;
     double alpha = 0;       // smoothing weight
-    bool volume = false;    // alpha*(kappa - kappaBar) instead of alpha*kappa
+    int smoothing = SMOOTH_AREA; // SmoothingModel: SMOOTH_VOLUME is alpha*(kappa - kappaBar)
     double kappaBar = 0;    // surface mean of kappa (lagged one step)
     double wNormal = 0;     // weight of the normal term
     /// The normal term is applied around the bulk step in this many
@@ -343,6 +347,13 @@ void denseWithHalo(const FloatGrid::TreeType &tree, const FloatGrid::TreeType::L
 StepStats flowStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
                    const std::vector<PointKernel> &points, const DistanceField *dist,
                    Workspace &ws);
+
+/// The smoothing model's advective speed (setTimeStep's a): alpha|kappaBar|
+/// at fixed volume, 0 for area.
+double smoothingAdvection(const StepParams &p);
+/// The point term's largest decay rate over the points (StepParams::
+/// pointStiffness, the stage path's mobility): wP times each term's rate.
+double pointStiffness(const StepParams &p, const std::vector<PointKernel> &points);
 
 /// Takes back the last flowStep on this workspace's grid (its second buffer
 /// still holds the state before it): phi is again bit for bit what it was
