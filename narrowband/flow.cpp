@@ -411,284 +411,349 @@ const uint64_t *PointMask::find(const Coord &origin) const {
 
 namespace {
 
+// The normal term's part of a step. Explicit, it is split off (Strang:
+// half, the bulk step, half; second order in dt, so the split scheme's
+// equilibrium stays within O(dt^2) of the flow's) and sub-cycled at its
+// own stable step. Preconditioned (the stage path) it is part of every
+// stage instead, unsplit and slowed by its mobility: over a super-step
+// split parts would each relax on their own (docs/method.md).
+struct NormalPart {
+    bool on = false, split = false;
+    BallStencil bs;
+    int mHalf = 1, mAll = 2;           // sub-steps of each half, of the step
+    double firstMove = 0;              // split: the first half's largest interface move
+    std::vector<float> f, speed;       // unsplit: stencil values and speed of the current stage
+    std::vector<openvdb::Vec3s> V;
+};
+
+// Builds the stencil on the state before the step; split, applies the
+// first half of the sub-steps; unsplit, the speed at Y0. E_N into eN.
+void normalBegin(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls, Workspace &ws,
+                 NormalPart &N, double &eN) {
+    N.on = p.wNormal > 0 && !balls.empty();
+    N.split = N.on && !p.precondition;
+    N.mHalf = (std::max(1, p.normalSubsteps) + 1) / 2;
+    N.mAll = 2 * N.mHalf;
+    if (!N.on) return;
+    N.bs = ballStencil(phi, balls, ws.stencil);
+    double e = 0;
+    if (N.split) {
+        applyNormalSubsteps(phi, N.bs, balls, p.wNormal, p.dt / N.mAll, N.mHalf, e, N.firstMove);
+    } else {
+        stencilValues(phi, N.bs, N.f);
+        N.speed.resize(N.bs.nHalo);
+        N.V.assign(N.bs.nHalo, openvdb::Vec3s(0.0f));
+        normalSpeed(N.f, N.bs, balls, phi.voxelSize()[0], N.V, N.speed, &e);
+    }
+    eN = e;
+}
+
+// Preconditioning (the stage path): each voxel's speed scaled by its
+// mobility, by whether it is on the balls (their stencil's moving voxels)
+// and on the point supports.
+struct Mobility {
+    bool on = false;
+    double mob[4] = {1, 1, 1, 1}; // [onBall + 2 onPoint]
+    PointMask ballMask;
+    std::vector<float> normal, point; // per ball-stencil voxel, per point-support voxel
+};
+
+Mobility mobility(const StepParams &p, double h, const NormalPart &N, bool pointsInStages,
+                  const PointMask &pointMask, const std::vector<PointKernel> &points) {
+    Mobility M;
+    M.on = p.precondition && p.bulkStiffness > 0;
+    if (!M.on) return M;
+    const double D0 = p.bulkStiffness, nS = 12.0 * p.wNormal / (h * h);
+    const double pS = pointsInStages ? p.pointStiffness : 0.0;
+    for (int f = 0; f < 4; ++f) M.mob[f] = D0 / (D0 + ((f & 1) ? nS : 0.0) + ((f & 2) ? pS : 0.0));
+    const BallStencil &bs = N.bs;
+    if (N.on) {
+        M.ballMask = voxelMask(std::vector<Coord>(bs.ijk.begin(), bs.ijk.begin() + long(bs.nHalo)));
+        M.normal.resize(bs.nHalo);
+        for (size_t i = 0; i < bs.nHalo; ++i)
+            M.normal[i] = float(M.mob[1 + (pointsInStages && maskHas(pointMask, bs.ijk[i]) ? 2 : 0)]);
+    }
+    if (pointsInStages)
+        for (const PointKernel &k : points)
+            for (const Coord &c : k.ijk) M.point.push_back(float(M.mob[2 + (maskHas(M.ballMask, c) ? 1 : 0)]));
+    return M;
+}
+
+// The first stage's sums, per leaf (added in leaf order afterwards), and
+// whether each leaf stayed finite.
+struct LeafSums {
+    std::vector<double> area, karea, zE, move;
+    std::vector<char> finite;
+    explicit LeafSums(size_t n) : area(n, 0.0), karea(n, 0.0), zE(n, 0.0), move(n, 0.0), finite(n, 1) {}
+};
+
+// One stage of the bulk step on one leaf (a LeafManager op): reads Y(j-1)
+// from the leaves (a dense 10^3 copy of the leaf and its halo) and Y(j-2)
+// from the second buffer, writes Y(j) into the second buffer (dt = 0: a
+// scratch copy, only the sums). The first stage also sums the energies.
+template <typename Smoothing> struct BulkStage {
+    const FloatGrid &phi;
+    const StepParams &p;
+    const DistanceField *dist;
+    const PointMask *supp;       // point supports, left out of maxKernelMove
+    const Mobility &M;
+    const PointMask *ballMask;   // non-null: mobility on the balls
+    const PointMask *pointMask;  // non-null: mobility on the point supports
+    float *second;               // the second buffer (nullptr: dt = 0)
+    LeafSums &sums;
+    bool first;
+    double mu, nu, dtj, h;
+
+    void operator()(LeafT &leaf, size_t n) const {
+        const double h3 = h * h * h, w = 1.5 * h, dt = p.dt;
+        // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
+        float B[10][10][10];
+        const Coord o = leaf.origin();
+        const float *src = leaf.buffer().data();
+        denseWithHalo(phi.tree(), leaf, B);
+        const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
+        const uint64_t *bLeaf = ballMask ? ballMask->find(o) : nullptr;
+        const uint64_t *pLeaf = pointMask ? pointMask->find(o) : nullptr;
+        const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
+        float scratch[LeafT::SIZE], prev[LeafT::SIZE];
+        float *dst = second ? second + n * LeafT::SIZE : scratch;
+        if (!first) std::copy(dst, dst + LeafT::SIZE, prev); // Y(j-2)
+        std::copy(src, src + LeafT::SIZE, dst);
+        double sArea = 0, sK = 0, sZ = 0, sMove = 0;
+        bool ok = true;
+        // Leaves that reach outside the interior: skip its ghost voxels.
+        const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const openvdb::Index off = it.pos();
+            const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
+            if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
+            const double c = B[x][y][z];
+            const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
+            const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
+            const BulkSpeed bsp = bulkSpeed<Smoothing>(
+                [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h, dist, ijk,
+                nearest);
+            double speed = bsp.speed;
+            if (bLeaf || pLeaf) speed *= M.mob[mobilityClass(bLeaf, pLeaf, off)];
+            const double grad = bsp.grad, kappa = bsp.kappa;
+            if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
+            const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
+            dst[off] = float(nv);
+            if (!std::isfinite(nv)) ok = false;
+            if (!first) continue;
+            const double del = smearedDelta(c, w) * grad * h3;
+            sArea += del;
+            sK += kappa * del;
+            if (std::fabs(c) < h && !maskBit(sLeaf, off)) sMove = std::max(sMove, std::fabs(dt * speed) / h);
+        }
+        if (first) {
+            sums.area[n] = sArea;
+            sums.karea[n] = sK;
+            sums.zE[n] = sZ;
+            sums.move[n] = sMove;
+        }
+        sums.finite[n] = ok;
+    }
+};
+
+// The normal term's part of a stage (unsplit), from Y(j-1)'s speed.
+void addNormalStage(FloatGrid &phi, const StepParams &p, const NormalPart &N, const Mobility &M,
+                    double dtj) {
+    auto acc = phi.getAccessor();
+    const BallStencil &bs = N.bs;
+    for (size_t i = 0; i < bs.nHalo; ++i)
+        if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
+            acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
+                                              dtj * p.wNormal * N.speed[i] * (M.on ? M.normal[i] : 1.0f)));
+}
+
+// The point term's part of a stage, from Y(j-1)'s speeds sPoint.
+void addPointStage(FloatGrid &phi, const std::vector<PointKernel> &points, const std::vector<float> &sPoint,
+                   const Mobility &M, double dtj) {
+    auto acc = phi.getAccessor();
+    size_t q = 0;
+    for (const PointKernel &k : points)
+        for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
+            if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
+                acc.setValueOnly(k.ijk[i],
+                                 float(acc.getValue(k.ijk[i]) + dtj * sPoint[q] * (M.on ? M.point[q] : 1.0f)));
+}
+
+// How far the zero set moved in the step (StepStats maxChange,
+// meanChange), a LeafManager op: on each grid edge inside a leaf that the
+// zero set crosses before and after the step, the crossing's position
+// (linear in phi along the edge) before and after. Not phi's change near
+// the zero set, which does not vanish at rest (docs/method.md,
+// Equilibrium). The state before: the second buffer (after the swap), or
+// for a multi-stage step the snapshot y0.
+struct ZeroSetMotion {
+    const StepParams &p;
+    const float *second;
+    const FrontSnapshot *y0;
+    const Mobility &M;
+    const PointMask *ballMask, *pointMask; // non-null: mobility classes
+    double h;
+    std::vector<double> &mx, &sum;
+    std::vector<size_t> &cnt;
+
+    void operator()(const LeafT &leaf, size_t n) const {
+        const float *now = leaf.buffer().data();
+        const float *old = second + n * LeafT::SIZE;
+        float fromY0[LeafT::SIZE];
+        if (y0) {
+            // NaN where the snapshot kept nothing: that edge is left out.
+            std::fill(fromY0, fromY0 + LeafT::SIZE, std::numeric_limits<float>::quiet_NaN());
+            y0->unpack(n, fromY0, float(h));
+            old = fromY0;
+        }
+        const auto &on = leaf.getValueMask();
+        const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
+        const uint64_t *bLeaf = ballMask ? ballMask->find(leaf.origin()) : nullptr;
+        const uint64_t *pLeaf = pointMask ? pointMask->find(leaf.origin()) : nullptr;
+        double m = 0, sm = 0;
+        size_t c = 0;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const openvdb::Index off = it.pos();
+            const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
+            if (edge && !p.interior.isInside(it.getCoord())) continue;
+            const int step[3] = {64, 8, 1};
+            const bool inLeaf[3] = {x < 7, y < 7, z < 7};
+            for (int a = 0; a < 3; ++a) {
+                if (!inLeaf[a]) continue;
+                const openvdb::Index q = off + openvdb::Index(step[a]);
+                if (!on.isOn(q)) continue;
+                const double a0 = old[off], b0 = old[q], a1 = now[off], b1 = now[q];
+                if (!(a0 == a0) || !(b0 == b0)) continue;
+                if ((a0 < 0) == (b0 < 0) || (a1 < 0) == (b1 < 0)) continue;
+                // Preconditioned: the crossing's shift times the normal's
+                // component along the edge (|a1 - b1|/h, at most 1), the
+                // motion along the normal; an edge nearly in the surface
+                // would otherwise slide far for a tiny motion
+                // (docs/method.md). The explicit path keeps the plain shift.
+                const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0)) *
+                                 (p.precondition ? std::min(1.0, std::fabs(a1 - b1) / h) : 1.0);
+                m = std::max(m, d);
+                // The mean (the stop rule's) is of the flow's own speed:
+                // the motion over the voxel's mobility. The largest (the
+                // stage count's) is of the motion.
+                sm += d / M.mob[mobilityClass(bLeaf, pLeaf, off)];
+                ++c;
+            }
+        }
+        mx[n] = m;
+        sum[n] = sm;
+        cnt[n] = c;
+    }
+};
+
 // The explicit (or preconditioned multi-stage) step for one smoothing
-// model and one point term (flowStep's dispatch).
+// model and one point term (flowStep's dispatch). Time levels: Y0 the
+// state on entry, Y(j) after stage j; the leaves hold the newest.
 template <typename Smoothing, typename Term>
 StepStats explicitStep(FloatGrid &phi, const StepParams &p, const std::vector<Ball> &balls,
                        const std::vector<PointKernel> &points, const DistanceField *dist,
                        Workspace &ws) {
     StepStats st;
-    const double h = phi.voxelSize()[0], h3 = h * h * h, w = 1.5 * h;
+    const double h = phi.voxelSize()[0], h3 = h * h * h;
     const double dt = p.dt;
+    const bool write = dt > 0;
 
-    // The normal term's stencil, on the state before the step, and the
-    // first half of its sub-steps (Strang splitting: half the normal term,
-    // the bulk step, the other half; second order in dt, so the split
-    // scheme's equilibrium stays within O(dt^2) of the flow's).
-    const bool normal = p.wNormal > 0 && !balls.empty();
-    BallStencil bs;
-    const int mHalf = (std::max(1, p.normalSubsteps) + 1) / 2, mAll = 2 * mHalf;
-    double mvNormal = 0;
-    // Explicit, the normal term is split off (Strang: half, the bulk step,
-    // half) and sub-cycled at its own stable step. Preconditioned (the
-    // stage path) it is part of every stage instead (unsplit, slowed by
-    // its mobility): over a super-step the split parts each relax on their
-    // own and the split scheme rests away from the flow's equilibrium, the
-    // normal term having the last word on the balls (measured:
-    // docs/method.md).
-    const bool split = normal && !p.precondition;
-    std::vector<float> fN, sNormal;
-    std::vector<openvdb::Vec3s> VN;
-    if (normal) {
-        bs = ballStencil(phi, balls, ws.stencil);
-        double eN = 0;
-        if (split) {
-            applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mvNormal);
-        } else {
-            stencilValues(phi, bs, fN);
-            sNormal.resize(bs.nHalo);
-            VN.assign(bs.nHalo, openvdb::Vec3s(0.0f));
-            normalSpeed(fN, bs, balls, h, VN, sNormal, &eN);
-        }
-        st.eNormal = eN;
-    }
+    // 1. Normal term, first half (split) or its speed at Y0 (unsplit).
+    //    Leaves: Y0 (split: Y0 after the first half).
+    NormalPart N;
+    normalBegin(phi, p, balls, ws, N, st.eNormal);
 
-    // Energy of the point term before the update.
+    // 2. The point term's energy, before its update.
     {
         auto acc0 = phi.getConstAccessor();
         for (const PointKernel &k : points) Term::energy(acc0, k, p, h3, st.ePoint);
     }
 
-    // Voxels of the point supports are left out of maxKernelMove: there the
-    // curvature and the point pull balance at rest, and the pull lies well
-    // inside the band (captured points only), so it never needs a rebuild;
-    // a rebuild while the pull has not yet made a zero crossing would erase it.
+    // 3. The workspace: the point supports' mask (left out of
+    //    maxKernelMove: there curvature and pull balance at rest, and a
+    //    rebuild before the pull has made its zero crossing would erase
+    //    it), the leaf manager, the second buffer (one array kept between
+    //    steps: docs/bench.md, Memory).
     if (!points.empty() && !ws.pointMaskMade) {
         ws.pointMask = pointMask(points);
         ws.pointMaskMade = true;
     }
-    const PointMask *supp =
-        (!points.empty() && p.wPoint > 0 && Term::kSupport) ? &ws.pointMask : nullptr;
-
+    const PointMask *supp = (!points.empty() && p.wPoint > 0 && Term::kSupport) ? &ws.pointMask : nullptr;
     if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree()));
     openvdb::tree::LeafManager<TreeT> &lm = *ws.lm;
     const size_t nLeaves = lm.leafCount();
-    // The second buffer: one contiguous array, kept between steps and band
-    // rebuilds (docs/bench.md: per-leaf auxiliary buffers, freed at every
-    // rebuild, fragmented the heap between the new leaves).
-    const bool write = dt > 0;
     if (write) ws.old.resize(nLeaves * LeafT::SIZE);
-    std::vector<double> area(nLeaves, 0.0), karea(nLeaves, 0.0), zE(nLeaves, 0.0),
-        move(nLeaves, 0.0);
-    std::vector<char> finite(nLeaves, 1);
+    LeafSums sums(nLeaves);
 
-    // The bulk step: one explicit step, or (preconditioned) S stages of the first-order
-    // Runge-Kutta-Legendre scheme (RKL1, Meyer, Balsara & Aslam 2012) over
-    // dt, stable up to (S^2+S)/2 explicit steps: Y1 = Y0 + w1 dt F(Y0),
-    // Yj = mu_j Y(j-1) + nu_j Y(j-2) + mu_j w1 dt F(Y(j-1)), mu_j =
-    // (2j-1)/j, nu_j = (1-j)/j, w1 = 2/(S^2+S). The two buffers hold
-    // Y(j-1) (the leaves) and Y(j-2) (the second buffer).
+    // 4. The bulk step: one explicit step, or (preconditioned) S stages of
+    //    the first-order Runge-Kutta-Legendre scheme (RKL1, Meyer, Balsara
+    //    & Aslam 2012) over dt, stable up to (S^2+S)/2 explicit steps:
+    //    Y1 = Y0 + w1 dt F(Y0), Yj = mu_j Y(j-1) + nu_j Y(j-2) + mu_j w1 dt
+    //    F(Y(j-1)), mu_j = (2j-1)/j, nu_j = (1-j)/j, w1 = 2/(S^2+S).
     const int S = p.precondition ? std::max(1, p.stages) : 1;
     const double w1 = 2.0 / (double(S) * S + S);
     FrontSnapshot *y0 = (p.measureChange && S > 1 && write) ? &ws.y0 : nullptr;
     if (y0) snapshotFront(phi, *y0, 1.5, 4096);
     const bool pointsInStages = p.precondition && p.wPoint > 0 && Term::kSupport && write;
-    // Preconditioning: the mobility of a voxel by whether it is on the
-    // balls (their stencil's moving voxels) and on the point supports.
-    const bool pre = p.precondition && p.bulkStiffness > 0;
-    double mob[4] = {1, 1, 1, 1}; // [onBall + 2 onPoint]
-    PointMask ballMask;
-    std::vector<float> mobN, mobP; // per ball-stencil voxel, per point-support voxel
-    if (pre) {
-        const double D0 = p.bulkStiffness, nS = 12.0 * p.wNormal / (h * h);
-        const double pS = pointsInStages ? p.pointStiffness : 0.0;
-        for (int f = 0; f < 4; ++f) mob[f] = D0 / (D0 + ((f & 1) ? nS : 0.0) + ((f & 2) ? pS : 0.0));
-        if (normal) {
-            ballMask = voxelMask(std::vector<Coord>(bs.ijk.begin(), bs.ijk.begin() + long(bs.nHalo)));
-            mobN.resize(bs.nHalo);
-            for (size_t i = 0; i < bs.nHalo; ++i)
-                mobN[i] = float(mob[1 + (pointsInStages && maskHas(ws.pointMask, bs.ijk[i]) ? 2 : 0)]);
-        }
-        if (pointsInStages)
-            for (const PointKernel &k : points)
-                for (const Coord &c : k.ijk) mobP.push_back(float(mob[2 + (maskHas(ballMask, c) ? 1 : 0)]));
-    }
+    const Mobility M = mobility(p, h, N, pointsInStages, ws.pointMask, points);
+    const PointMask *ballMob = M.on && N.on ? &M.ballMask : nullptr;
+    const PointMask *pointMob = M.on && pointsInStages ? &ws.pointMask : nullptr;
     std::vector<float> sPoint;
     for (int j = 1; j <= S; ++j) {
+        // Stage j. Before: leaves Y(j-1), second buffer Y(j-2). After the
+        // swap: leaves Y(j), second buffer Y(j-1).
         const bool first = j == 1;
         if (pointsInStages) pointSpeeds<Term>(phi, points, p, sPoint); // from Y(j-1)
         const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
         const double dtj = mu * w1 * dt;
-        lm.foreach([&](LeafT &leaf, size_t n) {
-            // Dense copy of the leaf and its one-voxel halo: B(i,j,k), i in [-1,8].
-            float B[10][10][10];
-            const Coord o = leaf.origin();
-            const float *src = leaf.buffer().data();
-            denseWithHalo(phi.tree(), leaf, B);
-            const uint64_t *sLeaf = supp ? supp->find(o) : nullptr;
-            const uint64_t *bLeaf = pre && normal ? ballMask.find(o) : nullptr;
-            const uint64_t *pLeaf = pre && pointsInStages ? ws.pointMask.find(o) : nullptr;
-            const auto *dLeaf = dist ? dist->nearest->tree().probeConstLeaf(o) : nullptr;
-            float scratch[LeafT::SIZE], prev[LeafT::SIZE];
-            float *dst = write ? ws.old.data() + n * LeafT::SIZE : scratch;
-            if (!first) std::copy(dst, dst + LeafT::SIZE, prev); // Y(j-2)
-            std::copy(src, src + LeafT::SIZE, dst);
-            double sArea = 0, sK = 0, sZ = 0, sMove = 0;
-            bool ok = true;
-            // Leaves that reach outside the interior: skip its ghost voxels.
-            const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
-            for (auto it = leaf.cbeginValueOn(); it; ++it) {
-                const openvdb::Index off = it.pos();
-                const int x = int(off >> 6) + 1, y = int((off >> 3) & 7) + 1, z = int(off & 7) + 1;
-                if (edge && !p.interior.isInside(o.offsetBy(x - 1, y - 1, z - 1))) continue;
-                const double c = B[x][y][z];
-                const Coord ijk = o.offsetBy(x - 1, y - 1, z - 1);
-                const int nearest = dLeaf ? dLeaf->getValue(off) : -1;
-                const BulkSpeed bsp = bulkSpeed<Smoothing>(
-                    [&](int dx, int dy, int dz) { return B[x + dx][y + dy][z + dz]; }, p, h,
-                    dist, ijk, nearest);
-                double speed = bsp.speed;
-                if (bLeaf || pLeaf) speed *= mob[mobilityClass(bLeaf, pLeaf, off)];
-                const double grad = bsp.grad, kappa = bsp.kappa;
-                if (first && bsp.zhaoD >= 0) sZ += bsp.zhaoD * smearedDelta(c, w) * grad * h3;
-                const double nv = first ? c + dtj * speed : mu * c + nu * prev[off] + dtj * speed;
-                dst[off] = float(nv);
-                if (!std::isfinite(nv)) ok = false;
-                if (!first) continue;
-                const double del = smearedDelta(c, w) * grad * h3;
-                sArea += del;
-                sK += kappa * del;
-                if (std::fabs(c) < h && !maskBit(sLeaf, off))
-                    sMove = std::max(sMove, std::fabs(dt * speed) / h);
-            }
-            if (first) {
-                area[n] = sArea;
-                karea[n] = sK;
-                zE[n] = sZ;
-                move[n] = sMove;
-            }
-            finite[n] = ok;
-        });
-        // The new values into the leaves, the old ones into the second buffer.
+        lm.foreach(BulkStage<Smoothing>{phi, p, dist, supp, M, ballMob, pointMob,
+                                        write ? ws.old.data() : nullptr, sums, first, mu, nu, dtj, h});
         if (write) ws.swapOld();
         for (size_t n = 0; n < nLeaves; ++n) {
             if (first) {
-                st.area += area[n];
-                st.kappaArea += karea[n];
-                st.maxKernelMove = std::max(st.maxKernelMove, move[n]);
-                if (!Term::kSupport) st.ePoint += p.wPoint * zE[n];
+                st.area += sums.area[n];
+                st.kappaArea += sums.karea[n];
+                st.maxKernelMove = std::max(st.maxKernelMove, sums.move[n]);
+                if (!Term::kSupport) st.ePoint += p.wPoint * sums.zE[n];
             }
-            if (!finite[n]) st.finite = false;
+            if (!sums.finite[n]) st.finite = false;
         }
         // A fault stops the stages: undoStep() then returns Y(j-1).
         if (!st.finite || !write) break;
-        if (normal && !split) {
-            // The normal term's part of the stage, from Y(j-1) (fN, sNormal);
-            // its speed at Y(j) for the next stage below.
-            auto acc = phi.getAccessor();
-            for (size_t i = 0; i < bs.nHalo; ++i)
-                if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
-                    acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
-                                                      dtj * p.wNormal * sNormal[i] *
-                                                          (pre ? mobN[i] : 1.0f)));
-        }
-        if (pointsInStages) {
-            auto acc = phi.getAccessor();
-            size_t q = 0;
-            for (const PointKernel &k : points)
-                for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
-                    if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
-                        acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) +
-                                                         dtj * sPoint[q] * (pre ? mobP[q] : 1.0f)));
-        }
+        // The stage's normal and point parts (from Y(j-1)'s speeds) into
+        // Y(j), its ghost voxels, and the normal speed at Y(j).
+        if (N.on && !N.split) addNormalStage(phi, p, N, M, dtj);
+        if (pointsInStages) addPointStage(phi, points, sPoint, M, dtj);
         if (j < S && !p.interior.empty()) applyNeumann(phi, p.interior, lm);
-        if (normal && !split && j < S) {
-            stencilValues(phi, bs, fN);
-            normalSpeed(fN, bs, balls, h, VN, sNormal, nullptr);
+        if (N.on && !N.split && j < S) {
+            stencilValues(phi, N.bs, N.f);
+            normalSpeed(N.f, N.bs, balls, h, N.V, N.speed, nullptr);
         }
     }
 
-    // The second half of the normal term's sub-steps.
-    if (split) {
+    // 5. Normal term, second half (split). Leaves: Y1 after it.
+    if (N.split) {
         double eN = 0, mv = 0;
-        applyNormalSubsteps(phi, bs, balls, p.wNormal, dt / mAll, mHalf, eN, mv);
-        st.maxKernelMove = std::max(st.maxKernelMove, std::max(mvNormal, mv));
+        applyNormalSubsteps(phi, N.bs, balls, p.wNormal, dt / N.mAll, N.mHalf, eN, mv);
+        st.maxKernelMove = std::max(st.maxKernelMove, std::max(N.firstMove, mv));
     }
 
-    // Point term, integrated exactly over dt (serial: tens of points);
-    // preconditioned, it was in every stage.
+    // 6. Point term, integrated exactly over dt (serial: tens of points);
+    //    preconditioned, it was in every stage.
     if (dt > 0 && p.wPoint > 0 && !pointsInStages) {
         auto acc = phi.getAccessor();
         for (const PointKernel &k : points) Term::update(acc, k, p, dt, h3);
     }
+
+    // 7. Zero flux at the domain's faces: the ghost voxels of the new state.
     if (!p.interior.empty() && dt > 0) applyNeumann(phi, p.interior, lm);
 
-    // How far the zero set moved in the step: the auxiliary buffers still
-    // hold the state before the step (swapped), so no copy is needed. On
-    // each grid edge inside a leaf that the zero set crosses before and
-    // after the step, the crossing's position (linear in phi along the
-    // edge) before and after. Not phi's change at the voxels near it:
-    // there phi keeps changing at rest (each level set of a distance
-    // function moves with its own curvature, ~alpha*2s/R^2 at distance s),
-    // which on a sphere at 64 across is a floor of 5e-4 voxel a step.
+    // 8. The zero set's motion: the second buffer still holds the state
+    //    before the last stage (Y0 for one stage; y0 otherwise).
     if (p.measureChange && write) {
         std::vector<double> mx(nLeaves, 0.0), sum(nLeaves, 0.0);
         std::vector<size_t> cnt(nLeaves, 0);
-        lm.foreach([&](const LeafT &leaf, size_t n) {
-            const float *now = leaf.buffer().data();
-            const float *old = ws.old.data() + n * LeafT::SIZE;
-            float fromY0[LeafT::SIZE];
-            if (y0) {
-                // Multi-stage: the state before the step from the snapshot
-                // (NaN where it kept nothing: that edge is left out).
-                std::fill(fromY0, fromY0 + LeafT::SIZE, std::numeric_limits<float>::quiet_NaN());
-                y0->unpack(n, fromY0, float(h));
-                old = fromY0;
-            }
-            const auto &on = leaf.getValueMask();
-            const bool edge = !p.interior.empty() && !p.interior.isInside(leaf.getNodeBoundingBox());
-            const uint64_t *bLeaf = pre && normal ? ballMask.find(leaf.origin()) : nullptr;
-            const uint64_t *pLeaf = pre && pointsInStages ? ws.pointMask.find(leaf.origin()) : nullptr;
-            double m = 0, sm = 0;
-            size_t c = 0;
-            for (auto it = leaf.cbeginValueOn(); it; ++it) {
-                const openvdb::Index off = it.pos();
-                const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
-                if (edge && !p.interior.isInside(it.getCoord())) continue;
-                const int step[3] = {64, 8, 1};
-                const bool inLeaf[3] = {x < 7, y < 7, z < 7};
-                for (int a = 0; a < 3; ++a) {
-                    if (!inLeaf[a]) continue;
-                    const openvdb::Index q = off + openvdb::Index(step[a]);
-                    if (!on.isOn(q)) continue;
-                    const double a0 = old[off], b0 = old[q], a1 = now[off], b1 = now[q];
-                    if (!(a0 == a0) || !(b0 == b0)) continue;
-                    if ((a0 < 0) == (b0 < 0) || (a1 < 0) == (b1 < 0)) continue;
-                    // Preconditioned (the stage path): the crossing's
-                    // shift along the edge times the normal's component
-                    // along it (|a1 - b1|/h with |grad phi| = 1, at most 1),
-                    // the zero set's motion along its normal. Where an edge
-                    // nearly lies in the surface the crossing slides far for
-                    // a tiny normal motion: unweighted, the largest motion
-                    // stayed at 0.5-1 voxel an iteration on the window at
-                    // rest and held the stage count at 5 (docs/method.md).
-                    // The explicit path keeps the unweighted shift, which
-                    // its stop rule's tested bounds were measured with.
-                    const double d = std::fabs(a1 / (a1 - b1) - a0 / (a0 - b0)) *
-                                     (p.precondition ? std::min(1.0, std::fabs(a1 - b1) / h) : 1.0);
-                    m = std::max(m, d);
-                    // The mean (the stop rule's) is of the flow's own
-                    // speed: the motion over the voxel's mobility, the
-                    // speed the explicit flow would have there. The largest
-                    // (the stage count's) is of the motion.
-                    sm += d / mob[mobilityClass(bLeaf, pLeaf, off)];
-                    ++c;
-                }
-            }
-            mx[n] = m;
-            sum[n] = sm;
-            cnt[n] = c;
-        });
+        lm.foreach(ZeroSetMotion{p, ws.old.data(), y0, M, ballMob, pointMob, h, mx, sum, cnt});
         double s1 = 0;
         size_t c1 = 0;
         for (size_t n = 0; n < nLeaves; ++n) {
