@@ -367,61 +367,54 @@ struct TileOp {
     void operator()(LeafT &) const {}
 };
 
-} // namespace
+// Per leaf (sorted by origin): the mask of pinned voxels and their values
+// in offset order.
+struct Pins {
+    MaskT mask;
+    std::vector<float> v;
+};
+using LeafPins = std::vector<std::pair<Coord, Pins>>;
 
-FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
-    FloatGrid::Ptr g = phi.deepCopy();
-    rebuildBandInPlace(*g, opt);
-    return g;
+// Phase 1. The pins, from phi as given (its active voxels inside the box):
+// the zero crossings' voxels keep their values through the rebuild.
+LeafPins collectPins(TreeT &tree, const CoordBBox &box, double h) {
+    LeafPins pins;
+    openvdb::tree::LeafManager<TreeT> lm0(tree);
+    pins.resize(lm0.leafCount());
+    lm0.foreach([&](const LeafT &leaf, size_t n) {
+        const Coord o = leaf.origin();
+        pins[n].first = o;
+        if (leaf.isEmpty()) return;
+        auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
+        Block B;
+        loadBlock(acc, o, B);
+        const bool inBox = box.isInside(leaf.getNodeBoundingBox());
+        Pins &P = pins[n].second;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const openvdb::Index off = it.pos();
+            const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
+            float pin;
+            if ((inBox || box.isInside(o.offsetBy(x, y, z))) &&
+                pinnedValue(B, x, y, z, h, pin)) {
+                P.mask.setOn(off);
+                P.v.push_back(pin);
+            }
+        }
+    });
+    std::sort(pins.begin(), pins.end(),
+              [](const std::pair<Coord, Pins> &a, const std::pair<Coord, Pins> &b) {
+                  return a.first < b.first;
+              });
+    return pins;
 }
 
-void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
-    const double h = phi.voxelSize()[0];
-    const float hf = float(h), sqrt2h = std::sqrt(2.0f) * hf;
-    const float bg = float(opt.halfWidth * h);
-    const CoordBBox box = opt.box;
+// Phase 2. Grow the band: a front that moved up to a voxel or two, or a
+// larger requested half-width, must find active voxels to land on. Values
+// are untouched (new leaves take the tile value they replace), only the
+// active set grows: dilation, then the keep balls.
+void growBand(FloatGrid &phi, const RebuildOptions &opt) {
     auto &tree = phi.tree();
-
-    // 1. The pins, from phi as given (its active voxels inside the box):
-    //    per leaf, the mask of pinned voxels and their values in offset order.
-    struct Pins {
-        MaskT mask;
-        std::vector<float> v;
-    };
-    std::vector<std::pair<Coord, Pins>> pins;
-    {
-        openvdb::tree::LeafManager<TreeT> lm0(tree);
-        pins.resize(lm0.leafCount());
-        lm0.foreach([&](const LeafT &leaf, size_t n) {
-            const Coord o = leaf.origin();
-            pins[n].first = o;
-            if (leaf.isEmpty()) return;
-            auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
-            Block B;
-            loadBlock(acc, o, B);
-            const bool inBox = box.isInside(leaf.getNodeBoundingBox());
-            Pins &P = pins[n].second;
-            for (auto it = leaf.cbeginValueOn(); it; ++it) {
-                const openvdb::Index off = it.pos();
-                const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
-                float pin;
-                if ((inBox || box.isInside(o.offsetBy(x, y, z))) &&
-                    pinnedValue(B, x, y, z, h, pin)) {
-                    P.mask.setOn(off);
-                    P.v.push_back(pin);
-                }
-            }
-        });
-        std::sort(pins.begin(), pins.end(),
-                  [](const std::pair<Coord, Pins> &a, const std::pair<Coord, Pins> &b) {
-                      return a.first < b.first;
-                  });
-    }
-
-    // 2. Grow the band: a front that moved up to a voxel or two, or a larger
-    //    requested half-width, must find active voxels to land on. Values
-    //    are untouched (new leaves take the tile value they replace), only
-    //    the active set grows.
+    const CoordBBox box = opt.box;
     const int grow = 1 + opt.extraDilation;
     for (int i = 0; i < grow; ++i) dilateFaceEdge(tree);
     {
@@ -440,21 +433,26 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
                     }
         }
     }
-    openvdb::tree::LeafManager<TreeT> lm(tree);
-    const size_t nLeaves = lm.leafCount();
-    // Keep the active set inside the box.
+}
+
+// Keeps the active set inside the box.
+void clipToBox(openvdb::tree::LeafManager<TreeT> &lm, const CoordBBox &box) {
     lm.foreach([box](LeafT &leaf, size_t) {
         if (box.isInside(leaf.getNodeBoundingBox())) return;
         for (auto it = leaf.beginValueOn(); it; ++it)
             if (!box.isInside(it.getCoord())) it.setValueOff();
     });
+}
 
-    // 3. Initial values (sdfToSdf's InitSdf): the voxels with a face
-    //    neighbour across the zero set get their per-axis distance estimate
-    //    and are not swept; the other active voxels and all inactive ones
-    //    start at +-kFar by sign. Computed first for all leaves (reading
-    //    neighbours), then written (each leaf its own).
-    std::vector<MaskT> swept(nLeaves);
+// Phase 3. Initial values (sdfToSdf's InitSdf): the voxels with a face
+// neighbour across the zero set get their per-axis distance estimate and
+// are not swept (swept: the others); the other active voxels and all
+// inactive ones start at +-kFar by sign. Computed first for all leaves
+// (reading neighbours), then written (each leaf its own). Whether there is
+// anything to sweep (FastSweeping::isValid).
+bool initialValues(openvdb::tree::LeafManager<TreeT> &lm, const TreeT &tree, float hf,
+                   std::vector<MaskT> &swept) {
+    const size_t nLeaves = lm.leafCount();
     std::vector<std::vector<float>> initial(nLeaves);
     std::vector<size_t> nSwept(nLeaves, 0), nBoundary(nLeaves, 0);
     lm.foreach([&](const LeafT &leaf, size_t n) {
@@ -492,119 +490,124 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
         totalSwept += nSwept[n];
         totalBoundary += nBoundary[n];
     }
-    const bool valid = totalSwept > 0 && totalBoundary > 0; // FastSweeping::isValid
+    return totalSwept > 0 && totalBoundary > 0; // FastSweeping::isValid
+}
 
-    // 3. The 2^3 sweeps, in sdfToSdf's order: directions (+,+,+), (-,-,-),
-    //    (+,+,-), (-,-,+), (+,-,+), (-,+,-), (+,-,-), (-,+,+) (its diagonals
-    //    i+j+k, i+j-k, i-j+k, i-j-k, each forwards then backwards). A leaf
-    //    is swept once its upwind face neighbours are (a dependency count,
-    //    no barrier between wavefronts).
-    float mn = kFar, mx = -kFar;
-    if (valid) {
-        // Face neighbours (leaf index, -1 = none) and the dirty masks.
-        std::vector<std::pair<Coord, size_t>> byOrigin(nLeaves);
-        for (size_t n = 0; n < nLeaves; ++n) byOrigin[n] = {lm.leaf(n).origin(), n};
-        std::sort(byOrigin.begin(), byOrigin.end());
-        std::vector<std::array<int64_t, 6>> nbrIdx(nLeaves);
-        std::vector<std::array<uint64_t, 8>> dirty(nLeaves);
-        tbb::parallel_for(
-            tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
-                static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0),  Coord(0, -8, 0),
-                                               Coord(0, 8, 0),  Coord(0, 0, -8), Coord(0, 0, 8)};
-                for (size_t n = r.begin(); n != r.end(); ++n) {
-                    for (int f = 0; f < 6; ++f) {
-                        const Coord q = lm.leaf(n).origin() + kFace[f];
-                        auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(),
-                                                   std::make_pair(q, size_t(0)));
-                        nbrIdx[n][f] =
-                            it != byOrigin.end() && it->first == q ? int64_t(it->second) : -1;
-                    }
-                    for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
+// Phase 4. The 2^3 sweeps, in sdfToSdf's order: directions (+,+,+),
+// (-,-,-), (+,+,-), (-,-,+), (+,-,+), (-,+,-), (+,-,-), (-,+,+) (its
+// diagonals i+j+k, i+j-k, i-j+k, i-j-k, each forwards then backwards). A
+// leaf is swept once its upwind face neighbours are (a dependency count, no
+// barrier between wavefronts). mn, mx: the extreme values reached.
+void sweepAll(openvdb::tree::LeafManager<TreeT> &lm, const std::vector<MaskT> &swept, float hf,
+              float sqrt2h, float &mn, float &mx) {
+    const size_t nLeaves = lm.leafCount();
+    // Face neighbours (leaf index, -1 = none) and the dirty masks.
+    std::vector<std::pair<Coord, size_t>> byOrigin(nLeaves);
+    for (size_t n = 0; n < nLeaves; ++n) byOrigin[n] = {lm.leaf(n).origin(), n};
+    std::sort(byOrigin.begin(), byOrigin.end());
+    std::vector<std::array<int64_t, 6>> nbrIdx(nLeaves);
+    std::vector<std::array<uint64_t, 8>> dirty(nLeaves);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, nLeaves, 64), [&](const tbb::blocked_range<size_t> &r) {
+            static const Coord kFace[6] = {Coord(-8, 0, 0), Coord(8, 0, 0),  Coord(0, -8, 0),
+                                           Coord(0, 8, 0),  Coord(0, 0, -8), Coord(0, 0, 8)};
+            for (size_t n = r.begin(); n != r.end(); ++n) {
+                for (int f = 0; f < 6; ++f) {
+                    const Coord q = lm.leaf(n).origin() + kFace[f];
+                    auto it = std::lower_bound(byOrigin.begin(), byOrigin.end(),
+                                               std::make_pair(q, size_t(0)));
+                    nbrIdx[n][f] =
+                        it != byOrigin.end() && it->first == q ? int64_t(it->second) : -1;
+                }
+                for (int x = 0; x < 8; ++x) dirty[n][x] = swept[n].getWord<uint64_t>(x);
+            }
+        });
+    std::vector<int> pending(nLeaves);
+    std::vector<size_t> roots;
+    roots.reserve(nLeaves);
+    static const int kDir[8][3] = {{1, 1, 1},  {-1, -1, -1}, {1, 1, -1},  {-1, -1, 1},
+                                   {1, -1, 1}, {-1, 1, -1},  {1, -1, -1}, {-1, 1, 1}};
+    for (const auto &dir : kDir) {
+        // Face k = 2*axis + (0: -, 1: +); upwind along s is face - for s > 0.
+        int up[3], down[3];
+        for (int a = 0; a < 3; ++a) {
+            up[a] = 2 * a + (dir[a] > 0 ? 0 : 1);
+            down[a] = 2 * a + (dir[a] > 0 ? 1 : 0);
+        }
+        roots.clear();
+        for (size_t n = 0; n < nLeaves; ++n) {
+            int c = 0;
+            for (int a = 0; a < 3; ++a) c += nbrIdx[n][up[a]] >= 0;
+            pending[n] = c;
+            if (c == 0) roots.push_back(n);
+        }
+        const SweepFn fn = sweepFn(dir[0], dir[1], dir[2]);
+        tbb::parallel_for_each(
+            roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
+                uint64_t D[8], S[8], any = 0;
+                for (int x = 0; x < 8; ++x) {
+                    S[x] = swept[n].getWord<uint64_t>(x);
+                    D[x] = dirty[n][x];
+                    any |= S[x] & D[x];
+                }
+                if (any) {
+                    // Face neighbours' current values: upwind ones swept,
+                    // downwind ones not yet; no leaf = nothing reached there.
+                    const float *nb[6];
+                    for (int k = 0; k < 6; ++k)
+                        nb[k] = nbrIdx[n][k] >= 0
+                                    ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data()
+                                    : farLeaf();
+                    uint64_t F[6][8] = {};
+                    const bool changed =
+                        fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
+                    for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
+                    // Marks for the neighbours: leaves running concurrently
+                    // may mark the same one, so OR atomically (OR commutes:
+                    // the result does not depend on the order).
+                    if (changed)
+                        for (int k = 0; k < 6; ++k) {
+                            const int64_t m = nbrIdx[n][k];
+                            if (m < 0) continue;
+                            for (int x = 0; x < 8; ++x)
+                                if (F[k][x])
+                                    __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x],
+                                                      __ATOMIC_RELAXED);
+                        }
+                }
+                for (int a = 0; a < 3; ++a) {
+                    const int64_t m = nbrIdx[n][down[a]];
+                    if (m >= 0 &&
+                        __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
+                        feeder.add(size_t(m));
                 }
             });
-        std::vector<int> pending(nLeaves);
-        std::vector<size_t> roots;
-        roots.reserve(nLeaves);
-        static const int kDir[8][3] = {{1, 1, 1},  {-1, -1, -1}, {1, 1, -1},  {-1, -1, 1},
-                                       {1, -1, 1}, {-1, 1, -1},  {1, -1, -1}, {-1, 1, 1}};
-        for (const auto &dir : kDir) {
-            // Face k = 2*axis + (0: -, 1: +); upwind along s is face - for s > 0.
-            int up[3], down[3];
-            for (int a = 0; a < 3; ++a) {
-                up[a] = 2 * a + (dir[a] > 0 ? 0 : 1);
-                down[a] = 2 * a + (dir[a] > 0 ? 1 : 0);
-            }
-            roots.clear();
-            for (size_t n = 0; n < nLeaves; ++n) {
-                int c = 0;
-                for (int a = 0; a < 3; ++a) c += nbrIdx[n][up[a]] >= 0;
-                pending[n] = c;
-                if (c == 0) roots.push_back(n);
-            }
-            const SweepFn fn = sweepFn(dir[0], dir[1], dir[2]);
-            tbb::parallel_for_each(
-                roots.begin(), roots.end(), [&](size_t n, tbb::feeder<size_t> &feeder) {
-                    uint64_t D[8], S[8], any = 0;
-                    for (int x = 0; x < 8; ++x) {
-                        S[x] = swept[n].getWord<uint64_t>(x);
-                        D[x] = dirty[n][x];
-                        any |= S[x] & D[x];
-                    }
-                    if (any) {
-                        // Face neighbours' current values: upwind ones swept,
-                        // downwind ones not yet; no leaf = nothing reached there.
-                        const float *nb[6];
-                        for (int k = 0; k < 6; ++k)
-                            nb[k] = nbrIdx[n][k] >= 0
-                                        ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data()
-                                        : farLeaf();
-                        uint64_t F[6][8] = {};
-                        const bool changed =
-                            fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
-                        for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
-                        // Marks for the neighbours: leaves running concurrently
-                        // may mark the same one, so OR atomically (OR commutes:
-                        // the result does not depend on the order).
-                        if (changed)
-                            for (int k = 0; k < 6; ++k) {
-                                const int64_t m = nbrIdx[n][k];
-                                if (m < 0) continue;
-                                for (int x = 0; x < 8; ++x)
-                                    if (F[k][x])
-                                        __atomic_fetch_or(&dirty[size_t(m)][x], F[k][x],
-                                                          __ATOMIC_RELAXED);
-                            }
-                    }
-                    for (int a = 0; a < 3; ++a) {
-                        const int64_t m = nbrIdx[n][down[a]];
-                        if (m >= 0 &&
-                            __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
-                            feeder.add(size_t(m));
-                    }
-                });
-        }
-        // Voxels the sweep did not reach take the extreme reached values
-        // (sdfToSdf's finalisation); min/max do not depend on the order.
-        std::vector<float> lmn(nLeaves, kFar), lmx(nLeaves, -kFar);
-        lm.foreach([&](const LeafT &leaf, size_t n) {
-            float a = kFar, b = -kFar;
-            for (auto it = leaf.cbeginValueOn(); it; ++it) {
-                const float v = *it;
-                if (v < a && v != -kFar) a = v;
-                if (v > b && v != kFar) b = v;
-            }
-            lmn[n] = a;
-            lmx[n] = b;
-        });
-        for (size_t n = 0; n < nLeaves; ++n) {
-            mn = std::min(mn, lmn[n]);
-            mx = std::max(mx, lmx[n]);
-        }
     }
+    // Voxels the sweep did not reach take the extreme reached values
+    // (sdfToSdf's finalisation); min/max do not depend on the order.
+    std::vector<float> lmn(nLeaves, kFar), lmx(nLeaves, -kFar);
+    lm.foreach([&](const LeafT &leaf, size_t n) {
+        float a = kFar, b = -kFar;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const float v = *it;
+            if (v < a && v != -kFar) a = v;
+            if (v > b && v != kFar) b = v;
+        }
+        lmn[n] = a;
+        lmx[n] = b;
+    });
+    for (size_t n = 0; n < nLeaves; ++n) {
+        mn = std::min(mn, lmn[n]);
+        mx = std::max(mx, lmx[n]);
+    }
+}
 
-    // 4. Pin the zero crossings, trim beyond the half-width except the keep
-    //    balls, and set every inactive value to +-bg by sign; values the
-    //    sweep could not reach (disconnected bits) are treated as far.
+// Phase 5. Pin the zero crossings, trim beyond the half-width except the
+// keep balls, and set every inactive value to +-bg by sign; values the
+// sweep could not reach (disconnected bits) are treated as far (valid:
+// there was a sweep, mn and mx its extremes).
+void pinAndTrim(openvdb::tree::LeafManager<TreeT> &lm, const LeafPins &pins, const RebuildOptions &opt,
+                float bg, bool valid, float mn, float mx) {
     lm.foreach([&](LeafT &leaf, size_t) {
         const Coord o = leaf.origin();
         auto pit = std::lower_bound(
@@ -659,6 +662,30 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
             d[off] = v;
         }
     });
+}
+
+} // namespace
+
+FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt) {
+    FloatGrid::Ptr g = phi.deepCopy();
+    rebuildBandInPlace(*g, opt);
+    return g;
+}
+
+void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
+    const double h = phi.voxelSize()[0];
+    const float hf = float(h), sqrt2h = std::sqrt(2.0f) * hf;
+    const float bg = float(opt.halfWidth * h);
+    auto &tree = phi.tree();
+    const LeafPins pins = collectPins(tree, opt.box, h); // from phi as given
+    growBand(phi, opt);                                  // the active set only
+    openvdb::tree::LeafManager<TreeT> lm(tree);
+    clipToBox(lm, opt.box);
+    std::vector<MaskT> swept(lm.leafCount());
+    const bool valid = initialValues(lm, tree, hf, swept); // leaves: initial values, +-kFar
+    float mn = kFar, mx = -kFar;
+    if (valid) sweepAll(lm, swept, hf, sqrt2h, mn, mx);   // leaves: distances
+    pinAndTrim(lm, pins, opt, bg, valid, mn, mx);
     // Tiles: +-bg by sign (sdfToSdf's rule: above zero is outside).
     openvdb::tree::NodeManager<TreeT> nm(tree);
     nm.foreachTopDown(TileOp{bg});
