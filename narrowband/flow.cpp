@@ -7,8 +7,9 @@
 //           - point term (11), integrated exactly afterwards
 //
 // (1+alpha)kappa - div N = alpha*kappa + div(n - N) because N = n outside the
-// balls (DESIGN.md), so the normal term is non-zero only on the balls and
-// their one-voxel halo.
+// balls (docs/method.md, One step), so the normal term is non-zero only on
+// the balls and their one-voxel halo. The smoothing models and point terms
+// are types in terms.hpp.
 #include "narrowband.hpp"
 #include "terms.hpp"
 
@@ -44,18 +45,6 @@ inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
            (2.0 * h);
 }
 
-// The normal term on the balls, split from the bulk step (Lie splitting)
-// and sub-cycled: wN div(n - N)|grad phi| is a curvature term of weight wN
-// on the balls only, so it alone needs the small explicit step
-// h^2/(6 wN); the bulk takes the step of alpha. V = n - N on the ball
-// voxels (N of the nearest ball centre where balls overlap), zero elsewhere;
-// the speed div(V)|grad phi| on the balls and their face halo.
-//
-// Built once per step (the balls move with the ray hits only between
-// steps): the ball voxels, their halo and the halo's face neighbours, as
-// compact arrays with neighbour indices, so that each sub-step is a few
-// array passes (serial: the balls hold a few thousand voxels; fixed order,
-// so the sums are deterministic).
 // Whether bit off (a voxel's offset in its leaf) is set in a leaf's
 // 512-bit mask (PointMask, FrontSnapshot); a null mask has none.
 inline bool maskBit(const uint64_t *m, openvdb::Index off) {
@@ -71,6 +60,18 @@ inline int mobilityClass(const uint64_t *ballLeaf, const uint64_t *pointLeaf, op
 const Coord kFace6[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
                          Coord(0, -1, 0), Coord(0, 0, 1),  Coord(0, 0, -1)};
 
+// The normal term on the balls, split from the bulk step and sub-cycled:
+// wN div(n - N)|grad phi| is a curvature term of weight wN on the balls
+// only, so it alone needs the small explicit step h^2/(6 wN); the bulk
+// takes the step of alpha. V = n - N on the ball voxels (N of the nearest
+// ball centre where balls overlap), zero elsewhere; the speed
+// div(V)|grad phi| on the balls and their face halo.
+//
+// Built once per step (the balls move with the ray hits only between
+// steps): the ball voxels, their halo and the halo's face neighbours, as
+// compact arrays with neighbour indices, so that each sub-step is a few
+// array passes (serial: the balls hold a few thousand voxels; fixed order,
+// so the sums are deterministic).
 struct BallStencil {
     std::vector<Coord> ijk;         // every voxel read: halo first, then its neighbours
     std::vector<std::array<int, 6>> nb; // face neighbours (indices into ijk), halo voxels only
@@ -230,8 +231,7 @@ void pointSpeeds(const FloatGrid &phi, const std::vector<PointKernel> &points, c
 }
 
 // The bulk speed of (14) / (15) at one voxel from its 3^3 neighbourhood
-// v(dx, dy, dz) (floats: the differences are taken in float, as they
-// always were; world units): alpha*kappa|grad phi| (minus kappaBar|grad
+// v(dx, dy, dz) (floats: the differences are taken in float; world units): alpha*kappa|grad phi| (minus kappaBar|grad
 // phi| at fixed volume) plus Zhao's term where a nearest point is given.
 struct BulkSpeed {
     double speed = 0, grad = 0, kappa = 0;

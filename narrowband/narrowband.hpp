@@ -23,9 +23,8 @@ namespace nb {
 
 /// A resizable array in pages of its own (mmap), not on the heap: the band
 /// buffers the flow keeps between rebuilds (the step's second buffer, the
-/// rebuild test's snapshot). Made and freed at every rebuild on the heap,
-/// they left holes between the new leaves that the heap could not give
-/// back (docs/bench.md, Memory); their own pages go back at once.
+/// rebuild test's snapshot), whose pages go back to the system at once
+/// (why: docs/method.md, Memory).
 template <typename T> class PageArray {
 public:
     PageArray() = default;
@@ -217,8 +216,7 @@ struct StepStats {
 
 /// Coord -> int, open addressing with linear probing: the ball stencil's
 /// index of a few thousand voxels, rebuilt every step and kept in the
-/// workspace (a scratch grid cost ~2 MB of top-level nodes, a node-based
-/// map an allocation a voxel).
+/// workspace (no allocation a voxel, no scratch grid: docs/method.md, Memory).
 class CoordIndex {
 public:
     /// Empties it, with room for about n entries (keeps its storage).

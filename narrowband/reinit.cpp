@@ -1,36 +1,10 @@
 // Band rebuild: grow, fast-sweep, keep the zero set, trim.
 //
-// The Eikonal solve is Zhao's fast sweeping (Zhao 2005, "A fast sweeping
-// method for Eikonal equations": Godunov's upwind update, 2^3 alternating
-// sweeps) with exactly the numbers of openvdb::tools::sdfToSdf(grid, 0, 1),
-// which this file used before: its initial values next to the zero set, its
-// update in float in the same order of operations, its 8 sweeps in its
-// order. What changed is how: leaf by leaf on the leaf buffers instead of
-// voxel by voxel through accessors on precomputed diagonal slices, voxels
-// whose neighbours did not change since they were last evaluated skipped,
-// the dilation on the leaves' mask words, and the pins and the initial
-// values computed from one dense copy of each leaf and its halo. On a band
-// of 90k voxels (a sphere of radius 30 voxels) the rebuild went from ~165 ms
-// (~40 flow steps) to ~20 ms (~5 flow steps) on this project's 2-core
-// machine; docs/bench.md has it for each grid size, against sdfToSdf alone.
-// tests/test_perf_equiv.cpp keeps the old path and checks the two give the
-// same grid bit for bit, for 1 and 2 threads.
-//
-// Why the order can change and the result not: an update of voxel p reads
-// p's six face neighbours and writes p only. In a sweep with directions
-// (sx, sy, sz), sdfToSdf processes the diagonal planes sx*i + sy*j + sz*k in
-// turn; each voxel then sees the new values of its three upwind neighbours
-// and the old values of the three others. Any order with that property
-// gives the same numbers: here a leaf is swept once its upwind face
-// neighbour leaves are (a dependency count per leaf; leaves that do not
-// depend on each other run in parallel) and its voxels lexicographically
-// along (sx, sy, sz). The result does not depend on the thread count.
-//
-// One deliberate difference: sdfToSdf skips a voxel when none of its
-// neighbours is below 1000 (world units), which leaves most of the band of
-// a scene in large units unreached (a band half-width 4h above 1000). Here
-// only the "not yet reached" marker (+-FLT_MAX) counts as no value, so the
-// rebuild commutes with a change of units; below 1000 the two are identical.
+// The Eikonal solve is Zhao's fast sweeping (Zhao 2005: Godunov's upwind
+// update, 2^3 alternating sweeps) with exactly the numbers of
+// openvdb::tools::sdfToSdf(grid, 0, 1), computed leaf by leaf on the leaf
+// buffers; why the order may change and the result not, and the one
+// deliberate difference (units above 1000): docs/method.md, Band rebuild.
 #include "narrowband.hpp"
 
 #include <openvdb/tools/Prune.h>
@@ -256,9 +230,9 @@ const float *farLeaf() {
 }
 
 // ---- Dilation of the active set by its 18 face and edge neighbours ----------
-// (tools::dilateActiveValues(NN_FACE_EDGE), which takes ~30 ms on a 400-leaf
-// band: it copies the topology into a mask tree; here on the leaves' 64-bit
-// mask words directly. Word x of a leaf mask holds bit y*8+z.)
+// (tools::dilateActiveValues(NN_FACE_EDGE)'s result, on the leaves' 64-bit
+// mask words directly instead of a mask tree. Word x of a leaf mask holds
+// bit y*8+z.)
 constexpr uint64_t kZ0 = 0x0101010101010101ull, kZ7 = 0x8080808080808080ull;
 constexpr uint64_t kY0 = 0x00000000000000FFull, kY7 = 0xFF00000000000000ull;
 // bit (y,z) of the result = A(y, z-1) (below: the block at z-1), A(y, z+1),
