@@ -38,6 +38,7 @@ add_library(vsi SHARED
   core/problem.cpp
   core/solver.cpp
   core/hull.cpp
+  core/step_settings.cpp
   narrowband/flow.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp

@@ -23,6 +23,7 @@
 // Every figure comes from a run; medians of repeated timings (the machine
 // is shared: the load average is recorded with the results).
 #include "core/internal.hpp"
+#include "core/step_settings.hpp"
 #include "narrowband/narrowband.hpp"
 #include "parse.h"
 #include "plot.hpp"
@@ -364,28 +365,19 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     s.box.expand(2);
     s.worldBox = openvdb::BBoxd(Vec3(sum.domain_min[0], sum.domain_min[1], sum.domain_min[2]),
                                 Vec3(sum.domain_max[0], sum.domain_max[1], sum.domain_max[2]));
-    const double sigma = P[VSI_PARAM_POINT_WIDTH] * s.h;
+    std::vector<Vec3> points;
     for (const Constraint &c : r.constraints) {
-        if (c.kind == VSI_POINT)
-            s.kernels.push_back(nb::pointKernel(c.position, sigma, s.h));
-        else
-            s.rays.push_back(c);
+        if (c.kind == VSI_POINT) points.push_back(c.position);
+        else s.rays.push_back(c);
     }
-    s.ballRadius = P[VSI_PARAM_BALL_RADIUS] * s.h;
+    s.kernels = pointKernels(points, P, s.h);
+    s.ballRadius = ballRadius(P, s.h);
+    // The solver's step parameters (core/step_settings.hpp) and time step.
+    s.sp = flowStepParams(P, s.L, s.h, sum.smoothing_used, s.interior);
     nb::StepParams &sp = s.sp;
-    const int pt = int(P[VSI_PARAM_POINT_TERM]);
-    sp.alpha = P[VSI_PARAM_ALPHA];
-    sp.volume = sum.smoothing_used == VSI_SMOOTH_VOLUME;
-    sp.wNormal = P[VSI_PARAM_WEIGHT_NORMAL];
-    sp.pointTerm = pt;
-    sp.wPoint =
-        pt == nb::POINT_ZHAO ? P[VSI_PARAM_WEIGHT_POINT] / s.L : P[VSI_PARAM_WEIGHT_POINT] * s.L;
-    sp.pointCapture = (3.0 * P[VSI_PARAM_POINT_WIDTH] + 1.0) * s.h;
     FloatGrid::Ptr tmp = phi.deepCopy();
     nb::StepStats e = nb::evaluateEnergies(*tmp, sp, {}, {}, nullptr);
     sp.kappaBar = e.area > 0 ? e.kappaArea / e.area : 0.0;
-    // The solver's time step (core/solver.cpp).
-    sp.interior = s.interior;
     nb::setTimeStep(sp, s.h, sp.alpha, sp.volume ? sp.alpha * std::fabs(sp.kappaBar) : 0.0,
                     !s.rays.empty(), P[VSI_PARAM_CFL]);
     return s;

@@ -2,6 +2,7 @@
 #include "solver.hpp"
 
 #include "hull.hpp"
+#include "step_settings.hpp"
 #include "narrowband/narrowband.hpp"
 
 #include <tbb/global_control.h>
@@ -167,8 +168,7 @@ vsi_status Solver::setup() {
           << " MiB; lower the resolution or raise the voxel size";
         return setError(VSI_ERR_OUT_OF_MEMORY, m.str());
     }
-    const double sigma = P(VSI_PARAM_POINT_WIDTH) * h_;
-    for (const Vec3 &y : points_) kernels_.push_back(nb::pointKernel(y, sigma, h_));
+    kernels_ = pointKernels(points_, par_, h_);
     sum_.voxel_size = h_;
     for (int a = 0; a < 3; ++a) {
         sum_.domain_min[a] = lo[a] * h_;
@@ -358,10 +358,8 @@ bool Solver::zhaoFlow() {
     int it = 0;
     for (; it < cap; ++it) {
         if (phi_->activeVoxelCount() == 0) break; // shrunk away: keep the best
-        nb::StepParams sp;
-        sp.interior = interior_;
+        nb::StepParams sp = zhaoStepParams(interior_);
         sp.dt = nb::stableDt(h_, df.maxInterfaceD, 1.0, P(VSI_PARAM_CFL));
-        sp.wZhao = 1.0;
         const bool check = it % 10 == 0;
         sp.measureChange = check;
         nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df, ws_);
@@ -409,7 +407,7 @@ bool Solver::zhaoFlow() {
 void Solver::findBalls() {
     balls_.clear();
     raysHit_ = 0;
-    const double r = P(VSI_PARAM_BALL_RADIUS) * h_;
+    const double r = ballRadius(par_, h_);
     for (size_t i : rays_) {
         const Constraint &c = prob_.constraints[i];
         nb::RayHit hit = nb::firstCrossing(*phi_, c.position, c.direction, worldBox_);
@@ -424,7 +422,6 @@ void Solver::mainFlow() {
     const int cap = int(P(VSI_PARAM_MAX_ITERATIONS));
     const int every = int(P(VSI_PARAM_RECORD_EVERY));
     const double alpha = P(VSI_PARAM_ALPHA), wN = P(VSI_PARAM_WEIGHT_NORMAL);
-    const double wP = P(VSI_PARAM_WEIGHT_POINT);
     const int pt = int(P(VSI_PARAM_POINT_TERM));
     vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
     if (sm == VSI_SMOOTH_AUTO) {
@@ -440,26 +437,11 @@ void Solver::mainFlow() {
     }
     sum_.smoothing_used = sm;
 
-    nb::StepParams sp;
-    sp.interior = interior_;
-    sp.alpha = alpha;
-    sp.volume = sm == VSI_SMOOTH_VOLUME;
-    sp.wNormal = wN;
-    sp.pointTerm = pt;
-    // E_P is scaled by the domain size L so that (13) is invariant under a
-    // change of units (its area terms and its volume term scale differently).
-    sp.wPoint = pt == nb::POINT_ZHAO ? wP / L_ : wP * L_;
-    sp.wZhao = pt == nb::POINT_ZHAO ? wP / L_ : 0.0;
-    sp.pointCapture = (3.0 * P(VSI_PARAM_POINT_WIDTH) + 1.0) * h_;
+    nb::StepParams sp = flowStepParams(par_, L_, h_, sm, interior_);
     std::unique_ptr<nb::DistanceField> df;
     if (pt == nb::POINT_ZHAO) df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
     const std::vector<nb::PointKernel> &kern = kernels_;
-    for (const nb::PointKernel &k : kern) {
-        double rate = k.c; // phi(y) (sample) or phi_eps(y) (kernel) decays at wP c
-        if (pt == nb::POINT_PAPER)
-            for (float w : k.w) rate = std::max(rate, double(w));
-        if (pt != nb::POINT_ZHAO) sp.pointStiffness = std::max(sp.pointStiffness, sp.wPoint * rate);
-    }
+    sp.pointStiffness = pointStiffness(sp, kern);
 
     findBalls();
     nb::StepStats s0 = nb::evaluateEnergies(*phi_, sp, balls_, kern, df.get());
@@ -636,18 +618,10 @@ vsi_result *Solver::makeResult() {
     r->params = par_;
     r->residuals = computeResiduals(*phi_, prob_.constraints);
     // Final energies on the returned state.
-    nb::StepParams sp;
-    sp.interior = interior_;
-    sp.alpha = P(VSI_PARAM_ALPHA);
-    sp.wNormal = P(VSI_PARAM_WEIGHT_NORMAL);
-    sp.pointTerm = int(P(VSI_PARAM_POINT_TERM));
-    const double wP = P(VSI_PARAM_WEIGHT_POINT);
-    sp.wPoint = sp.pointTerm == nb::POINT_ZHAO ? wP / L_ : wP * L_;
+    nb::StepParams sp = flowStepParams(par_, L_, h_, sum_.smoothing_used, interior_);
     std::unique_ptr<nb::DistanceField> df;
-    if (sp.pointTerm == nb::POINT_ZHAO) {
-        sp.wZhao = sp.wPoint;
+    if (sp.pointTerm == nb::POINT_ZHAO)
         df.reset(new nb::DistanceField(nb::distanceField(*phi_, points_)));
-    }
     findBalls();
     nb::StepStats st = nb::evaluateEnergies(*phi_, sp, balls_, kernels_, df.get());
     sum_.e_normal = st.eNormal;

@@ -1,0 +1,57 @@
+#include "step_settings.hpp"
+
+#include <algorithm>
+
+namespace vsi {
+
+double scaledPointWeight(const Params &P, double L) {
+    const double wP = P[VSI_PARAM_WEIGHT_POINT];
+    return int(P[VSI_PARAM_POINT_TERM]) == nb::POINT_ZHAO ? wP / L : wP * L;
+}
+
+nb::StepParams flowStepParams(const Params &P, double L, double h, vsi_smoothing smoothing,
+                              const nb::CoordBBox &interior) {
+    const int pt = int(P[VSI_PARAM_POINT_TERM]);
+    nb::StepParams sp;
+    sp.interior = interior;
+    sp.alpha = P[VSI_PARAM_ALPHA];
+    sp.volume = smoothing == VSI_SMOOTH_VOLUME;
+    sp.wNormal = P[VSI_PARAM_WEIGHT_NORMAL];
+    sp.pointTerm = pt;
+    sp.wPoint = scaledPointWeight(P, L);
+    sp.wZhao = pt == nb::POINT_ZHAO ? sp.wPoint : 0.0;
+    sp.pointCapture = (3.0 * P[VSI_PARAM_POINT_WIDTH] + 1.0) * h;
+    return sp;
+}
+
+nb::StepParams zhaoStepParams(const nb::CoordBBox &interior) {
+    nb::StepParams sp;
+    sp.interior = interior;
+    sp.wZhao = 1.0;
+    return sp;
+}
+
+double pointStiffness(const nb::StepParams &sp, const std::vector<nb::PointKernel> &kernels) {
+    double s = 0;
+    if (sp.pointTerm == nb::POINT_ZHAO) return s;
+    for (const nb::PointKernel &k : kernels) {
+        double rate = k.c; // phi(y) (sample) or phi_eps(y) (kernel) decays at wP c
+        if (sp.pointTerm == nb::POINT_PAPER)
+            for (float w : k.w) rate = std::max(rate, double(w));
+        s = std::max(s, sp.wPoint * rate);
+    }
+    return s;
+}
+
+std::vector<nb::PointKernel> pointKernels(const std::vector<Vec3> &points, const Params &P,
+                                          double h) {
+    const double sigma = P[VSI_PARAM_POINT_WIDTH] * h;
+    std::vector<nb::PointKernel> k;
+    k.reserve(points.size());
+    for (const Vec3 &y : points) k.push_back(nb::pointKernel(y, sigma, h));
+    return k;
+}
+
+double ballRadius(const Params &P, double h) { return P[VSI_PARAM_BALL_RADIUS] * h; }
+
+} // namespace vsi
