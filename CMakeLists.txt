@@ -39,6 +39,7 @@ add_library(vsi SHARED
   core/solver.cpp
   core/hull.cpp
   core/step_settings.cpp
+  core/summary.cpp
   narrowband/flow.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp

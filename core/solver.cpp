@@ -3,6 +3,7 @@
 
 #include "hull.hpp"
 #include "step_settings.hpp"
+#include "summary.hpp"
 #include "narrowband/narrowband.hpp"
 
 #include <tbb/global_control.h>
@@ -632,20 +633,7 @@ vsi_result *Solver::makeResult() {
     sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED || sum_.stop_reason == VSI_STOP_SETTLED;
     sum_.active_voxels = phi_->activeVoxelCount();
     sum_.grid_bytes = phi_->memUsage();
-    double maxP = 0, sumA = 0, maxA = 0;
-    int hits = 0;
-    for (const vsi_residual &res : r->residuals) {
-        if (res.kind == VSI_POINT) maxP = std::max(maxP, std::fabs(res.phi_voxels));
-        else if (res.hit) {
-            ++hits;
-            sumA += res.angle_deg;
-            maxA = std::max(maxA, res.angle_deg);
-        }
-    }
-    sum_.max_point_residual_voxels = maxP;
-    sum_.mean_angle_deg = hits ? sumA / hits : 0;
-    sum_.max_angle_deg = maxA;
-    sum_.rays_hit = hits;
+    summariseResiduals(r->residuals, sum_);
     if (!fault_.empty()) std::snprintf(sum_.fault, sizeof sum_.fault, "%s", fault_.c_str());
     // The last record: the returned state.
     vsi_energy_record fr{};
@@ -658,7 +646,7 @@ vsi_result *Solver::makeResult() {
     fr.volume = sum_.volume;
     fr.max_speed = prog_.max_speed;
     fr.mean_speed = prog_.mean_speed;
-    fr.rays_hit = hits;
+    fr.rays_hit = sum_.rays_hit;
     energies_.push_back(fr);
     r->energies = energies_;
     r->summary = sum_;

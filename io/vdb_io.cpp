@@ -22,6 +22,7 @@
 // it the file is a function of the result alone (byte-identical whatever the
 // thread count and across runs), the header's UUID included (setContentUuid).
 #include "internal.hpp"
+#include "summary.hpp"
 
 #include <openvdb/io/File.h>
 #include <openvdb/io/Stream.h>
@@ -258,32 +259,6 @@ bool metaString(const openvdb::MetaMap &m, const std::string &key, std::string &
 {
     if (auto p = m.getMetadata<openvdb::StringMetadata>(key)) { s = p->value(); return true; }
     return false;
-}
-
-// Summary fields that depend only on residuals.
-void summariseResiduals(const std::vector<vsi_residual> &res, vsi_summary &s)
-{
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    double maxPhi = 0, sumAngle = 0, maxAngle = 0;
-    int points = 0, hit = 0, rays = 0;
-    for (const vsi_residual &r : res) {
-        if (r.kind == VSI_POINT) {
-            ++points;
-            maxPhi = std::max(maxPhi, std::fabs(r.phi_voxels));
-        } else {
-            ++rays;
-            if (r.hit) {
-                ++hit;
-                sumAngle += r.angle_deg;
-                maxAngle = std::max(maxAngle, r.angle_deg);
-            }
-        }
-    }
-    s.max_point_residual_voxels = points ? maxPhi : nan;
-    s.mean_angle_deg = hit ? sumAngle / hit : nan;
-    s.max_angle_deg = hit ? maxAngle : nan;
-    s.rays_hit = hit;
-    s.rays_total = rays;
 }
 
 // The summary from a grid's metadata; what is absent is derived from the grid

@@ -218,12 +218,70 @@ static void test_reproducible_writers(void) {
     remove(timed);
 }
 
+/* Equal, or both NaN. */
+static int same_value(double a, double b) { return (isnan(a) && isnan(b)) || a == b; }
+
+static double sphere_sdf(double x, double y, double z, void *user) {
+    (void)user;
+    return sqrt(x * x + y * y + z * z) - 1;
+}
+
+/* A solve's residual summary and that of its .vdb re-read against the same
+ * problem describe one surface alike: with a ray that hits, with a ray
+ * aimed away from the surface (no hit), and without points. */
+static void test_summary_reread(void) {
+    const char *path = "test_capi_summary.vdb";
+    for (int c = 0; c < 3; ++c) {
+        vsi_problem *p = vsi_problem_new();
+        const double pts[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+        if (c < 2)
+            for (int i = 0; i < 6; ++i) vsi_add_point(p, pts[i], NULL);
+        else
+            vsi_set_init_function(p, sphere_sdf, NULL);
+        const double o[3] = {0, 0, 5}, down[3] = {0.1, 0, -1}, away[3] = {0, 0, 1}, n[3] = {0, 0, 1};
+        vsi_add_normal(p, o, c == 1 ? away : down, n, NULL);
+        if (c == 2) {
+            const double lo[3] = {-1.5, -1.5, -1.5}, hi[3] = {1.5, 1.5, 1.5};
+            vsi_set_domain(p, lo, hi);
+        }
+        vsi_set_param(p, VSI_PARAM_RESOLUTION, 24);
+        vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 20);
+        vsi_result *r = NULL, *back = NULL;
+        CHECK(vsi_solve(p, NULL, NULL, &r) == VSI_OK, "case %d: %s", c, vsi_last_error());
+        if (r) {
+            CHECK(vsi_result_write_vdb_ex(r, path, 0) == VSI_OK, "%s", vsi_last_error());
+            CHECK(vsi_result_read_vdb(path, p, &back) == VSI_OK, "%s", vsi_last_error());
+        }
+        if (r && back) {
+            vsi_summary a, b;
+            vsi_result_summary(r, &a);
+            vsi_result_summary(back, &b);
+            CHECK(same_value(a.max_point_residual_voxels, b.max_point_residual_voxels),
+                  "case %d: point residual %g solved, %g re-read", c, a.max_point_residual_voxels,
+                  b.max_point_residual_voxels);
+            CHECK(same_value(a.mean_angle_deg, b.mean_angle_deg),
+                  "case %d: mean angle %g solved, %g re-read", c, a.mean_angle_deg, b.mean_angle_deg);
+            CHECK(same_value(a.max_angle_deg, b.max_angle_deg),
+                  "case %d: max angle %g solved, %g re-read", c, a.max_angle_deg, b.max_angle_deg);
+            CHECK(a.rays_hit == b.rays_hit && a.rays_total == b.rays_total,
+                  "case %d: rays hit %d/%d solved, %d/%d re-read", c, a.rays_hit, a.rays_total,
+                  b.rays_hit, b.rays_total);
+            CHECK(a.rays_hit == (c == 1 ? 0 : 1), "case %d: rays hit %d", c, a.rays_hit);
+        }
+        vsi_result_free(back);
+        vsi_result_free(r);
+        vsi_problem_free(p);
+    }
+    remove(path);
+}
+
 int main(void) {
     test_normals();
     test_refusals();
     test_params();
     test_solve();
     test_reproducible_writers();
+    test_summary_reread();
     printf("%d passed, %d failed\n", checks - failures, failures);
     return failures ? 1 : 0;
 }
