@@ -1,9 +1,8 @@
 // vsi_result_render: a shaded picture of the zero set, EXR (half RGBA) or PNG.
 //
-// Rays are sphere-traced through trilinear phi: the step is 0.8 |phi| (phi is
-// a distance in the band and +-background outside it), at least a fifth of a
-// voxel; the first sign change is bracketed and refined by bisection. The
-// normal is the central difference of trilinear phi over one voxel. Shading
+// Rays meet the zero set where the residuals find it (nb::firstCrossing:
+// sphere-traced through trilinear phi, bisected at the first sign change),
+// with its normal, the gradient of trilinear phi. Shading
 // is Lambert with a headlight and a key light from the upper left, a little
 // Blinn specular from the key, on a vertical background gradient. Pixels on a
 // silhouette (hit/miss differs from a neighbour, or a depth jump) get four
@@ -20,8 +19,8 @@
 // constraint positions from direction (1, 0.8, 1.3), y up, at the distance
 // where that box's bounding sphere fills the narrower field of view.
 #include "internal.hpp"
+#include "narrowband/narrowband.hpp"
 
-#include <openvdb/tools/Interpolation.h>
 
 #include <ImfRgbaFile.h>
 #include <png.h>
@@ -77,7 +76,7 @@ struct Scene {
     const openvdb::FloatGrid *grid;
     const openvdb::math::Transform *xf;
     double h;
-    V3 boxMin, boxMax; // world box of the active voxels grown by a voxel
+    openvdb::BBoxd gridBox; // the active voxels grown by a voxel, index * h (trace)
     bool hasBox;
     Camera cam;
     V3 keyLight;
@@ -90,65 +89,28 @@ RGB background(const Scene &s, double py)
     return top * (1 - t) + bottom * t;
 }
 
-// Slab intersection of a ray with an axis-aligned box.
-bool clipToBox(const V3 &o, const V3 &d, const V3 &lo, const V3 &hi, double &t0, double &t1)
-{
-    t0 = 0;
-    t1 = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < 3; ++k) {
-        if (std::fabs(d[k]) < 1e-300) {
-            if (o[k] < lo[k] || o[k] > hi[k]) return false;
-            continue;
-        }
-        double a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
-        if (a > b) std::swap(a, b);
-        t0 = std::max(t0, a);
-        t1 = std::min(t1, b);
-        if (t0 > t1) return false;
-    }
-    return true;
-}
-
-template <typename Acc>
-double phiAt(const Scene &s, Acc &acc, const V3 &w)
-{
-    return openvdb::tools::BoxSampler::sample(acc, s.xf->worldToIndex(w));
-}
-
-// First zero crossing of phi along o + t d; t and the outward normal there.
-template <typename Acc>
-bool trace(const Scene &s, Acc &acc, const V3 &o, const V3 &d, double &tHit, V3 &normal)
+// First zero crossing of phi along o + t d (d unit); t and the outward normal
+// there. It is nb::firstCrossing, the residuals' own intersection, run in the
+// grid's frame (index coordinates times h: the world for vsi's grids, a rigid
+// motion of it for any other linear transform with cubic voxels), so that a
+// picture shows the hits the residuals count.
+bool trace(const Scene &s, const V3 &o, const V3 &d, double &tHit, V3 &normal)
 {
     if (!s.hasBox) return false;
-    double t0, t1;
-    if (!clipToBox(o, d, s.boxMin, s.boxMax, t0, t1)) return false;
-    double t = t0, prev = phiAt(s, acc, o + d * t);
-    const double minStep = 0.2 * s.h;
-    while (t < t1) {
-        const double tn = std::min(t1, t + std::max(0.8 * std::fabs(prev), minStep));
-        const double cur = phiAt(s, acc, o + d * tn);
-        if ((prev > 0) != (cur > 0)) {
-            double a = t, b = tn, fa = prev;
-            for (int i = 0; i < 12; ++i) {
-                const double m = 0.5 * (a + b), fm = phiAt(s, acc, o + d * m);
-                if ((fm > 0) == (fa > 0)) { a = m; fa = fm; }
-                else b = m;
-            }
-            const double fb = phiAt(s, acc, o + d * b);
-            tHit = (fa != fb) ? a + (b - a) * fa / (fa - fb) : 0.5 * (a + b);
-            const V3 p = o + d * tHit;
-            const double e = 0.5 * s.h;
-            V3 g(phiAt(s, acc, p + V3(e, 0, 0)) - phiAt(s, acc, p - V3(e, 0, 0)),
-                 phiAt(s, acc, p + V3(0, e, 0)) - phiAt(s, acc, p - V3(0, e, 0)),
-                 phiAt(s, acc, p + V3(0, 0, e)) - phiAt(s, acc, p - V3(0, 0, e)));
-            const double len = g.length();
-            normal = len > 0 ? g / len : -d;
-            return true;
-        }
-        t = tn;
-        prev = cur;
+    const bool world = s.xf->mapType() == openvdb::math::UniformScaleMap::mapType();
+    const V3 og = world ? o : s.xf->worldToIndex(o) * s.h;
+    const V3 dg = world ? d : (s.xf->worldToIndex(o + d) * s.h - og).unitSafe();
+    const vsi::nb::RayHit hit = vsi::nb::firstCrossing(*s.grid, og, dg, s.gridBox);
+    if (!hit.hit) return false;
+    tHit = hit.t;
+    V3 n = hit.normal;
+    if (!world) {
+        const V3 i = hit.position / s.h;
+        n = s.xf->indexToWorld(i + n) - s.xf->indexToWorld(i);
     }
-    return false;
+    const double len = n.length();
+    normal = len > 0 ? n / len : -d;
+    return true;
 }
 
 RGB shade(const Scene &s, const V3 &d, V3 n)
@@ -177,13 +139,12 @@ struct Image {
 };
 
 // One sample: its colour, and whether/where it hit.
-template <typename Acc>
-RGB sample(const Scene &s, Acc &acc, double px, double py, bool &hit, double &depth)
+RGB sample(const Scene &s, double px, double py, bool &hit, double &depth)
 {
     const V3 d = s.cam.ray(px, py);
     V3 n;
     double t;
-    hit = trace(s, acc, s.cam.eye, d, t, n);
+    hit = trace(s, s.cam.eye, d, t, n);
     depth = hit ? t : std::numeric_limits<double>::infinity();
     return hit ? shade(s, d, n) : background(s, py);
 }
@@ -196,12 +157,11 @@ void renderSurface(const Scene &s, Image &img)
     img.hit.assign(size_t(W) * H, 0);
     // Pass 1: one ray through each pixel centre.
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int> &rows) {
-        openvdb::FloatGrid::ConstAccessor acc = s.grid->getConstAccessor();
         for (int y = rows.begin(); y != rows.end(); ++y)
             for (int x = 0; x < W; ++x) {
                 const size_t i = size_t(y) * W + x;
                 bool hit;
-                img.c[i] = sample(s, acc, x + 0.5, y + 0.5, hit, img.depth[i]);
+                img.c[i] = sample(s, x + 0.5, y + 0.5, hit, img.depth[i]);
                 img.hit[i] = hit;
             }
     });
@@ -209,7 +169,6 @@ void renderSurface(const Scene &s, Image &img)
     std::vector<RGB> out(img.c);
     const double jump = 3.0 * s.h;
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int> &rows) {
-        openvdb::FloatGrid::ConstAccessor acc = s.grid->getConstAccessor();
         for (int y = rows.begin(); y != rows.end(); ++y)
             for (int x = 0; x < W; ++x) {
                 const size_t i = size_t(y) * W + x;
@@ -229,7 +188,7 @@ void renderSurface(const Scene &s, Image &img)
                 for (const auto &o : off) {
                     bool hit;
                     double depth;
-                    acc4 = acc4 + sample(s, acc, x + o[0], y + o[1], hit, depth);
+                    acc4 = acc4 + sample(s, x + o[0], y + o[1], hit, depth);
                 }
                 out[i] = acc4 * 0.2;
             }
@@ -508,18 +467,8 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
             }
         };
         if (s.hasBox) {
-            s.boxMin = V3(std::numeric_limits<double>::infinity());
-            s.boxMax = V3(-std::numeric_limits<double>::infinity());
-            for (int c = 0; c < 8; ++c) {
-                const V3 ip((c & 1) ? ib.max().x() + 1 : ib.min().x() - 1,
-                            (c & 2) ? ib.max().y() + 1 : ib.min().y() - 1,
-                            (c & 4) ? ib.max().z() + 1 : ib.min().z() - 1);
-                const V3 w = s.xf->indexToWorld(ip);
-                for (int k = 0; k < 3; ++k) {
-                    s.boxMin[k] = std::min(s.boxMin[k], w[k]);
-                    s.boxMax[k] = std::max(s.boxMax[k], w[k]);
-                }
-            }
+            s.gridBox = openvdb::BBoxd((ib.min().asVec3d() - V3(1.0)) * s.h,
+                                       (ib.max().asVec3d() + V3(1.0)) * s.h);
             openvdb::CoordBBox sb;
             for (auto it = grid.cbeginValueOn(); it; ++it)
                 if (std::fabs(*it) < s.h) sb.expand(it.getCoord());
