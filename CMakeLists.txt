@@ -40,6 +40,7 @@ add_library(vsi SHARED
   core/hull.cpp
   core/step_settings.cpp
   core/summary.cpp
+  core/initial_surface.cpp
   narrowband/flow.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp

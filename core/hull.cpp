@@ -195,13 +195,15 @@ std::vector<Vec3> padThinDirections(const std::vector<Vec3> &pts, double minExte
     return out;
 }
 
-std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
-{
-    std::vector<HalfSpace> out;
-    if (pts.empty()) return out;
-    if (!(thicken >= 0)) thicken = 0;
+namespace {
 
-    // Scale and tolerances.
+// Tolerances from the set's scale: visibility (eps) and dimension (degTol).
+struct HullTolerances {
+    double eps, degTol;
+};
+
+HullTolerances hullTolerances(const std::vector<Vec3> &pts)
+{
     Vec3 lo(HUGE_VAL), hi(-HUGE_VAL);
     for (const Vec3 &p : pts)
         for (int k = 0; k < 3; ++k) {
@@ -211,11 +213,22 @@ std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
     double scale = (hi - lo).length();
     for (int k = 0; k < 3; ++k) scale = std::max(scale, std::max(std::fabs(lo[k]), std::fabs(hi[k])));
     if (!(scale > 0)) scale = 1.0;
-    const double eps = 1e-11 * scale;    // visibility
-    const double degTol = 1e-9 * scale;  // dimension
+    return HullTolerances{1e-11 * scale, 1e-9 * scale};
+}
 
-    // Initial simplex: the most distant pair among the axis extremes, then
-    // the point farthest from their line, then the farthest from that plane.
+// The initial simplex: the most distant pair among the axis extremes, then
+// the point farthest from their line, then the farthest from that plane.
+// dim is the set's dimension (0 to 3, within degTol); u is the first edge's
+// direction (dim >= 1), w the first face's normal (dim >= 2).
+struct Simplex {
+    int dim = 0;
+    int v[4] = {0, 0, 0, 0};
+    Vec3 u{0.0}, w{0.0};
+};
+
+Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
+{
+    Simplex s;
     int ext[6] = {0, 0, 0, 0, 0, 0};
     for (int i = 0; i < int(pts.size()); ++i)
         for (int k = 0; k < 3; ++k) {
@@ -229,64 +242,42 @@ std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
             const double dd = (pts[ext[a]] - pts[ext[b]]).lengthSqr();
             if (dd > best) { best = dd; i0 = ext[a]; i1 = ext[b]; }
         }
-    if (std::sqrt(best) <= degTol) { // a single point
-        for (int k = 0; k < 3; ++k) {
-            Vec3 e(0.0);
-            e[k] = 1;
-            addSupported(out, pts, e, thicken);
-            addSupported(out, pts, -e, thicken);
-        }
-        return out;
-    }
-    Vec3 u = pts[i1] - pts[i0];
-    u.normalize();
+    if (std::sqrt(best) <= degTol) return s; // a single point
+    s.dim = 1;
+    s.u = pts[i1] - pts[i0];
+    s.u.normalize();
     int i2 = -1;
     best = -1;
     for (int i = 0; i < int(pts.size()); ++i) {
         const Vec3 d = pts[i] - pts[i0];
-        const double dd = (d - u * u.dot(d)).lengthSqr();
+        const double dd = (d - s.u * s.u.dot(d)).lengthSqr();
         if (dd > best) { best = dd; i2 = i; }
     }
-    if (std::sqrt(best) <= degTol) { // collinear
-        const Vec3 v = perpendicular(u), w = u.cross(v);
-        for (const Vec3 &n : {u, -u, v, -v, w, -w}) addSupported(out, pts, n, thicken);
-        return out;
-    }
-    Vec3 w = (pts[i1] - pts[i0]).cross(pts[i2] - pts[i0]);
-    w.normalize();
+    if (std::sqrt(best) <= degTol) return s; // collinear
+    s.dim = 2;
+    s.w = (pts[i1] - pts[i0]).cross(pts[i2] - pts[i0]);
+    s.w.normalize();
     int i3 = -1;
     best = -1;
     for (int i = 0; i < int(pts.size()); ++i) {
-        const double dd = std::fabs(w.dot(pts[i] - pts[i0]));
+        const double dd = std::fabs(s.w.dot(pts[i] - pts[i0]));
         if (dd > best) { best = dd; i3 = i; }
     }
-    if (best <= degTol) { // coplanar
-        const Vec3 v = w.cross(u);
-        hull2D(pts, u, v, w, degTol, thicken, out);
-        return out;
-    }
+    if (best <= degTol) return s; // coplanar
+    s.dim = 3;
+    const int v[4] = {i0, i1, i2, i3};
+    std::copy(v, v + 4, s.v);
+    return s;
+}
 
-    // 3D incremental hull.
-    std::vector<Face> faces;
-    std::unordered_map<uint64_t, int> edgeFace; // directed edge -> face owning it
-    auto makeFace = [&](int a, int b, int c, const Vec3 &fallbackN) {
-        Face f;
-        f.v[0] = a; f.v[1] = b; f.v[2] = c;
-        Vec3 n = (pts[b] - pts[a]).cross(pts[c] - pts[a]);
-        const double len = n.length();
-        f.n = (len > 0) ? n / len : fallbackN;
-        f.d = f.n.dot(pts[a]);
-        f.alive = true;
-        return f;
-    };
-    auto addFace = [&](const Face &f) {
-        const int id = int(faces.size());
-        faces.push_back(f);
-        for (int e = 0; e < 3; ++e) edgeFace[edgeKey(f.v[e], f.v[(e + 1) % 3])] = id;
-    };
+// The 3D incremental hull: faces with an index of their directed edges; a
+// point is added by growing the region of faces it sees, finding its horizon
+// and fanning new faces from it.
+class IncrementalHull {
+public:
+    IncrementalHull(const std::vector<Vec3> &pts, double eps, const int t[4]) : pts_(pts), eps_(eps)
     {
-        const int t[4] = {i0, i1, i2, i3};
-        const Vec3 centre = (pts[i0] + pts[i1] + pts[i2] + pts[i3]) * 0.25;
+        const Vec3 centre = (pts[t[0]] + pts[t[1]] + pts[t[2]] + pts[t[3]]) * 0.25;
         const int tri[4][3] = {{0, 1, 2}, {0, 3, 1}, {1, 3, 2}, {0, 2, 3}};
         for (const auto &tr : tri) {
             Face f = makeFace(t[tr[0]], t[tr[1]], t[tr[2]], Vec3(0, 0, 1));
@@ -295,84 +286,136 @@ std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
         }
     }
 
-    std::vector<int> visible, stack;
-    std::vector<char> mark; // per face: 0 unvisited, 1 visible, 2 not visible
-    std::vector<std::pair<int, int>> horizon;  // (a, b), with the face beyond it
-    std::vector<int> horizonOwner;
-    std::unordered_set<int> starts;
-    for (int pi = 0; pi < int(pts.size()); ++pi) {
-        if (pi == i0 || pi == i1 || pi == i2 || pi == i3) continue;
-        const Vec3 &p = pts[pi];
-        int seed = -1;
-        double far = eps;
-        for (int f = 0; f < int(faces.size()); ++f) {
-            if (!faces[f].alive) continue;
-            const double dist = faces[f].n.dot(p) - faces[f].d;
-            if (dist > far) { far = dist; seed = f; }
-        }
-        if (seed < 0) continue; // inside (within tolerance)
+    void add(int pi)
+    {
+        const int seed = mostVisibleFace(pts_[pi]);
+        if (seed < 0) return; // inside (within tolerance)
+        growVisible(pts_[pi], seed);
+        if (!findHorizon()) return; // ambiguous: skip (the support pass covers it)
+        for (int f : visible_) removeFace(f);
+        for (size_t h = 0; h < horizon_.size(); ++h)
+            addFace(makeFace(horizon_[h].first, horizon_[h].second, pi, faces_[horizonOwner_[h]].n));
+        compactIfSparse();
+    }
 
-        // Grow the visible region from the most visible face.
-        mark.assign(faces.size(), 0);
-        visible.clear();
-        stack.assign(1, seed);
-        mark[seed] = 1;
-        while (!stack.empty()) {
-            const int f = stack.back();
-            stack.pop_back();
-            visible.push_back(f);
-            for (int e = 0; e < 3; ++e) {
-                const int a = faces[f].v[e], b = faces[f].v[(e + 1) % 3];
-                auto it = edgeFace.find(edgeKey(b, a));
-                if (it == edgeFace.end()) continue;
-                const int g = it->second;
-                if (mark[g]) continue;
-                const bool vis = faces[g].n.dot(p) - faces[g].d > eps;
-                mark[g] = vis ? 1 : 2;
-                if (vis) stack.push_back(g);
-            }
-        }
-        // Horizon: edges of visible faces whose twin is not visible.
-        horizon.clear();
-        horizonOwner.clear();
-        starts.clear();
-        bool simple = true;
-        for (int f : visible)
-            for (int e = 0; e < 3; ++e) {
-                const int a = faces[f].v[e], b = faces[f].v[(e + 1) % 3];
-                auto it = edgeFace.find(edgeKey(b, a));
-                if (it == edgeFace.end() || mark[it->second] != 1) {
-                    horizon.emplace_back(a, b);
-                    horizonOwner.push_back(f);
-                    if (!starts.insert(a).second) simple = false;
-                }
-            }
-        if (!simple || horizon.size() < 3) continue; // ambiguous: skip (support pass covers it)
+    const std::vector<Face> &faces() const { return faces_; }
 
-        for (int f : visible) {
-            faces[f].alive = false;
-            for (int e = 0; e < 3; ++e) {
-                auto it = edgeFace.find(edgeKey(faces[f].v[e], faces[f].v[(e + 1) % 3]));
-                if (it != edgeFace.end() && it->second == f) edgeFace.erase(it);
-            }
-        }
-        for (size_t h = 0; h < horizon.size(); ++h)
-            addFace(makeFace(horizon[h].first, horizon[h].second, pi, faces[horizonOwner[h]].n));
+private:
+    Face makeFace(int a, int b, int c, const Vec3 &fallbackN) const
+    {
+        Face f;
+        f.v[0] = a; f.v[1] = b; f.v[2] = c;
+        Vec3 n = (pts_[b] - pts_[a]).cross(pts_[c] - pts_[a]);
+        const double len = n.length();
+        f.n = (len > 0) ? n / len : fallbackN;
+        f.d = f.n.dot(pts_[a]);
+        f.alive = true;
+        return f;
+    }
 
-        // Compact now and then so the scans stay proportional to the hull.
-        if (faces.size() > 64 && faces.size() > 4 * edgeFace.size() / 3 + 64) {
-            std::vector<Face> alive;
-            alive.reserve(edgeFace.size() / 3 + 1);
-            for (const Face &f : faces)
-                if (f.alive) alive.push_back(f);
-            faces.clear();
-            edgeFace.clear();
-            for (const Face &f : alive) addFace(f);
+    void addFace(const Face &f)
+    {
+        const int id = int(faces_.size());
+        faces_.push_back(f);
+        for (int e = 0; e < 3; ++e) edgeFace_[edgeKey(f.v[e], f.v[(e + 1) % 3])] = id;
+    }
+
+    void removeFace(int f)
+    {
+        faces_[f].alive = false;
+        for (int e = 0; e < 3; ++e) {
+            auto it = edgeFace_.find(edgeKey(faces_[f].v[e], faces_[f].v[(e + 1) % 3]));
+            if (it != edgeFace_.end() && it->second == f) edgeFace_.erase(it);
         }
     }
 
-    // Planes at the support of all points, then merge near-duplicates.
-    std::vector<HalfSpace> planes;
+    int mostVisibleFace(const Vec3 &p) const
+    {
+        int seed = -1;
+        double far = eps_;
+        for (int f = 0; f < int(faces_.size()); ++f) {
+            if (!faces_[f].alive) continue;
+            const double dist = faces_[f].n.dot(p) - faces_[f].d;
+            if (dist > far) { far = dist; seed = f; }
+        }
+        return seed;
+    }
+
+    // The faces p sees, grown from the most visible one so they stay connected.
+    void growVisible(const Vec3 &p, int seed)
+    {
+        mark_.assign(faces_.size(), 0);
+        visible_.clear();
+        stack_.assign(1, seed);
+        mark_[seed] = 1;
+        while (!stack_.empty()) {
+            const int f = stack_.back();
+            stack_.pop_back();
+            visible_.push_back(f);
+            for (int e = 0; e < 3; ++e) {
+                const int a = faces_[f].v[e], b = faces_[f].v[(e + 1) % 3];
+                auto it = edgeFace_.find(edgeKey(b, a));
+                if (it == edgeFace_.end()) continue;
+                const int g = it->second;
+                if (mark_[g]) continue;
+                const bool vis = faces_[g].n.dot(p) - faces_[g].d > eps_;
+                mark_[g] = vis ? 1 : 2;
+                if (vis) stack_.push_back(g);
+            }
+        }
+    }
+
+    // The edges of visible faces whose twin is not visible; false unless
+    // they form a simple loop of at least 3 edges.
+    bool findHorizon()
+    {
+        horizon_.clear();
+        horizonOwner_.clear();
+        starts_.clear();
+        bool simple = true;
+        for (int f : visible_)
+            for (int e = 0; e < 3; ++e) {
+                const int a = faces_[f].v[e], b = faces_[f].v[(e + 1) % 3];
+                auto it = edgeFace_.find(edgeKey(b, a));
+                if (it == edgeFace_.end() || mark_[it->second] != 1) {
+                    horizon_.emplace_back(a, b);
+                    horizonOwner_.push_back(f);
+                    if (!starts_.insert(a).second) simple = false;
+                }
+            }
+        return simple && horizon_.size() >= 3;
+    }
+
+    // Drops the dead faces now and then so the scans stay proportional to the hull.
+    void compactIfSparse()
+    {
+        if (!(faces_.size() > 64 && faces_.size() > 4 * edgeFace_.size() / 3 + 64)) return;
+        std::vector<Face> alive;
+        alive.reserve(edgeFace_.size() / 3 + 1);
+        for (const Face &f : faces_)
+            if (f.alive) alive.push_back(f);
+        faces_.clear();
+        edgeFace_.clear();
+        for (const Face &f : alive) addFace(f);
+    }
+
+    const std::vector<Vec3> &pts_;
+    const double eps_;
+    std::vector<Face> faces_;
+    std::unordered_map<uint64_t, int> edgeFace_; // directed edge -> face owning it
+    std::vector<int> visible_, stack_;
+    std::vector<char> mark_; // per face: 0 unvisited, 1 visible, 2 not visible
+    std::vector<std::pair<int, int>> horizon_; // (a, b), with the face beyond it
+    std::vector<int> horizonOwner_;
+    std::unordered_set<int> starts_;
+};
+
+// The faces' planes moved to the support of all points, near-duplicates
+// merged (sorted by normal), then pushed out by thicken.
+std::vector<HalfSpace> supportPlanes(const std::vector<Face> &faces, const std::vector<Vec3> &pts,
+                                     double eps, double thicken)
+{
+    std::vector<HalfSpace> planes, out;
     for (const Face &f : faces)
         if (f.alive) planes.push_back(HalfSpace{f.n, support(pts, f.n)});
     std::sort(planes.begin(), planes.end(), [](const HalfSpace &a, const HalfSpace &b) {
@@ -393,6 +436,40 @@ std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
     }
     for (HalfSpace &h : out) h.d += thicken;
     return out;
+}
+
+} // namespace
+
+std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
+{
+    std::vector<HalfSpace> out;
+    if (pts.empty()) return out;
+    if (!(thicken >= 0)) thicken = 0;
+    const HullTolerances tol = hullTolerances(pts);
+    const Simplex s = initialSimplex(pts, tol.degTol);
+    if (s.dim == 0) { // a single point: a cube
+        for (int k = 0; k < 3; ++k) {
+            Vec3 e(0.0);
+            e[k] = 1;
+            addSupported(out, pts, e, thicken);
+            addSupported(out, pts, -e, thicken);
+        }
+        return out;
+    }
+    if (s.dim == 1) { // collinear: a square prism
+        const Vec3 v = perpendicular(s.u), w = s.u.cross(v);
+        for (const Vec3 &n : {s.u, -s.u, v, -v, w, -w}) addSupported(out, pts, n, thicken);
+        return out;
+    }
+    if (s.dim == 2) { // coplanar: the polygon and a slab
+        const Vec3 v = s.w.cross(s.u);
+        hull2D(pts, s.u, v, s.w, tol.degTol, thicken, out);
+        return out;
+    }
+    IncrementalHull hull(pts, tol.eps, s.v);
+    for (int pi = 0; pi < int(pts.size()); ++pi)
+        if (pi != s.v[0] && pi != s.v[1] && pi != s.v[2] && pi != s.v[3]) hull.add(pi);
+    return supportPlanes(hull.faces(), pts, tol.eps, thicken);
 }
 
 } // namespace vsi

@@ -2,6 +2,7 @@
 #include "solver.hpp"
 
 #include "hull.hpp"
+#include "initial_surface.hpp"
 #include "step_settings.hpp"
 #include "summary.hpp"
 #include "narrowband/narrowband.hpp"
@@ -36,6 +37,77 @@ struct Fault : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+// The stop rule (docs/method.md) on samples of the zero set's mean speed,
+// in voxels per explicit step, each weighted by the flow time it stands for:
+// calm, the speed under the tolerance for 3 units in a row; or settled, no
+// longer falling: its mean over the last 20 units within 3% of the 20 before
+// and under ten times the tolerance (the normal term keeps a floor of ~1e-3
+// voxel per step in place). The largest speed is not used: the ball voxels
+// jump as the ray hits move between voxels.
+class StopRule {
+public:
+    explicit StopRule(double tol) : tol_(tol) {}
+    void add(double weight, double meanSpeed) {
+        samples_.emplace_back(weight, meanSpeed);
+        calmW_ = meanSpeed < tol_ ? calmW_ + weight : 0;
+        const size_t ns = samples_.size();
+        // Two windows of 20 units each, back from the last sample.
+        size_t k = ns;
+        double wa = 0, wb = 0;
+        while (k > 0 && wa < 20) wa += samples_[--k].first;
+        const size_t ka = k;
+        while (k > 0 && wb < 20) wb += samples_[--k].first;
+        if (calmW_ < 3 && wa >= 20 && wb >= 20 && tol_ > 0) {
+            double A = 0, B = 0;
+            for (size_t q = ka; q < ns; ++q) A += samples_[q].first * samples_[q].second;
+            for (size_t q = k; q < ka; ++q) B += samples_[q].first * samples_[q].second;
+            // ... and slow: a front in steady travel (a shrinking start)
+            // does not fall either.
+            if (A * wb >= 0.97 * B * wa && A < 10 * tol_ * wa) settled_ = true;
+        }
+    }
+    bool calm() const { return calmW_ >= 3; }
+    bool settled() const { return settled_; }
+
+private:
+    double tol_;
+    std::vector<std::pair<double, double>> samples_; // (weight, speed)
+    double calmW_ = 0;
+    bool settled_ = false;
+};
+
+// The stage count of the next super-step: up while the zero set moves under
+// half a voxel an iteration at its fastest, halved above one voxel (the band
+// is rebuilt when it has moved max(1, W-3) voxels; a super-step must not
+// carry it out of the band).
+int adaptStages(int S, int sMax, double maxChange) {
+    if (maxChange > 1.0) return std::max(1, S / 2);
+    if (maxChange < 0.5 && S < sMax) return S + 1;
+    return S;
+}
+
+// The energy (13): wN E_N + E_P (weight in ePoint) + alpha area.
+double totalEnergy(const nb::StepParams &sp, const nb::StepStats &st) {
+    return sp.wNormal * st.eNormal + st.ePoint + sp.alpha * st.area;
+}
+
+vsi_energy_record energyRecord(int it, double time, double eNormal, double ePoint, double area,
+                               double eTotal, double volume, double maxSpeed, double meanSpeed,
+                               int raysHit) {
+    vsi_energy_record r{};
+    r.iteration = it;
+    r.time = time;
+    r.e_normal = eNormal;
+    r.e_point = ePoint;
+    r.area = area;
+    r.e_total = eTotal;
+    r.volume = volume;
+    r.max_speed = maxSpeed;
+    r.mean_speed = meanSpeed;
+    r.rays_hit = raysHit;
+    return r;
+}
+
 class Solver {
 public:
     Solver(const vsi_problem &p, vsi_progress_fn fn, void *user)
@@ -50,7 +122,14 @@ private:
     vsi_status setup();
     vsi_status initialSurface();
     bool zhaoFlow();
+    double worstPointResidual() const;
     void mainFlow();
+    double setTimeStep(nb::StepParams &sp, const nb::DistanceField *df, int S) const;
+    void convect();
+    vsi_init resolveInit() const;
+    vsi_smoothing resolveSmoothing() const;
+    std::string checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
+                           double area0, int it) const;
     nb::RebuildOptions rebuildOptions(int extra) const;
     void rebuild(int extra = 0);
     void findBalls();
@@ -200,131 +279,51 @@ void Solver::rebuild(int extra) {
 }
 
 vsi_status Solver::initialSurface() {
-    vsi_init init = vsi_init(int(P(VSI_PARAM_INIT)));
-    if (init == VSI_INIT_AUTO) {
-        init = VSI_INIT_PLANE;
-        if (points_.size() >= 3) {
-            const PointSpread s = pointSpread(points_);
-            if (s.extent[2] > 0.1 * s.extent[0]) init = VSI_INIT_ZHAO;
-        }
-    }
+    const vsi_init init = resolveInit();
     sum_.init_used = init;
-    // Point set statistics used by several starts.
-    Vec3 pmin(0.0), pmax(0.0);
-    if (!points_.empty()) {
-        pmin = pmax = points_[0];
-        for (const Vec3 &p : points_) {
-            pmin = openvdb::math::minComponent(pmin, p);
-            pmax = openvdb::math::maxComponent(pmax, p);
-        }
-    }
-    const double h = h_;
-    switch (init) {
-    case VSI_INIT_ZHAO: {
-        // Enclosing surface: the points' convex hull grown by 3 voxels
-        // (padded where the set is flat), then Zhao's flow (15).
-        std::vector<Vec3> pts = padThinDirections(points_, 4 * h, 2 * h);
-        std::vector<HalfSpace> hull = convexHull(pts, 3 * h);
-        std::vector<std::pair<Vec3, double>> planes;
-        for (const HalfSpace &s : hull) planes.emplace_back(s.n, s.d);
-        phi_ = nb::sampleFunction([planes](const Vec3 &x) { return nb::halfSpacesSdf(x, planes); },
-                                  h, W_, box_);
+    const InitialSurface *start = findInitialSurface(init);
+    if (!start) return setError(VSI_ERR_INVALID_ARGUMENT, "unknown initial surface");
+    const InitContext ctx{prob_, points_, rays_, dmin_, dmax_, h_, W_, box_};
+    std::string error;
+    phi_ = start->build(ctx, &error);
+    if (!phi_) return setError(VSI_ERR_INVALID_ARGUMENT, error);
+    if (start->zhaoFlow) {
         rebuild();
         if (!zhaoFlow()) return VSI_ERR_NUMERICAL;
-        break;
-    }
-    case VSI_INIT_SPHERE: {
-        // Centred on the points' bounding box, through the farthest point,
-        // grown by two voxels.
-        const Vec3 c = 0.5 * (pmin + pmax);
-        double r = 0;
-        for (const Vec3 &q : points_) r = std::max(r, (q - c).length());
-        r += 2 * h;
-        phi_ = nb::sampleFunction([c, r](const Vec3 &x) { return nb::sphereSdf(x, c, r); }, h, W_, box_);
-        break;
-    }
-    case VSI_INIT_BOX: {
-        const Vec3 a = pmin - Vec3(2 * h), b = pmax + Vec3(2 * h);
-        phi_ = nb::sampleFunction([a, b](const Vec3 &x) { return nb::boxSdf(x, a, b); }, h, W_, box_);
-        break;
-    }
-    case VSI_INIT_PLANE: {
-        // Least-squares plane through the points, oriented by the mean
-        // target normal (else towards the mean ray origin, else +z). With
-        // two points, the plane holds their segment and is as close as
-        // possible to perpendicular to the mean normal; with one, it is
-        // perpendicular to the mean normal.
-        Vec3 meanN(0.0), meanO(0.0);
-        for (size_t i : rays_) {
-            meanN += prob_.constraints[i].normal;
-            meanO += prob_.constraints[i].position;
-        }
-        const Vec3 c = points_.empty() ? 0.5 * (dmin_ + dmax_) : [&] {
-            Vec3 s(0.0);
-            for (const Vec3 &p : points_) s += p;
-            return s / double(points_.size());
-        }();
-        Vec3 n(0, 0, 1);
-        const PointSpread s = pointSpread(points_);
-        if (points_.size() >= 3 && s.extent[1] > 1e-9 * s.extent[0]) {
-            n = s.axis[2];
-        } else if (meanN.length() > 1e-9) {
-            n = meanN.unitSafe();
-            if (points_.size() == 2) {
-                const Vec3 a = (points_[1] - points_[0]).unitSafe();
-                n = (n - n.dot(a) * a);
-                if (n.length() < 1e-9) n = a.cross(Vec3(0, 0, 1));
-                if (n.length() < 1e-9) n = a.cross(Vec3(0, 1, 0));
-                n.normalize();
-            }
-        } else if (points_.size() == 2) {
-            const Vec3 a = (points_[1] - points_[0]).unitSafe();
-            n = a.cross(Vec3(0, 0, 1));
-            if (n.length() < 1e-9) n = a.cross(Vec3(0, 1, 0));
-            n.normalize();
-        }
-        if (meanN.length() > 1e-9) {
-            if (n.dot(meanN) < 0) n = -n;
-        } else if (!rays_.empty()) {
-            if (n.dot(meanO / double(rays_.size()) - c) < 0) n = -n;
-        }
-        phi_ = nb::sampleFunction([n, c](const Vec3 &x) { return n.dot(x - c); }, h, W_, box_);
-        break;
-    }
-    case VSI_INIT_USER: {
-        if (prob_.initFn) {
-            vsi_sdf_fn fn = prob_.initFn;
-            void *u = prob_.initUser;
-            phi_ = nb::sampleFunction([fn, u](const Vec3 &x) { return fn(x[0], x[1], x[2], u); },
-                                      h, W_, box_);
-        } else if (prob_.initGrid) {
-            phi_ = nb::resample(*prob_.initGrid, h, W_, box_);
-        } else {
-            return setError(VSI_ERR_INVALID_ARGUMENT, "init = user without a function or grid");
-        }
-        break;
-    }
-    default:
-        return setError(VSI_ERR_INVALID_ARGUMENT, "unknown initial surface");
     }
     rebuild();
     if (phi_->activeVoxelCount() == 0)
         return setError(VSI_ERR_INVALID_ARGUMENT,
                         "the initial surface does not cross the domain: no band voxel");
 
-    // Passive convection (16): phi0 + c d |grad phi0| keeps the points on the
-    // zero set and moves the rest by c*d (c > 0 moves it inwards).
-    const double c = P(VSI_PARAM_CONVECT);
-    if (c != 0 && !points_.empty()) {
-        nb::DistanceField df = nb::distanceField(*phi_, points_);
-        const int extra = int(std::ceil(std::fabs(c) * df.maxInterfaceD / h_)) + 1;
-        phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
-        df = nb::distanceField(*phi_, points_);
-        nb::convect(*phi_, df, c);
-        phi_ = nb::rebuildBand(*phi_, rebuildOptions(0));
-        nb::applyNeumann(*phi_, interior_);
-    }
+    convect();
     return VSI_OK;
+}
+
+// AUTO: Zhao's enclosing start for a set of 3 or more points with depth (its
+// third extent above a tenth of its first), else the plane.
+vsi_init Solver::resolveInit() const {
+    const vsi_init init = vsi_init(int(P(VSI_PARAM_INIT)));
+    if (init != VSI_INIT_AUTO) return init;
+    if (points_.size() >= 3) {
+        const PointSpread s = pointSpread(points_);
+        if (s.extent[2] > 0.1 * s.extent[0]) return VSI_INIT_ZHAO;
+    }
+    return VSI_INIT_PLANE;
+}
+
+// Passive convection (16): phi0 + c d |grad phi0| keeps the points on the
+// zero set and moves the rest by c*d (c > 0 moves it inwards).
+void Solver::convect() {
+    const double c = P(VSI_PARAM_CONVECT);
+    if (c == 0 || points_.empty()) return;
+    nb::DistanceField df = nb::distanceField(*phi_, points_);
+    const int extra = int(std::ceil(std::fabs(c) * df.maxInterfaceD / h_)) + 1;
+    phi_ = nb::rebuildBand(*phi_, rebuildOptions(extra));
+    df = nb::distanceField(*phi_, points_);
+    nb::convect(*phi_, df, c);
+    phi_ = nb::rebuildBand(*phi_, rebuildOptions(0));
+    nb::applyNeumann(*phi_, interior_);
 }
 
 bool Solver::report(vsi_stage stage, int it, int maxIt) {
@@ -345,6 +344,13 @@ bool Solver::report(vsi_stage stage, int it, int maxIt) {
 // points it passes through them and then keeps shrinking between them, so it
 // stops as soon as every point is within half a voxel of the zero set (or at
 // equilibrium, or at the cap).
+// The largest |phi(y)| over the points, in voxels.
+double Solver::worstPointResidual() const {
+    double worst = 0;
+    for (const Vec3 &y : points_) worst = std::max(worst, std::fabs(nb::sample(*phi_, y)) / h_);
+    return worst;
+}
+
 bool Solver::zhaoFlow() {
     const int cap = int(P(VSI_PARAM_INIT_ITERATIONS));
     nb::DistanceField df = nb::distanceField(*phi_, points_);
@@ -388,8 +394,7 @@ bool Solver::zhaoFlow() {
             sinceRebuild = 0;
         }
         if (check) {
-            double worst = 0;
-            for (const Vec3 &y : points_) worst = std::max(worst, std::fabs(nb::sample(*phi_, y)) / h_);
+            const double worst = worstPointResidual();
             if (worst < bestWorst) {
                 bestWorst = worst;
                 best = phi_->deepCopy();
@@ -418,24 +423,64 @@ void Solver::findBalls() {
     }
 }
 
+// AUTO: area smoothing for an open surface (an interface voxel on the domain
+// boundary), volume smoothing for a closed one.
+vsi_smoothing Solver::resolveSmoothing() const {
+    const vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
+    if (sm != VSI_SMOOTH_AUTO) return sm;
+    bool open = false;
+    for (auto it = phi_->tree().cbeginValueOn(); it && !open; ++it) {
+        if (std::fabs(*it) >= h_) continue;
+        const Coord p = it.getCoord();
+        for (int a = 0; a < 3; ++a)
+            if (p[a] <= interior_.min()[a] + 1 || p[a] >= interior_.max()[a] - 1) open = true;
+    }
+    return open ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
+}
+
+// Why the step just taken is a fault ("" if it is not): a non-finite phi or
+// energy, a front moved more than two voxels (a stable explicit step moves it
+// well under one; a super-step: its measured motion), an energy or area blown
+// up, or a surface that vanished.
+std::string Solver::checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
+                               double area0, int it) const {
+    const std::string at = " at iteration " + std::to_string(it);
+    const std::string cfl = " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
+    const double move = precondition ? st.maxChange : st.maxKernelMove;
+    if (!st.finite || !std::isfinite(etot)) return "NaN or infinity in phi" + at + cfl;
+    if (move > 2.0)
+        return "unstable: the front moved " + std::to_string(move) + " voxels in one step" + at + cfl;
+    if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0)
+        return "energy blew up" + at + " (E = " + std::to_string(etot) + ", started at " +
+               std::to_string(e0) + ")";
+    if (area0 > 0 && st.area < 1e-6 * area0) return "the surface vanished" + at;
+    return "";
+}
+
+// The iteration's time step for S stages (sp.dt, stages, normal sub-steps);
+// returns the explicit steps it stands for. The bulk step is limited by alpha
+// (and Zhao's term); the normal term, on the balls only, is sub-cycled within
+// it (explicit) or slowed to it by its mobility (with stages).
+double Solver::setTimeStep(nb::StepParams &sp, const nb::DistanceField *df, int S) const {
+    const double alpha = sp.alpha;
+    const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
+    const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
+    sp.stages = 1;
+    nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
+    const double dt1 = sp.dt;
+    if (S > 1) {
+        sp.stages = S;
+        nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
+    }
+    return sp.dt / dt1;
+}
+
 void Solver::mainFlow() {
     ws_.invalidate(); // phi_ may have been replaced since (convection, best start)
     const int cap = int(P(VSI_PARAM_MAX_ITERATIONS));
     const int every = int(P(VSI_PARAM_RECORD_EVERY));
-    const double alpha = P(VSI_PARAM_ALPHA), wN = P(VSI_PARAM_WEIGHT_NORMAL);
     const int pt = int(P(VSI_PARAM_POINT_TERM));
-    vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
-    if (sm == VSI_SMOOTH_AUTO) {
-        // Closed if no interface voxel lies on the domain boundary.
-        bool open = false;
-        for (auto it = phi_->tree().cbeginValueOn(); it && !open; ++it) {
-            if (std::fabs(*it) >= h_) continue;
-            const Coord p = it.getCoord();
-            for (int a = 0; a < 3; ++a)
-                if (p[a] <= interior_.min()[a] + 1 || p[a] >= interior_.max()[a] - 1) open = true;
-        }
-        sm = open ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
-    }
+    const vsi_smoothing sm = resolveSmoothing();
     sum_.smoothing_used = sm;
 
     nb::StepParams sp = flowStepParams(par_, L_, h_, sm, interior_);
@@ -446,12 +491,11 @@ void Solver::mainFlow() {
 
     findBalls();
     nb::StepStats s0 = nb::evaluateEnergies(*phi_, sp, balls_, kern, df.get());
-    const double e0 = wN * s0.eNormal + s0.ePoint + alpha * s0.area;
+    const double e0 = totalEnergy(sp, s0);
     const double area0 = s0.area;
     sp.kappaBar = s0.area > 0 ? s0.kappaArea / s0.area : 0.0;
     double moved = 0, t = 0;
     int sinceRebuild = 0, it = 0;
-    bool settled = false;
     const double rebuildAt = std::max(1.0, W_ - 3.0);
     // The band is rebuilt when the zero set has really moved a voxel since
     // the last rebuild (measured against that state every 5 iterations), not
@@ -468,50 +512,20 @@ void Solver::mainFlow() {
     // each voxel's speed scaled by its mobility (docs/method.md).
     sp.precondition = sMax > 1;
     int S = 1;
-    // The stop rule's samples of the zero set's mean speed, in voxels per
-    // explicit step. With one stage, one sample a record, each of weight 1;
-    // with stages, one an iteration, weighted by the flow time it stands
+    // The stop rule's samples: with one stage, one a record, each of weight
+    // 1; with stages, one an iteration, weighted by the flow time it stands
     // for in units of 10 explicit steps (the default record interval).
-    std::vector<std::pair<double, double>> samples; // (weight, speed)
-    double calmW = 0;
+    StopRule stop(tol);
     for (; it < cap; ++it) {
-        // The bulk step is limited by alpha (and Zhao's term); the normal
-        // term, on the balls only, is sub-cycled within it (explicit) or
-        // slowed to it by its mobility (with stages).
-        const double b = alpha + (df ? sp.wZhao * df->maxInterfaceD : 0.0);
-        const double a = (df ? sp.wZhao : 0.0) + (sp.volume ? alpha * std::fabs(sp.kappaBar) : 0.0);
-        sp.stages = 1;
-        nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
-        const double dt1 = sp.dt;
-        if (S > 1) {
-            sp.stages = S;
-            nb::setTimeStep(sp, h_, b, a, !balls_.empty(), P(VSI_PARAM_CFL));
-        }
-        const double equiv = sp.dt / dt1; // explicit steps this iteration stands for
+        const double equiv = setTimeStep(sp, df.get(), S);
         const bool rec = it % every == 0;
         const bool sample = rec || sMax > 1;
         sp.measureChange = sample;
         const double volBefore = rec ? nb::volume(*phi_) : 0.0;
         nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get(), ws_);
-        const double etot = wN * st.eNormal + st.ePoint + alpha * st.area;
+        const double etot = totalEnergy(sp, st);
         // A fault takes the step back: phi stays the last good state.
-        if (!st.finite || !std::isfinite(etot)) {
-            fault_ = "NaN or infinity in phi at iteration " + std::to_string(it) +
-                     " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-        } else if ((sp.precondition ? st.maxChange : st.maxKernelMove) > 2.0) {
-            // A stable explicit step moves the front well under a voxel;
-            // more than two in one step is the time step (or a term) out of
-            // bounds. A super-step: its measured motion.
-            fault_ = "unstable: the front moved " +
-                     std::to_string(sp.precondition ? st.maxChange : st.maxKernelMove) +
-                     " voxels in one step at iteration " + std::to_string(it) +
-                     " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
-        } else if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0) {
-            fault_ = "energy blew up at iteration " + std::to_string(it) + " (E = " +
-                     std::to_string(etot) + ", started at " + std::to_string(e0) + ")";
-        } else if (area0 > 0 && st.area < 1e-6 * area0) {
-            fault_ = "the surface vanished at iteration " + std::to_string(it);
-        }
+        fault_ = checkFault(st, sp.precondition, etot, e0, area0, it);
         if (!fault_.empty()) {
             nb::undoStep(ws_);
             break;
@@ -529,48 +543,12 @@ void Solver::mainFlow() {
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
         const double vMax = st.maxChange / equiv, vMean = st.meanChange / equiv;
         if (rec) {
-            vsi_energy_record r{};
-            r.iteration = it;
-            r.time = t - sp.dt;
-            r.e_normal = st.eNormal;
-            r.e_point = st.ePoint;
-            r.area = st.area;
-            r.e_total = etot;
-            r.volume = volBefore;
-            r.max_speed = vMax;
-            r.mean_speed = vMean;
-            r.rays_hit = raysHit_;
-            energies_.push_back(r);
+            energies_.push_back(energyRecord(it, t - sp.dt, st.eNormal, st.ePoint, st.area, etot,
+                                             volBefore, vMax, vMean, raysHit_));
             prog_.max_speed = vMax;
             prog_.mean_speed = vMean;
         }
-        if (sample) {
-            // Equilibrium (docs/method.md): the mean zero-set speed under
-            // the tolerance for 3 units of flow time in a row (three records
-            // with one stage), or no longer falling: its mean over the last
-            // 20 units within 3% of the 20 before and under ten times the
-            // tolerance (the normal term keeps a floor of ~1e-3 voxel per step in
-            // place, in proportion to the step). The largest speed is not
-            // used: the ball voxels jump as the ray hits move between voxels.
-            const double w = sMax > 1 ? equiv / 10.0 : 1.0;
-            samples.emplace_back(w, vMean);
-            calmW = vMean < tol ? calmW + w : 0;
-            const size_t ns = samples.size();
-            // Two windows of 20 units each, back from the last sample.
-            size_t k = ns;
-            double wa = 0, wb = 0;
-            while (k > 0 && wa < 20) wa += samples[--k].first;
-            const size_t ka = k;
-            while (k > 0 && wb < 20) wb += samples[--k].first;
-            if (calmW < 3 && wa >= 20 && wb >= 20 && tol > 0) {
-                double A = 0, B = 0;
-                for (size_t q = ka; q < ns; ++q) A += samples[q].first * samples[q].second;
-                for (size_t q = k; q < ka; ++q) B += samples[q].first * samples[q].second;
-                // ... and slow: a front in steady travel (a shrinking start)
-                // does not fall either.
-                if (A * wb >= 0.97 * B * wa && A < 10 * tol * wa) settled = true;
-            }
-        }
+        if (sample) stop.add(sMax > 1 ? equiv / 10.0 : 1.0, vMean);
         prog_.time = t;
         prog_.e_total = etot;
         prog_.e_normal = st.eNormal;
@@ -585,16 +563,9 @@ void Solver::mainFlow() {
             sinceRebuild = 0;
         }
         findBalls();
-        if (sMax > 1) {
-            // The stage count: up while the zero set moves under half a
-            // voxel an iteration at its fastest, halved above one voxel (the
-            // band is rebuilt when it has moved max(1, W-3) voxels; a
-            // super-step must not carry it out of the band).
-            if (st.maxChange > 1.0) S = std::max(1, S / 2);
-            else if (st.maxChange < 0.5 && S < sMax) ++S;
-        }
-        if (calmW >= 3 || settled) {
-            sum_.stop_reason = calmW >= 3 ? VSI_STOP_CONVERGED : VSI_STOP_SETTLED;
+        if (sMax > 1) S = adaptStages(S, sMax, st.maxChange);
+        if (stop.calm() || stop.settled()) {
+            sum_.stop_reason = stop.calm() ? VSI_STOP_CONVERGED : VSI_STOP_SETTLED;
             ++it;
             break;
         }
@@ -628,7 +599,7 @@ vsi_result *Solver::makeResult() {
     sum_.e_normal = st.eNormal;
     sum_.e_point = st.ePoint;
     sum_.area = st.area;
-    sum_.e_total = sp.wNormal * st.eNormal + st.ePoint + sp.alpha * st.area;
+    sum_.e_total = totalEnergy(sp, st);
     sum_.volume = nb::volume(*phi_);
     sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED || sum_.stop_reason == VSI_STOP_SETTLED;
     sum_.active_voxels = phi_->activeVoxelCount();
@@ -636,18 +607,9 @@ vsi_result *Solver::makeResult() {
     summariseResiduals(r->residuals, sum_);
     if (!fault_.empty()) std::snprintf(sum_.fault, sizeof sum_.fault, "%s", fault_.c_str());
     // The last record: the returned state.
-    vsi_energy_record fr{};
-    fr.iteration = sum_.iterations;
-    fr.time = prog_.time;
-    fr.e_normal = sum_.e_normal;
-    fr.e_point = sum_.e_point;
-    fr.area = sum_.area;
-    fr.e_total = sum_.e_total;
-    fr.volume = sum_.volume;
-    fr.max_speed = prog_.max_speed;
-    fr.mean_speed = prog_.mean_speed;
-    fr.rays_hit = sum_.rays_hit;
-    energies_.push_back(fr);
+    energies_.push_back(energyRecord(sum_.iterations, prog_.time, sum_.e_normal, sum_.e_point,
+                                     sum_.area, sum_.e_total, sum_.volume, prog_.max_speed,
+                                     prog_.mean_speed, sum_.rays_hit));
     r->energies = energies_;
     r->summary = sum_;
     return r.release();
