@@ -272,8 +272,8 @@ void Solver::rebuild(int extra) {
     nb::applyNeumann(*phi_, interior_);
 #ifdef __GLIBC__
     // Give the rebuild's freed nodes back to the system: without it the
-    // heap keeps them and the resident set creeps up rebuild after rebuild
-    // (docs/bench.md).
+    // resident set creeps up rebuild after rebuild (docs/method.md, Band
+    // rebuild).
     malloc_trim(0);
 #endif
 }
@@ -497,10 +497,9 @@ void Solver::mainFlow() {
     double moved = 0, t = 0;
     int sinceRebuild = 0, it = 0;
     const double rebuildAt = std::max(1.0, W_ - 3.0);
-    // The band is rebuilt when the zero set has really moved a voxel since
-    // the last rebuild (measured against that state every 5 iterations), not
-    // on the sum of per-step maxima: near the normal balls the front jitters
-    // in place as the ray hits move, which the sum mistakes for travel.
+    // The band is rebuilt when the zero set has moved max(1, W-3) voxels
+    // since the last rebuild (against that state, every 5 iterations), or
+    // after 200 iterations (docs/method.md, Band rebuild).
     nb::FrontSnapshot atRebuild;
     nb::snapshotFront(*phi_, atRebuild, rebuildAt + 1);
     sum_.stop_reason = VSI_STOP_MAX_ITERATIONS;
@@ -533,10 +532,8 @@ void Solver::mainFlow() {
         t += sp.dt;
         ++sinceRebuild;
         // With stages, tested every iteration, and not on the point
-        // supports (the flow step's own motion test leaves them out too;
-        // its workspace made their mask at the first step):
-        // there the pulls make new crossings, and on the octant the band
-        // was rebuilt almost every iteration (one in three without them).
+        // supports, where the pulls make new crossings (as in the flow
+        // step's own motion test; its workspace made their mask).
         if (sinceRebuild % 5 == 0 || S > 1)
             moved = nb::maxInterfaceChange(*phi_, atRebuild,
                                            sMax > 1 && ws_.pointMaskMade ? &ws_.pointMask : nullptr);
