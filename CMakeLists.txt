@@ -38,6 +38,9 @@ add_library(vsi SHARED
   core/problem.cpp
   core/solver.cpp
   core/hull.cpp
+  core/step_settings.cpp
+  core/summary.cpp
+  core/initial_surface.cpp
   narrowband/flow.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp
