@@ -21,8 +21,13 @@
 //   energy(acc, k, p, h3, e):   E_P of point k added to e, before the step
 //   speed(acc, k, p, out):      its linearised d phi/dt on k's support, in
 //                               k's voxel order (the stage path)
-//   update(acc, k, p, dt):      its exact update over dt (the explicit path)
+//   update(acc, k, p, dt, h3):  its exact update over dt (the explicit path)
 //   rate(k):                    the decay rate wP * rate of its mobility
+//
+// A model with kOwnsStep needs only step() and advection(): speed() is
+// instantiated by the explicit step alone. Its step may live in its own
+// .cpp file (declared here), and the point term's pieces above are there
+// for it to call.
 #pragma once
 
 #include "narrowband.hpp"
