@@ -32,8 +32,11 @@ set(VSI_WARNINGS -Wall -Wextra)
 # OpenVDB's headers trip -Wextra in a few places we cannot fix; keep ours clean.
 set(VSI_CXX_QUIET -Wno-deprecated-declarations)
 
-# ---- the engine (C++17 behind the C header) --------------------------------
-add_library(vsi SHARED
+# ---- the engine: every translation unit once, a static PIC library ----------
+# core/ (problem, solve, result), narrowband/ (the kernels) and io/ (formats,
+# writers, the constraint-file reader). The C++ tests and bench link it for
+# the internals; everything else links libvsi.so.
+add_library(vsi_engine STATIC
   core/api.cpp
   core/problem.cpp
   core/solver.cpp
@@ -42,22 +45,49 @@ add_library(vsi SHARED
   narrowband/reinit.cpp
   narrowband/rays.cpp
   narrowband/init.cpp
+  io/files.cpp
   io/vdb_io.cpp
   io/mesh.cpp
   io/render.cpp
   io/report.cpp
+  io/parse.c
 )
-target_include_directories(vsi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
-                               PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_options(vsi PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
-target_link_libraries(vsi PRIVATE OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG Threads::Threads)
-set_target_properties(vsi PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0
+target_include_directories(vsi_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
+                                      PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(vsi_engine PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+target_link_libraries(vsi_engine PUBLIC OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG
+                      Threads::Threads)
+# Only what vsi.h marks VSI_API leaves libvsi.so.
+set_target_properties(vsi_engine PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
+                      VISIBILITY_INLINES_HIDDEN ON)
+
+# ---- libvsi.so: the engine behind the C header, nothing compiled again ------
+add_library(vsi SHARED core/vsi.h)
+target_include_directories(vsi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
+target_link_libraries(vsi PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,vsi_engine>")
+set_target_properties(vsi PROPERTIES LINKER_LANGUAGE CXX VERSION ${PROJECT_VERSION} SOVERSION 0
                       BUILD_RPATH ${CMAKE_CURRENT_BINARY_DIR})
+# Hidden visibility still leaves the template instances of classes OpenVDB
+# marks for export; the version script keeps them local too.
+target_link_options(vsi PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/core/vsi.map)
+set_property(TARGET vsi APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/vsi.map)
 
 # ---- the program, in C against vsi.h only ------------------------------------
-add_executable(vsi_cli io/main.c io/parse.c)
+add_executable(vsi_cli
+  io/cli/main.c
+  io/cli/errors.c
+  io/cli/json.c
+  io/cli/staging.c
+  io/cli/options.c
+  io/cli/progress.c
+  io/cli/summary.c
+  io/cli/reconstruct.c
+  io/cli/demo.c
+  io/cli/render.c
+  io/cli/info.c
+)
 set_target_properties(vsi_cli PROPERTIES OUTPUT_NAME vsi)
-target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core ${CMAKE_CURRENT_SOURCE_DIR}/io)
+target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_compile_options(vsi_cli PRIVATE ${VSI_WARNINGS})
 target_link_libraries(vsi_cli PRIVATE vsi m Threads::Threads)
 target_compile_definitions(vsi_cli PRIVATE VSI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

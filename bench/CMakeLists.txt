@@ -1,13 +1,15 @@
 # The benchmark harness over grid sizes (issue 5): `make bench` runs it with
 # its defaults and regenerates docs/bench.md, bench/results.csv and
-# docs/bench.png. It uses the kernel API (narrowband/) and the C API.
-add_executable(vsi_bench bench.cpp plot.cpp ${CMAKE_SOURCE_DIR}/io/parse.c)
+# docs/bench.png. It uses the kernel API (narrowband/) and the C API, from
+# the static engine (vsi_engine). (bench.cpp still includes io/parse.h, the
+# forwarding header.)
+add_executable(vsi_bench bench.cpp plot.cpp)
 target_include_directories(vsi_bench PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core
                                              ${CMAKE_SOURCE_DIR}/io)
 target_compile_options(vsi_bench PRIVATE -Wall -Wextra
                        $<$<COMPILE_LANGUAGE:CXX>:-Wno-deprecated-declarations>)
 target_compile_definitions(vsi_bench PRIVATE VSI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-target_link_libraries(vsi_bench PRIVATE vsi OpenVDB::openvdb TBB::tbb PNG::PNG Threads::Threads m)
+target_link_libraries(vsi_bench PRIVATE vsi_engine OpenVDB::openvdb TBB::tbb PNG::PNG Threads::Threads m)
 
 # The harness must not rot: run it at a tiny size and check what it writes.
 if(VSI_BUILD_TESTS)

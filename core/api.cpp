@@ -1,4 +1,5 @@
 // The C API of the solve and of the result (vsi.h); residuals.
+#include "error.hpp"
 #include "internal.hpp"
 #include "solver.hpp"
 #include "narrowband/narrowband.hpp"
@@ -49,25 +50,9 @@ std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
     return res;
 }
 
-
 } // namespace vsi
 
 using namespace vsi;
-
-namespace {
-template <typename F>
-vsi_status guarded(F &&f) {
-    try {
-        return f();
-    } catch (const std::bad_alloc &) {
-        return setError(VSI_ERR_OUT_OF_MEMORY, "out of memory");
-    } catch (const std::exception &e) {
-        return setError(VSI_ERR_INTERNAL, std::string("internal error: ") + e.what());
-    } catch (...) {
-        return setError(VSI_ERR_INTERNAL, "internal error");
-    }
-}
-} // namespace
 
 extern "C" {
 

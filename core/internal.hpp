@@ -2,6 +2,7 @@
 // result. Shared by core/ and the io/ writers; never installed.
 #pragma once
 
+#include "error.hpp"
 #include "vsi.h"
 
 #include <openvdb/openvdb.h>
@@ -59,31 +60,14 @@ struct vsi_result_s {
 };
 
 namespace vsi {
-// Thread-local last error (vsi_last_error). Returns the status for chaining.
-vsi_status setError(vsi_status s, const std::string &msg);
-void clearError();
-
 // Residuals of every constraint against a phi grid (rays marched from O).
 std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
                                            const std::vector<Constraint> &cs);
 
-// ---- shared by the io/ writers (implemented in io/vdb_io.cpp) ----
-// Creates a temporary file beside `path`, runs `write` on its name and renames
-// it onto `path` when `write` returns ""; otherwise removes it. `write`
-// returns what went wrong; a std::exception it throws counts as a failure
-// with its what() as the reason (std::bad_alloc and non-standard exceptions
-// are rethrown, the temporary removed). On failure the error is set to
-// "cannot write '<path>': <reason>" and VSI_ERR_IO returned.
-vsi_status writeThroughTemp(const std::string &path,
-                            const std::function<std::string(const std::string &tmp)> &write);
-// Runs an entry point's body so that no exception crosses the C boundary:
-// std::bad_alloc -> VSI_ERR_OUT_OF_MEMORY, others -> VSI_ERR_INTERNAL,
-// with the message prefixed by `fn`.
-vsi_status guarded(const char *fn, const std::function<vsi_status()> &body);
-// The lower-case extension of a path, with the dot (".ply"); "" if none.
-std::string fileExtension(const std::string &path);
-// Static lower-case names ("zhao", "volume", "specular"; "unknown" if out of range).
-const char *initName(int v);
-const char *smoothingName(int v);
-const char *kindName(int v);
+// Makes `grid` the problem's initial surface (VSI_INIT_USER), replacing an
+// initial function: vsi_set_init_vdb (io/vdb_io.cpp) reads it, this sets it.
+void setInitGrid(vsi_problem &p, openvdb::FloatGrid::Ptr grid);
+
+// A vsi_*_name result for writing: "unknown" for NULL.
+inline const char *nameOrUnknown(const char *name) { return name ? name : "unknown"; }
 } // namespace vsi

@@ -1,12 +1,14 @@
 // The problem model behind vsi.h: constraints (validated on entry), the
 // parameter table, versions and the thread-local error message.
 #include "internal.hpp"
+#include "error.hpp"
 
 #include <openvdb/version.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <new>
 #include <sstream>
 #include <type_traits>
@@ -29,10 +31,10 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"weight_point", 0, 1e6, 1, false, "weight of E_P in (13)"},
     {"max_iterations", 0, 1e8, 4000, true, "iteration cap of the flow (14), per level"},
     {"tolerance", 0, 1, 2e-4, false, "equilibrium: mean interface speed, voxels/iteration"},
-    {"init", 0, 5, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
+    {"init", 0, VSI_INIT_COUNT_ - 1, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
     {"convect", -1, 1, 0, false, "constant c of the passive convection (16)"},
-    {"smoothing", 0, 2, VSI_SMOOTH_AUTO, true, "smoothing term (vsi_smoothing)"},
-    {"point_term", 0, 3, VSI_POINT_SAMPLE, true, "point term (vsi_point_term)"},
+    {"smoothing", 0, VSI_SMOOTH_COUNT_ - 1, VSI_SMOOTH_AUTO, true, "smoothing term (vsi_smoothing)"},
+    {"point_term", 0, VSI_POINT_TERM_COUNT_ - 1, VSI_POINT_SAMPLE, true, "point term (vsi_point_term)"},
     {"threads", 0, 1024, 0, true, "worker threads (0: all cores)"},
     {"record_every", 1, 1e6, 10, true, "energies recorded every N iterations"},
     {"init_iterations", 0, 1e7, 3000, true, "cap of Zhao's flow (15)"},
@@ -43,18 +45,36 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"max_stages", 1, 64, 1, true, "largest stage count of an RKL1 flow iteration (1: explicit)"},
 };
 
+// One name per enumerator, indexed by its value: the program's choices and
+// help, the report and the .vdb metadata all read these (vsi_*_name).
+const char *const kInitNames[] = {"auto", "zhao", "sphere", "box", "plane", "user"};
+const char *const kSmoothingNames[] = {"auto", "area", "volume"};
+const char *const kPointTermNames[] = {"kernel", "paper", "zhao", "sample"};
+const char *const kKindNames[] = {"point", "normal", "specular", "contour"};
+const char *const kClipNames[] = {"none", "hull"};
+static_assert(std::size(kInitNames) == VSI_INIT_COUNT_, "one name per vsi_init");
+static_assert(std::size(kSmoothingNames) == VSI_SMOOTH_COUNT_, "one name per vsi_smoothing");
+static_assert(std::size(kPointTermNames) == VSI_POINT_TERM_COUNT_, "one name per vsi_point_term");
+static_assert(std::size(kKindNames) == VSI_CONSTRAINT_KIND_COUNT_, "one name per constraint kind");
+static_assert(std::size(kClipNames) == VSI_CLIP_COUNT_, "one name per vsi_clip");
+
 constexpr double kMaxAbs = 1e15;
 
-// The value of an enum argument from a C caller, who may pass any int (C
-// allows it and vsi.h documents unknown keys). In C++ a value outside the
-// enum's range is undefined behaviour once loaded as the enum (UBSan:
-// "load of value ..., which is not a valid value for type"), so read its
-// bytes instead. Found by tests/fuzz/fuzz_api.c.
+// The value of an enum argument from a C caller, who may pass any int: in
+// C++ loading a value outside the enum's range is undefined behaviour, so
+// read its bytes (docs/robustness.md, fuzz findings).
 template <typename E>
 long long enumArg(const E &e) {
     std::underlying_type_t<E> v;
     std::memcpy(&v, &e, sizeof v);
     return static_cast<long long>(v);
+}
+
+// names[e], or NULL when e is out of range.
+template <typename E, size_t N>
+const char *enumName(const char *const (&names)[N], const E &e) {
+    const long long v = enumArg(e);
+    return (v >= 0 && v < static_cast<long long>(N)) ? names[v] : nullptr;
 }
 
 // Validates a 3-vector argument; returns an error message or "".
@@ -89,18 +109,34 @@ vsi_status setError(vsi_status s, const std::string &msg) {
 }
 void clearError() { tlsError.clear(); }
 
+vsi_status setErrorNoThrow(vsi_status s, const char *fn, const char *what,
+                           const char *detail) noexcept {
+    try {
+        tlsError = fn ? std::string(fn) + ": " : std::string();
+        tlsError += what;
+        tlsError += detail;
+    } catch (...) {
+    }
+    return s;
+}
+
 const ParamSpec &paramSpec(vsi_param key) { return kParams[key]; }
+
+void setInitGrid(vsi_problem &p, openvdb::FloatGrid::Ptr grid) {
+    p.initGrid = std::move(grid);
+    // The latest call chooses the initial surface: a .vdb replaces a function.
+    p.initFn = nullptr;
+    p.initUser = nullptr;
+    p.params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
+}
 
 Params::Params() {
     for (int i = 0; i < VSI_PARAM_COUNT_; ++i) v[i] = kParams[i].def;
 }
 
 // v / |v| for the vectors checkVec accepted (|v| > 1e-12), computed as
-// Vec3::normalize() does. normalize() itself leaves a vector shorter than
-// its tolerance (1e-7) unscaled: directions, lights and tangents of length
-// 1e-12..1e-7 were stored unnormalised and then refused as parallel or
-// perpendicular to the ray, or kept with a non-unit direction and normal.
-// Found by tests/fuzz/fuzz_api.c.
+// Vec3::normalize() does; normalize() itself leaves vectors shorter than its
+// 1e-7 tolerance unscaled (docs/robustness.md, fuzz findings).
 static Vec3 unitVec(const Vec3 &v) {
     return v * (1.0 / v.length());
 }
@@ -155,19 +191,6 @@ static vsi_status makeRay(vsi_constraint_kind kind, const double o[3], const dou
 
 using namespace vsi;
 
-#define VSI_GUARD_BEGIN try {
-#define VSI_GUARD_END                                                                      \
-    }                                                                                      \
-    catch (const std::bad_alloc &) {                                                       \
-        return setError(VSI_ERR_OUT_OF_MEMORY, "out of memory");                           \
-    }                                                                                      \
-    catch (const std::exception &e) {                                                      \
-        return setError(VSI_ERR_INTERNAL, std::string("internal error: ") + e.what());     \
-    }                                                                                      \
-    catch (...) {                                                                          \
-        return setError(VSI_ERR_INTERNAL, "internal error");                               \
-    }
-
 extern "C" {
 
 int vsi_version_number(void) { return VSI_VERSION_NUMBER; }
@@ -210,7 +233,7 @@ static vsi_status pushConstraint(vsi_problem *p, const Constraint &c, size_t *in
 }
 
 vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index) {
-    VSI_GUARD_BEGIN
+    return guarded([&] {
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
     std::string e = checkVec("point", xyz, false);
     if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
@@ -218,18 +241,18 @@ vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index) {
     c.kind = VSI_POINT;
     c.position = Vec3(xyz[0], xyz[1], xyz[2]);
     return pushConstraint(p, c, index);
-    VSI_GUARD_END
+    });
 }
 
 static vsi_status addRay(vsi_problem *p, vsi_constraint_kind k, const double o[3],
                          const double d[3], const double v[3], size_t *index) {
-    VSI_GUARD_BEGIN
+    return guarded([&] {
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
     Constraint c;
     vsi_status s = makeRay(k, o, d, v, c);
     if (s != VSI_OK) return s;
     return pushConstraint(p, c, index);
-    VSI_GUARD_END
+    });
 }
 
 vsi_status vsi_add_normal(vsi_problem *p, const double o[3], const double d[3],
@@ -246,7 +269,7 @@ vsi_status vsi_add_contour(vsi_problem *p, const double o[3], const double d[3],
 }
 
 vsi_status vsi_set_domain(vsi_problem *p, const double mn[3], const double mx[3]) {
-    VSI_GUARD_BEGIN
+    return guarded([&] {
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
     std::string e = checkVec("domain min", mn, false);
     if (e.empty()) e = checkVec("domain max", mx, false);
@@ -260,7 +283,7 @@ vsi_status vsi_set_domain(vsi_problem *p, const double mn[3], const double mx[3]
     p->domainMin = Vec3(mn[0], mn[1], mn[2]);
     p->domainMax = Vec3(mx[0], mx[1], mx[2]);
     return VSI_OK;
-    VSI_GUARD_END
+    });
 }
 
 size_t vsi_constraint_count(const vsi_problem *p) { return p ? p->constraints.size() : 0; }
@@ -349,6 +372,16 @@ vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user) {
     }
     return VSI_OK;
 }
+
+double vsi_init_vdb_voxel_size(const vsi_problem *p) {
+    return (p && p->initGrid) ? p->initGrid->voxelSize()[0] : 0.0;
+}
+
+const char *vsi_init_name(vsi_init v) { return enumName(kInitNames, v); }
+const char *vsi_smoothing_name(vsi_smoothing v) { return enumName(kSmoothingNames, v); }
+const char *vsi_point_term_name(vsi_point_term v) { return enumName(kPointTermNames, v); }
+const char *vsi_constraint_kind_name(vsi_constraint_kind v) { return enumName(kKindNames, v); }
+const char *vsi_clip_name(vsi_clip v) { return enumName(kClipNames, v); }
 
 const char *vsi_stop_reason_string(vsi_stop_reason reason) {
     switch (enumArg(reason)) {

@@ -7,7 +7,7 @@
  * readable message for the last error of the calling thread
  * (vsi_last_error()). No C++ type or exception crosses it.
  *
- * Conventions (docs/conventions.md):
+ * Conventions (docs/method.md, "Conventions"):
  *   - phi < 0 inside, phi > 0 outside, outward normal n = grad phi/|grad phi|;
  *   - world units everywhere; widths documented "in voxels" are multiplied by
  *     the voxel size h once, when the solve starts;
@@ -30,6 +30,16 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* VSI_API marks what libvsi exports: the functions below and nothing else
+ * (the library is built with hidden visibility). */
+#ifndef VSI_API
+#if defined(__GNUC__) || defined(__clang__)
+#define VSI_API __attribute__((visibility("default")))
+#else
+#define VSI_API
+#endif
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -42,13 +52,13 @@ extern "C" {
 #define VSI_VERSION_STRING "0.1.0"
 
 /** Run-time version of the library, VSI_VERSION_NUMBER's encoding. */
-int vsi_version_number(void);
+VSI_API int vsi_version_number(void);
 /** Run-time version string, e.g. "0.1.0". */
-const char *vsi_version_string(void);
+VSI_API const char *vsi_version_string(void);
 /** The OpenVDB library version the engine was built with, e.g. "10.0.1",
  *  and the .vdb file-format version it writes ("224"). Static strings. */
-const char *vsi_openvdb_version(void);
-const char *vsi_openvdb_file_version(void);
+VSI_API const char *vsi_openvdb_version(void);
+VSI_API const char *vsi_openvdb_file_version(void);
 
 /* ---- Errors ------------------------------------------------------------ */
 typedef enum vsi_status {
@@ -62,23 +72,24 @@ typedef enum vsi_status {
 
 /** The message of the last failed call on this thread ("" if none). The
  *  pointer stays valid until the next failing vsi call on this thread. */
-const char *vsi_last_error(void);
+VSI_API const char *vsi_last_error(void);
 /** A static name for a status, e.g. "invalid argument". */
-const char *vsi_status_string(vsi_status s);
+VSI_API const char *vsi_status_string(vsi_status s);
 
 /* ---- Problem: constraints ---------------------------------------------- */
 typedef struct vsi_problem_s vsi_problem;
 
 /** A new empty problem with default parameters; NULL only if out of memory. */
-vsi_problem *vsi_problem_new(void);
+VSI_API vsi_problem *vsi_problem_new(void);
 /** Frees a problem. Freeing NULL is a no-op. */
-void vsi_problem_free(vsi_problem *p);
+VSI_API void vsi_problem_free(vsi_problem *p);
 
 typedef enum vsi_constraint_kind {
     VSI_POINT = 0,    /* the surface passes through a point */
     VSI_NORMAL = 1,   /* ray + the normal where it first meets the surface */
     VSI_SPECULAR = 2, /* ray + light direction l: N = (l - r)/|l - r| (eq. 1) */
-    VSI_CONTOUR = 3   /* ray + image tangent t: N = (t x r)/|t x r| (eq. 2) */
+    VSI_CONTOUR = 3,  /* ray + image tangent t: N = (t x r)/|t x r| (eq. 2) */
+    VSI_CONSTRAINT_KIND_COUNT_ /* number of kinds (not a kind) */
 } vsi_constraint_kind;
 
 /* Every add function validates its input: non-finite numbers, zero-length
@@ -89,22 +100,22 @@ typedef enum vsi_constraint_kind {
  * VSI_ERR_INVALID_ARGUMENT and a message naming the field. On success the
  * constraint's index (0-based, in order of addition over all kinds) is
  * stored in *index when index is not NULL. */
-vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index);
+VSI_API vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index);
 /** Normal constraint: ray origin O, direction D, normal N (outward). */
-vsi_status vsi_add_normal(vsi_problem *p, const double origin[3], const double dir[3],
+VSI_API vsi_status vsi_add_normal(vsi_problem *p, const double origin[3], const double dir[3],
                           const double normal[3], size_t *index);
 /** Specular highlight: light direction l (from the surface towards the light). */
-vsi_status vsi_add_specular(vsi_problem *p, const double origin[3], const double dir[3],
+VSI_API vsi_status vsi_add_specular(vsi_problem *p, const double origin[3], const double dir[3],
                             const double light[3], size_t *index);
 /** Apparent contour: image-curve tangent t, oriented so that t x r is outward. */
-vsi_status vsi_add_contour(vsi_problem *p, const double origin[3], const double dir[3],
+VSI_API vsi_status vsi_add_contour(vsi_problem *p, const double origin[3], const double dir[3],
                            const double tangent[3], size_t *index);
 /** Optional domain box (world units). Without one, the domain is the
  *  bounding box of the points and ray origins' nearest approach, grown by
  *  VSI_PARAM_DOMAIN_MARGIN. min < max on every axis. */
-vsi_status vsi_set_domain(vsi_problem *p, const double min[3], const double max[3]);
+VSI_API vsi_status vsi_set_domain(vsi_problem *p, const double min[3], const double max[3]);
 
-size_t vsi_constraint_count(const vsi_problem *p);
+VSI_API size_t vsi_constraint_count(const vsi_problem *p);
 
 typedef struct vsi_constraint_info {
     vsi_constraint_kind kind;
@@ -114,7 +125,7 @@ typedef struct vsi_constraint_info {
 } vsi_constraint_info;
 
 /** Describes constraint i (0 <= i < vsi_constraint_count). */
-vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out);
+VSI_API vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out);
 
 /* ---- Problem: parameters ----------------------------------------------- */
 /* Parameters are set one at a time by key (zstd style), so that new ones do
@@ -164,47 +175,57 @@ typedef enum vsi_init {
     VSI_INIT_SPHERE = 2, /* the sphere around the constraints' bounds */
     VSI_INIT_BOX = 3,    /* the constraints' bounding box, grown by 2 voxels */
     VSI_INIT_PLANE = 4,  /* least-squares plane through the points, oriented by the normals */
-    VSI_INIT_USER = 5    /* the caller's: vsi_set_init_function / vsi_set_init_vdb */
+    VSI_INIT_USER = 5,   /* the caller's: vsi_set_init_function / vsi_set_init_vdb */
+    VSI_INIT_COUNT_      /* number of initial surfaces (not one) */
 } vsi_init;
 
 typedef enum vsi_smoothing {
     VSI_SMOOTH_AUTO = 0,   /* VOLUME for a closed initial surface, AREA for an open one */
     VSI_SMOOTH_AREA = 1,   /* area, mean-curvature motion: alpha*kappa (the paper) */
-    VSI_SMOOTH_VOLUME = 2  /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
+    VSI_SMOOTH_VOLUME = 2, /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
+    VSI_SMOOTH_COUNT_      /* number of smoothing models (not one) */
 } vsi_smoothing;
 
 typedef enum vsi_point_term {
     VSI_POINT_KERNEL = 0,  /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: phi read through the kernel */
     VSI_POINT_PAPER = 1,   /* (10)/(11) as written: phi <- phi exp(-dt delta_eps) */
     VSI_POINT_ZHAO = 2,    /* the distance potential (8), flow (15), for comparison (Fig. 3) */
-    VSI_POINT_SAMPLE = 3   /* E_P = 1/2 sum_y phi(y)^2 (9), phi(y) trilinear, descended along
+    VSI_POINT_SAMPLE = 3,  /* E_P = 1/2 sum_y phi(y)^2 (9), phi(y) trilinear, descended along
                               the Gaussian delta_eps (the default: docs/method.md) */
+    VSI_POINT_TERM_COUNT_  /* number of point terms (not one) */
 } vsi_point_term;
 
 /** Sets a parameter; out-of-bounds or non-finite values are refused with a
  *  message naming the parameter and its bounds. */
-vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value);
+VSI_API vsi_status vsi_set_param(vsi_problem *p, vsi_param key, double value);
 /** Current value of a parameter (NaN for an unknown key). */
-double vsi_get_param(const vsi_problem *p, vsi_param key);
+VSI_API double vsi_get_param(const vsi_problem *p, vsi_param key);
 /** Bounds and default of a parameter. */
-vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def);
+VSI_API vsi_status vsi_param_bounds(vsi_param key, double *lo, double *hi, double *def);
 /** Static lower-case name of a parameter ("alpha", "resolution", ...), NULL if unknown. */
-const char *vsi_param_name(vsi_param key);
+VSI_API const char *vsi_param_name(vsi_param key);
+/** Static lower-case names of enum values, NULL if out of range: the words
+ *  the program's options take and the report and the .vdb metadata write
+ *  ("zhao", "volume", "sample", "specular"); vsi_clip_name is with vsi_clip. */
+VSI_API const char *vsi_init_name(vsi_init v);
+VSI_API const char *vsi_smoothing_name(vsi_smoothing v);
+VSI_API const char *vsi_point_term_name(vsi_point_term v);
+VSI_API const char *vsi_constraint_kind_name(vsi_constraint_kind v);
 /** All parameters back to their defaults. */
-void vsi_reset_params(vsi_problem *p);
+VSI_API void vsi_reset_params(vsi_problem *p);
 
 /** A caller-supplied initial surface, phi(x, y, z) in world units (negative
  *  inside), sampled once on the band when the solve starts; sets
  *  VSI_PARAM_INIT to VSI_INIT_USER. fn == NULL clears it. */
 typedef double (*vsi_sdf_fn)(double x, double y, double z, void *user);
-vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user);
+VSI_API vsi_status vsi_set_init_function(vsi_problem *p, vsi_sdf_fn fn, void *user);
 /** A caller-supplied initial surface from a .vdb level set (the grid named
  *  "surface", else the first float level set). It is resampled onto the
  *  solve's grid if its voxel size differs. Read now: errors are reported
  *  here. Sets VSI_PARAM_INIT to VSI_INIT_USER. (Implemented in io/.) */
-vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path);
+VSI_API vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path);
 /** The voxel size of the .vdb given to vsi_set_init_vdb (0 if none). */
-double vsi_init_vdb_voxel_size(const vsi_problem *p);
+VSI_API double vsi_init_vdb_voxel_size(const vsi_problem *p);
 
 /* ---- Solving ----------------------------------------------------------- */
 typedef struct vsi_result_s vsi_result; /* the outcome of a solve (below) */
@@ -236,12 +257,12 @@ typedef int (*vsi_progress_fn)(const vsi_progress *info, void *user);
  *  On success *out receives a result the caller frees. On a numerical fault
  *  the last good state is still returned in *out (when out is not NULL and a
  *  state exists) together with VSI_ERR_NUMERICAL. */
-vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
+VSI_API vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
                      vsi_result **out);
 
 /* ---- Result ------------------------------------------------------------ */
 /* vsi_result is declared above vsi_solve. */
-void vsi_result_free(vsi_result *r);
+VSI_API void vsi_result_free(vsi_result *r);
 
 typedef enum vsi_stop_reason {
     VSI_STOP_CONVERGED = 0,  /* mean interface speed below the tolerance */
@@ -252,7 +273,7 @@ typedef enum vsi_stop_reason {
                                 iterations, by less than 3%): at the floor the normal
                                 term keeps, above the tolerance */
 } vsi_stop_reason;
-const char *vsi_stop_reason_string(vsi_stop_reason r);
+VSI_API const char *vsi_stop_reason_string(vsi_stop_reason r);
 
 typedef struct vsi_summary {
     vsi_stop_reason stop_reason;
@@ -274,7 +295,7 @@ typedef struct vsi_summary {
     double seconds_init, seconds_flow;
     char fault[256];          /* for VSI_STOP_FAULT: what went wrong */
 } vsi_summary;
-vsi_status vsi_result_summary(const vsi_result *r, vsi_summary *out);
+VSI_API vsi_status vsi_result_summary(const vsi_result *r, vsi_summary *out);
 
 typedef struct vsi_energy_record {
     int iteration;
@@ -284,8 +305,8 @@ typedef struct vsi_energy_record {
     double mean_speed;         /* voxels per iteration: the mean over the interface */
     int rays_hit;
 } vsi_energy_record;
-size_t vsi_result_energy_count(const vsi_result *r);
-vsi_status vsi_result_energy(const vsi_result *r, size_t i, vsi_energy_record *out);
+VSI_API size_t vsi_result_energy_count(const vsi_result *r);
+VSI_API vsi_status vsi_result_energy(const vsi_result *r, size_t i, vsi_energy_record *out);
 
 typedef struct vsi_residual {
     vsi_constraint_kind kind;
@@ -300,18 +321,18 @@ typedef struct vsi_residual {
     double surface_normal[3];
 } vsi_residual;
 /** One residual per constraint, in the order the constraints were added. */
-size_t vsi_result_residual_count(const vsi_result *r);
-vsi_status vsi_result_residual(const vsi_result *r, size_t i, vsi_residual *out);
+VSI_API size_t vsi_result_residual_count(const vsi_result *r);
+VSI_API vsi_status vsi_result_residual(const vsi_result *r, size_t i, vsi_residual *out);
 
 /** phi at a world point (trilinear); outside the band it is +-band width. */
-vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *phi);
+VSI_API vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *phi);
 /** Copies phi into a dense array over the index box [imin, imax] (inclusive,
  *  voxel coordinates: world = index * voxel_size), x fastest. out holds
  *  (imax-imin+1) products of floats. */
-vsi_status vsi_result_copy_dense(const vsi_result *r, const int imin[3], const int imax[3],
+VSI_API vsi_status vsi_result_copy_dense(const vsi_result *r, const int imin[3], const int imax[3],
                                  float *out);
 /** The index box of the active voxels. */
-vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]);
+VSI_API vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]);
 
 /* ---- Output (io/) ------------------------------------------------------ */
 /* Every writer writes to a temporary file beside the target and renames it
@@ -331,25 +352,31 @@ enum {
  *  voxel-size transform, and metadata (vsi version, parameters, iterations,
  *  stop reason, final energies). The same as vsi_result_write_vdb_ex with
  *  VSI_WRITE_TIMINGS. */
-vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path);
+VSI_API vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path);
 /** vsi_result_write_vdb with flags (VSI_WRITE_*; 0: reproducible bytes). */
-vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags);
+VSI_API vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags);
 
-typedef enum vsi_clip { VSI_CLIP_NONE = 0, VSI_CLIP_HULL = 1 } vsi_clip;
+typedef enum vsi_clip {
+    VSI_CLIP_NONE = 0,
+    VSI_CLIP_HULL = 1,
+    VSI_CLIP_COUNT_  /* number of clip modes (not one) */
+} vsi_clip;
+/** Static name of a clip mode ("none", "hull"), NULL if out of range. */
+VSI_API const char *vsi_clip_name(vsi_clip v);
 /** A triangle mesh of the zero set (OpenVDB volumeToMesh): binary PLY
  *  (".ply") or OBJ (".obj", chosen by extension), with vertex normals;
  *  VSI_CLIP_HULL keeps the part inside the convex hull of the constraint
  *  positions (points and ray hits), grown by one voxel. */
-vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip);
+VSI_API vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip);
 
 /** The JSON report (schema in docs/report.md): inputs, parameters, grid
  *  statistics, energies over time, residuals, timings, stop reason.
  *  extra_json, if not NULL, is a JSON object text merged in as "run".
  *  The same as vsi_result_write_report_ex with VSI_WRITE_TIMINGS. */
-vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
+VSI_API vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
                                    const char *extra_json);
 /** vsi_result_write_report with flags (VSI_WRITE_*; 0: reproducible bytes). */
-vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
+VSI_API vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
                                       const char *extra_json, unsigned flags);
 
 typedef struct vsi_render_options {
@@ -360,24 +387,125 @@ typedef struct vsi_render_options {
     double eye[3], target[3], up[3];
     double fov_deg;            /* vertical field of view; default 35 */
 } vsi_render_options;
-void vsi_render_options_default(vsi_render_options *o);
+VSI_API void vsi_render_options_default(vsi_render_options *o);
 
 /** A shaded picture of the surface, EXR (".exr", half RGBA) or PNG (".png").
  *  Constraint markers come from the result's problem. */
-vsi_status vsi_result_render(const vsi_result *r, const char *path,
+VSI_API vsi_status vsi_result_render(const vsi_result *r, const char *path,
                              const vsi_render_options *opts);
 
 /** Re-reads a .vdb written by vsi (or any float level set) as a result with
  *  the grid, the metadata summary, and no energies; constraints, if
  *  problem is not NULL, are taken from it and their residuals computed. */
-vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem,
+VSI_API vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem,
                                vsi_result **out);
 
 /** A human-readable description of a .vdb file (grids, class, voxel size,
  *  active voxels, bounds, metadata), malloc'ed; free with vsi_free(). */
-vsi_status vsi_vdb_describe(const char *path, char **text);
+VSI_API vsi_status vsi_vdb_describe(const char *path, char **text);
 /** Frees memory handed out by vsi (vsi_vdb_describe). NULL is a no-op. */
-void vsi_free(void *ptr);
+VSI_API void vsi_free(void *ptr);
+
+/* ---- Constraint files (io/parse.c) ----------------------------------- */
+/*
+ * A constraint file is text, one record a line:
+ *
+ *   point    X Y Z
+ *   normal   OX OY OZ  DX DY DZ  NX NY NZ
+ *   specular OX OY OZ  DX DY DZ  LX LY LZ
+ *   contour  OX OY OZ  DX DY DZ  TX TY TZ
+ *   domain   MINX MINY MINZ  MAXX MAXY MAXZ      (optional, at most once)
+ *
+ * '#' starts a comment that runs to the end of the line; blank lines are
+ * fine; fields are separated by spaces or tabs; lines end in LF or CRLF; a
+ * UTF-8 byte-order mark at the start is skipped. Numbers are finite decimal
+ * floats (strtod syntax without hex, inf or nan) with |x| <= 1e15; numbers
+ * too small for a double round to the nearest one (a denormal or 0), so
+ * 1e-310 is a number — the library then judges the vector it is part of.
+ * Lines are at most VSI_PARSE_MAX_LINE bytes, not counting the line end.
+ *
+ * The reader refuses, with "NAME:LINE: what is wrong" (docs/cli.md lists the
+ * messages): an unknown keyword, a wrong number of fields, a field that is
+ * not a finite decimal number or out of range, a line that is too long,
+ * bytes that are not text (NUL, control characters, invalid UTF-8), a record
+ * the library refuses (its vsi_last_error() message, e.g. a zero-length
+ * direction or a light parallel to the ray), an exact duplicate of an
+ * earlier record (both line numbers), a second domain record, a point
+ * outside the domain; and, for the whole file, "NAME: no constraints" and —
+ * unless VSI_PARSE_ALLOW_NO_POINTS is given — a file without any point.
+ * Nothing is skipped: parsing stops at the first error.
+ *
+ * Constraints are added to the caller's problem with vsi_add_* and
+ * vsi_set_domain. On an error the problem may hold the records before the
+ * bad line: discard it.
+ */
+
+/** Longest line accepted, in bytes, without the line end. */
+#define VSI_PARSE_MAX_LINE 4096
+
+/** Flags of vsi_parse_file_ex / vsi_parse_buffer_ex. */
+enum {
+    /* Accept a file with ray constraints but no point: the caller gives the
+     * depth another way (an initial surface, `vsi reconstruct --init F.vdb`). */
+    VSI_PARSE_ALLOW_NO_POINTS = 1u
+};
+
+/** What a successful parse found; filled by the _ex variants. */
+typedef struct vsi_parse_info {
+    size_t first_index;   /* index of the first constraint added by this parse */
+    size_t count;         /* constraints added */
+    size_t *lines;        /* lines[k]: line of constraint first_index + k (malloc'ed) */
+    size_t points, normals, speculars, contours;
+    size_t domain_line;   /* line of the domain record, 0 if none */
+    size_t line_count;    /* lines read */
+} vsi_parse_info;
+
+/** Frees info->lines and zeroes *info. NULL is a no-op. */
+VSI_API void vsi_parse_info_free(vsi_parse_info *info);
+
+/** Reads the constraint file at path ("-" is standard input, named
+ *  "<stdin>" in messages) into p. Returns VSI_OK; VSI_ERR_INVALID_ARGUMENT
+ *  for bad content; VSI_ERR_IO if the file cannot be opened or read;
+ *  VSI_ERR_OUT_OF_MEMORY. On failure err (if not NULL) holds the message,
+ *  truncated to errlen - 1 bytes. Equivalent to vsi_parse_file_ex with
+ *  flags 0 and no info. */
+VSI_API vsi_status vsi_parse_file(const char *path, vsi_problem *p, char *err, size_t errlen);
+
+/** The same from memory: data[0..len) need not be NUL-terminated and may
+ *  hold any bytes; name is used in messages. */
+VSI_API vsi_status vsi_parse_buffer(const char *name, const char *data, size_t len, vsi_problem *p,
+                            char *err, size_t errlen);
+
+/** As above with flags (VSI_PARSE_*) and, if info is not NULL, a description
+ *  of what was read (free it with vsi_parse_info_free; on failure *info is
+ *  zeroed and holds nothing to free). */
+VSI_API vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p,
+                             vsi_parse_info *info, char *err, size_t errlen);
+VSI_API vsi_status vsi_parse_buffer_ex(const char *name, const char *data, size_t len, unsigned flags,
+                               vsi_problem *p, vsi_parse_info *info, char *err, size_t errlen);
+
+/** The problem's check that the point constraints fix the depth: fails with
+ *  "NAME: no point constraint (...)" when p holds no VSI_POINT. The parser
+ *  runs it unless VSI_PARSE_ALLOW_NO_POINTS is given. */
+VSI_API vsi_status vsi_parse_require_points(const char *name, const vsi_problem *p, char *err,
+                                    size_t errlen);
+
+/** How a token reads as a number. */
+typedef enum vsi_number_status {
+    VSI_NUMBER_OK = 0,
+    VSI_NUMBER_SYNTAX,      /* not a number at all ("abc", "1.2.3", "") */
+    VSI_NUMBER_NOT_DECIMAL, /* hexadecimal ("0x1p3") */
+    VSI_NUMBER_NOT_FINITE,  /* nan, inf, infinity */
+    VSI_NUMBER_RANGE        /* overflows a double, or |x| > 1e15 */
+} vsi_number_status;
+
+/** Parses a whole NUL-terminated token as a finite decimal number with the
+ *  rules above (also used for the program's option values). Independent of
+ *  the C locale's decimal point. */
+VSI_API vsi_number_status vsi_parse_number(const char *token, double *out);
+
+/** Largest magnitude a number may have (1e15, as the library). */
+#define VSI_PARSE_MAX_ABS 1e15
 
 #ifdef __cplusplus
 }

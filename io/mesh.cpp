@@ -15,7 +15,9 @@
 // three distinct positions define no useful region: the call is refused
 // (VSI_ERR_INVALID_ARGUMENT) rather than silently writing an unclipped mesh.
 #include "hull.hpp"
+#include "error.hpp"
 #include "internal.hpp"
+#include "io_internal.hpp"
 
 #include <openvdb/tools/VolumeToMesh.h>
 

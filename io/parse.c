@@ -1,5 +1,5 @@
 /*
- * parse.c — the constraint-file reader (see parse.h for the format).
+ * parse.c — the constraint-file reader (vsi.h, "Constraint files", has the format).
  *
  * One pass, one line at a time, into a fixed buffer of VSI_PARSE_MAX_LINE
  * bytes: a file is read in 64 KiB chunks and a line longer than the buffer
@@ -9,7 +9,7 @@
  */
 #define _POSIX_C_SOURCE 200809L /* fileno, fstat */
 
-#include "parse.h"
+#include "vsi.h"
 
 #include <errno.h>
 #include <locale.h>

@@ -19,7 +19,9 @@
 // Default camera: looks at the centre of the box holding the surface and the
 // constraint positions from direction (1, 0.8, 1.3), y up, at the distance
 // where that box's bounding sphere fills the narrower field of view.
+#include "error.hpp"
 #include "internal.hpp"
+#include "io_internal.hpp"
 
 #include <openvdb/tools/Interpolation.h>
 

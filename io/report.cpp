@@ -4,7 +4,9 @@
 // null, numbers are written with the fewest digits that read back exactly,
 // strings are escaped and invalid UTF-8 is replaced by U+FFFD. extra_json is
 // checked by a strict JSON parser (it must be one object) and embedded as "run".
+#include "error.hpp"
 #include "internal.hpp"
+#include "io_internal.hpp"
 
 #include <openvdb/version.h>
 
@@ -336,7 +338,7 @@ void writeConstraints(JsonWriter &j, const std::vector<Constraint> &cs)
         j.key("index");
         j.integer((long long)i);
         j.key("kind");
-        j.value(kindName(c.kind));
+        j.value(nameOrUnknown(vsi_constraint_kind_name(c.kind)));
         if (c.kind == VSI_POINT) {
             j.key("position");
             j.vec3(c.position);
@@ -400,8 +402,8 @@ void writeSummary(JsonWriter &j, const vsi_summary &s, bool timings)
     j.key("init_iterations"); j.integer(s.init_iterations);
     j.key("coarse_levels"); j.integer(s.coarse_levels);
     j.key("coarse_iterations"); j.integer(s.coarse_iterations);
-    j.key("init_used"); j.value(initName(s.init_used));
-    j.key("smoothing_used"); j.value(smoothingName(s.smoothing_used));
+    j.key("init_used"); j.value(nameOrUnknown(vsi_init_name(s.init_used)));
+    j.key("smoothing_used"); j.value(nameOrUnknown(vsi_smoothing_name(s.smoothing_used)));
     j.key("e_total"); j.value(s.e_total);
     j.key("e_normal"); j.value(s.e_normal);
     j.key("e_point"); j.value(s.e_point);
@@ -452,7 +454,7 @@ void writeResiduals(JsonWriter &j, const std::vector<vsi_residual> &rs)
         const vsi_residual &r = rs[i];
         j.beginObject(true);
         j.key("index"); j.integer((long long)i);
-        j.key("kind"); j.value(kindName(r.kind));
+        j.key("kind"); j.value(nameOrUnknown(vsi_constraint_kind_name(r.kind)));
         if (r.kind == VSI_POINT) {
             j.key("phi_voxels"); j.value(r.phi_voxels);
         } else {

@@ -1,7 +1,6 @@
 // .vdb output and input: vsi_result_write_vdb, vsi_result_read_vdb,
-// vsi_set_init_vdb, vsi_init_vdb_voxel_size, vsi_vdb_describe, vsi_free;
-// and the helpers every io/ writer shares (internal.hpp): writing through a
-// temporary file, the exception guard, extension and enum names.
+// vsi_set_init_vdb (the file read here, the problem changed by core's
+// setInitGrid), vsi_vdb_describe, vsi_free.
 //
 // The file holds one FloatGrid "surface", class level set, with the grid's
 // linear uniform voxel-size transform, active-mask + Blosc compression (as
@@ -21,7 +20,9 @@
 // vsi_param_threads and vsi_seconds_* only with VSI_WRITE_TIMINGS: without
 // it the file is a function of the result alone (byte-identical whatever the
 // thread count and across runs), the header's UUID included (setContentUuid).
+#include "error.hpp"
 #include "internal.hpp"
+#include "io_internal.hpp"
 
 #include <openvdb/io/File.h>
 #include <openvdb/io/Stream.h>
@@ -47,109 +48,6 @@
 #include <unistd.h>
 
 namespace vsi {
-
-// ---- shared io/ helpers ------------------------------------------------------
-
-namespace {
-// Sets the error without ever throwing (used inside catch handlers).
-vsi_status setErrorNoThrow(vsi_status s, const char *a, const char *b) noexcept
-{
-    try {
-        return setError(s, std::string(a) + b);
-    } catch (...) {
-        return s;
-    }
-}
-} // namespace
-
-vsi_status writeThroughTemp(const std::string &path,
-                            const std::function<std::string(const std::string &tmp)> &write)
-{
-    if (path.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, "the output path is empty");
-    const size_t slash = path.find_last_of('/');
-    const std::string dir = (slash == std::string::npos) ? std::string() : path.substr(0, slash + 1);
-    const std::string base = (slash == std::string::npos) ? path : path.substr(slash + 1);
-    if (base.empty() || base == "." || base == "..")
-        return setError(VSI_ERR_INVALID_ARGUMENT, "'" + path + "' names a directory, not a file");
-
-    static std::atomic<unsigned> counter{0};
-    const std::string tmp = dir + "." + base + ".tmp." + std::to_string(long(::getpid())) + "." +
-                            std::to_string(counter.fetch_add(1));
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0) {
-        const int e = errno;
-        return setError(VSI_ERR_IO, "cannot write '" + path + "': " + std::strerror(e));
-    }
-    ::close(fd);
-
-    std::string err;
-    try {
-        err = write(tmp);
-    } catch (const std::bad_alloc &) {
-        ::unlink(tmp.c_str());
-        throw;
-    } catch (const std::exception &e) {
-        err = e.what();
-        if (err.empty()) err = "write failed";
-    } catch (...) {
-        ::unlink(tmp.c_str());
-        throw;
-    }
-    if (err.empty()) {
-        struct stat st;
-        if (::stat(tmp.c_str(), &st) != 0) err = std::strerror(errno);
-        else if (::rename(tmp.c_str(), path.c_str()) != 0) err = std::strerror(errno);
-    }
-    if (!err.empty()) {
-        ::unlink(tmp.c_str());
-        return setError(VSI_ERR_IO, "cannot write '" + path + "': " + err);
-    }
-    return VSI_OK;
-}
-
-vsi_status guarded(const char *fn, const std::function<vsi_status()> &body)
-{
-    try {
-        return body();
-    } catch (const std::bad_alloc &) {
-        return setErrorNoThrow(VSI_ERR_OUT_OF_MEMORY, fn, ": out of memory");
-    } catch (const std::exception &e) {
-        std::string what;
-        try {
-            what = std::string(": internal error: ") + e.what();
-        } catch (...) {
-        }
-        return setErrorNoThrow(VSI_ERR_INTERNAL, fn, what.c_str());
-    } catch (...) {
-        return setErrorNoThrow(VSI_ERR_INTERNAL, fn, ": internal error: unknown exception");
-    }
-}
-
-std::string fileExtension(const std::string &path)
-{
-    const size_t slash = path.find_last_of('/');
-    const size_t dot = path.find_last_of('.');
-    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-    std::string e = path.substr(dot);
-    for (char &c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-    return e;
-}
-
-const char *initName(int v)
-{
-    static const char *const n[] = {"auto", "zhao", "sphere", "box", "plane", "user"};
-    return (v >= 0 && v < 6) ? n[v] : "unknown";
-}
-const char *smoothingName(int v)
-{
-    static const char *const n[] = {"auto", "area", "volume"};
-    return (v >= 0 && v < 3) ? n[v] : "unknown";
-}
-const char *kindName(int v)
-{
-    static const char *const n[] = {"point", "normal", "specular", "contour"};
-    return (v >= 0 && v < 4) ? n[v] : "unknown";
-}
 
 // ---- reading -------------------------------------------------------------------
 
@@ -308,11 +206,11 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
         for (int i = 0; i <= VSI_STOP_SETTLED; ++i)
             if (str == vsi_stop_reason_string(vsi_stop_reason(i))) s.stop_reason = vsi_stop_reason(i);
     if (metaString(m, "vsi_init_used", str))
-        for (int i = 0; i <= VSI_INIT_USER; ++i)
-            if (str == initName(i)) s.init_used = vsi_init(i);
+        for (int i = 0; i < VSI_INIT_COUNT_; ++i)
+            if (str == vsi_init_name(vsi_init(i))) s.init_used = vsi_init(i);
     if (metaString(m, "vsi_smoothing_used", str))
-        for (int i = 0; i <= VSI_SMOOTH_VOLUME; ++i)
-            if (str == smoothingName(i)) s.smoothing_used = vsi_smoothing(i);
+        for (int i = 0; i < VSI_SMOOTH_COUNT_; ++i)
+            if (str == vsi_smoothing_name(vsi_smoothing(i))) s.smoothing_used = vsi_smoothing(i);
     if (metaString(m, "vsi_fault", str)) {
         std::strncpy(s.fault, str.c_str(), sizeof(s.fault) - 1);
         s.fault[sizeof(s.fault) - 1] = '\0';
@@ -510,8 +408,8 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
         i32("vsi_init_iterations", s.init_iterations);
         i32("vsi_coarse_levels", s.coarse_levels);
         i32("vsi_coarse_iterations", s.coarse_iterations);
-        str("vsi_init_used", initName(s.init_used));
-        str("vsi_smoothing_used", smoothingName(s.smoothing_used));
+        str("vsi_init_used", nameOrUnknown(vsi_init_name(s.init_used)));
+        str("vsi_smoothing_used", nameOrUnknown(vsi_smoothing_name(s.smoothing_used)));
         dbl("vsi_e_total", s.e_total);
         dbl("vsi_e_normal", s.e_normal);
         dbl("vsi_e_point", s.e_point);
@@ -585,18 +483,9 @@ vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path)
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_set_init_vdb: path is NULL");
         openvdb::FloatGrid::Ptr grid;
         if (vsi_status st = readLevelSet(path, grid)) return st;
-        p->initGrid = grid;
-        // The latest call chooses the initial surface: a .vdb replaces a function.
-        p->initFn = nullptr;
-        p->initUser = nullptr;
-        p->params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
+        setInitGrid(*p, grid);
         return VSI_OK;
     });
-}
-
-double vsi_init_vdb_voxel_size(const vsi_problem *p)
-{
-    return (p && p->initGrid) ? p->initGrid->voxelSize()[0] : 0.0;
 }
 
 vsi_status vsi_vdb_describe(const char *path, char **text)

@@ -1,12 +1,13 @@
-# Tests: GoogleTest for the engine (C++ internals and invariants), plain C
-# for the public header, shell for the program. `ctest` runs them all.
+# Tests: GoogleTest for the engine (C++ internals and invariants; they link
+# the static vsi_engine), plain C for the public header against libvsi.so,
+# shell for the program. `ctest` runs them all.
 find_package(GTest REQUIRED)
 
 # Engine: conventions, kernels, reinitialisation, the flow's claims.
 add_executable(test_engine test_engine.cpp)
 target_include_directories(test_engine PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
 target_compile_options(test_engine PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
-target_link_libraries(test_engine PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
+target_link_libraries(test_engine PRIVATE vsi_engine GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
 add_test(NAME engine COMMAND test_engine)
 set_tests_properties(engine PROPERTIES TIMEOUT 900)
 
@@ -17,10 +18,9 @@ target_link_libraries(test_capi PRIVATE vsi m)
 add_test(NAME capi COMMAND test_capi)
 set_tests_properties(capi PROPERTIES TIMEOUT 300)
 
-# ---- the constraint-file reader and the `vsi` program (io/parse.c, io/main.c) ----
+# ---- the constraint-file reader and the `vsi` program (io/parse.c, io/cli/) ----
 # The reader, table-driven, against the real library's validation.
-add_executable(test_parse test_parse.c ${CMAKE_SOURCE_DIR}/io/parse.c)
-target_include_directories(test_parse PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io)
+add_executable(test_parse test_parse.c)
 target_compile_options(test_parse PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(test_parse PRIVATE vsi m)
 add_test(NAME parse COMMAND test_parse)
@@ -44,7 +44,7 @@ set_tests_properties(determinism PROPERTIES TIMEOUT 300)
 add_executable(test_io test_io.cpp)
 target_include_directories(test_io PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
 target_compile_options(test_io PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
-target_link_libraries(test_io PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb
+target_link_libraries(test_io PRIVATE vsi_engine GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb
                       OpenEXR::OpenEXR)
 add_test(NAME io COMMAND test_io)
 set_tests_properties(io PROPERTIES TIMEOUT 300)
@@ -55,6 +55,6 @@ set_tests_properties(io PROPERTIES TIMEOUT 300)
 add_executable(test_perf_equiv test_perf_equiv.cpp)
 target_include_directories(test_perf_equiv PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
 target_compile_options(test_perf_equiv PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
-target_link_libraries(test_perf_equiv PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
+target_link_libraries(test_perf_equiv PRIVATE vsi_engine GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
 add_test(NAME perf_equiv COMMAND test_perf_equiv)
 set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)

@@ -218,7 +218,41 @@ static void test_reproducible_writers(void) {
     remove(timed);
 }
 
+/* The enum-name tables: one name per value below the count, NULL beyond,
+ * and the enum parameters' upper bounds are the counts less one. */
+static void test_names(void) {
+    for (int v = 0; v < VSI_INIT_COUNT_; v++) CHECK(vsi_init_name((vsi_init)v) != NULL, "init %d", v);
+    for (int v = 0; v < VSI_SMOOTH_COUNT_; v++)
+        CHECK(vsi_smoothing_name((vsi_smoothing)v) != NULL, "smoothing %d", v);
+    for (int v = 0; v < VSI_POINT_TERM_COUNT_; v++)
+        CHECK(vsi_point_term_name((vsi_point_term)v) != NULL, "point term %d", v);
+    for (int v = 0; v < VSI_CONSTRAINT_KIND_COUNT_; v++)
+        CHECK(vsi_constraint_kind_name((vsi_constraint_kind)v) != NULL, "kind %d", v);
+    for (int v = 0; v < VSI_CLIP_COUNT_; v++) CHECK(vsi_clip_name((vsi_clip)v) != NULL, "clip %d", v);
+    CHECK(vsi_init_name(VSI_INIT_COUNT_) == NULL && vsi_init_name((vsi_init)-1) == NULL, "init range");
+    CHECK(vsi_smoothing_name(VSI_SMOOTH_COUNT_) == NULL, "smoothing range");
+    CHECK(vsi_point_term_name(VSI_POINT_TERM_COUNT_) == NULL, "point term range");
+    CHECK(vsi_constraint_kind_name(VSI_CONSTRAINT_KIND_COUNT_) == NULL, "kind range");
+    CHECK(vsi_clip_name(VSI_CLIP_COUNT_) == NULL, "clip range");
+    CHECK(strcmp(vsi_init_name(VSI_INIT_ZHAO), "zhao") == 0, "zhao");
+    CHECK(strcmp(vsi_smoothing_name(VSI_SMOOTH_VOLUME), "volume") == 0, "volume");
+    CHECK(strcmp(vsi_point_term_name(VSI_POINT_SAMPLE), "sample") == 0, "sample");
+    CHECK(strcmp(vsi_constraint_kind_name(VSI_SPECULAR), "specular") == 0, "specular");
+    CHECK(strcmp(vsi_clip_name(VSI_CLIP_HULL), "hull") == 0, "hull");
+    const struct { vsi_param key; int count; } enums[] = {
+        {VSI_PARAM_INIT, VSI_INIT_COUNT_},
+        {VSI_PARAM_SMOOTHING, VSI_SMOOTH_COUNT_},
+        {VSI_PARAM_POINT_TERM, VSI_POINT_TERM_COUNT_},
+    };
+    for (size_t i = 0; i < sizeof enums / sizeof enums[0]; i++) {
+        double lo = -1, hi = -1;
+        CHECK(vsi_param_bounds(enums[i].key, &lo, &hi, NULL) == VSI_OK, "bounds");
+        CHECK(lo == 0 && hi == enums[i].count - 1, "%s in [%g, %g]", vsi_param_name(enums[i].key), lo, hi);
+    }
+}
+
 int main(void) {
+    test_names();
     test_normals();
     test_refusals();
     test_params();

@@ -17,7 +17,6 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "parse.h"
 #include "vsi.h"
 
 static int g_failures, g_checks;

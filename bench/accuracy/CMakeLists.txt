@@ -13,13 +13,13 @@ target_compile_options(vsi_scene PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_scene PRIVATE vsi_acc_shapes)
 
 # vsi_score: a result (.vdb or mesh) and the records against the truth. It
-# reads the constraint file with the program's own reader (io/parse.c), so
+# reads the constraint file with the library's reader (vsi_parse_file), so
 # every record's normal is the library's (eq. 1, eq. 2), and takes the
 # region of interest from core/hull.
-add_executable(vsi_score score.cpp ${CMAKE_SOURCE_DIR}/io/parse.c)
-target_include_directories(vsi_score PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io)
+add_executable(vsi_score score.cpp)
+target_include_directories(vsi_score PRIVATE ${CMAKE_SOURCE_DIR}/core)
 target_compile_options(vsi_score PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
-target_link_libraries(vsi_score PRIVATE vsi_acc_shapes vsi m)
+target_link_libraries(vsi_score PRIVATE vsi_acc_shapes vsi_engine m)
 
 if(VSI_BUILD_TESTS)
   set(ACC_ARGS $<TARGET_FILE:vsi_scene> $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_cli>)

@@ -35,7 +35,6 @@
 #include "shapes.hpp"
 
 #include "hull.hpp"
-#include "parse.h"
 #include "vsi.h"
 
 #include <algorithm>

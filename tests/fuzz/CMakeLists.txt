@@ -1,7 +1,8 @@
 # The libFuzzer targets (issue 6): a small project of its own, built with
 # clang, that compiles only what the targets need:
 #
-#   fuzz_parse   io/parse.c + core/problem.cpp (the validation behind vsi_add_*)
+#   fuzz_parse   io/parse.c + core/problem.cpp (the reader and the validation behind
+#                vsi_add_*), as the library vsi_fuzz_problem
 #   fuzz_api     core/{problem,api,solver}.cpp, instrumented; core/hull.cpp and
 #                narrowband/*.cpp plainly at -O0, linked but never run (vsi_solve is
 #                reached for its setup only); the io/ writers are not built
@@ -42,8 +43,9 @@ set(VSI_FUZZ_FLAGS -O1 -gline-tables-only -fno-omit-frame-pointer
     -fsanitize=address,undefined -fno-sanitize-recover=undefined)
 set(VSI_FUZZ_LINK -fsanitize=fuzzer,address,undefined)
 
-# The validation behind vsi_add_* / vsi_set_param (what the parser calls).
-add_library(vsi_fuzz_problem STATIC ${VSI_ROOT}/core/problem.cpp)
+# The constraint-file reader and the validation behind vsi_add_* /
+# vsi_set_param that it calls: libvsi's files, compiled here instrumented.
+add_library(vsi_fuzz_problem STATIC ${VSI_ROOT}/core/problem.cpp ${VSI_ROOT}/io/parse.c)
 # vsi_solve and the solver's setup (domain, voxel size, memory estimate): run
 # by fuzz_api, instrumented.
 add_library(vsi_fuzz_engine STATIC ${VSI_ROOT}/core/api.cpp ${VSI_ROOT}/core/solver.cpp)
@@ -68,8 +70,7 @@ target_compile_options(vsi_fuzz_kernels PRIVATE -O0 -Wno-deprecated-declarations
 target_link_libraries(vsi_fuzz_kernels PUBLIC OpenVDB::openvdb TBB::tbb Threads::Threads)
 target_link_libraries(vsi_fuzz_engine PUBLIC vsi_fuzz_kernels)
 
-add_executable(fuzz_parse fuzz_parse.c ${VSI_ROOT}/io/parse.c)
-target_include_directories(fuzz_parse PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/io)
+add_executable(fuzz_parse fuzz_parse.c)
 target_link_libraries(fuzz_parse PRIVATE vsi_fuzz_problem m)
 
 add_executable(fuzz_api fuzz_api.c)

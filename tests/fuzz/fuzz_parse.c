@@ -33,7 +33,6 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "parse.h"
 #include "vsi.h"
 
 #include "fuzz_require.h"

@@ -1,0 +1,24 @@
+// Helpers shared by the io/ writers (implemented in io/files.cpp); never
+// installed. io/ includes core/, never the other way round.
+#pragma once
+
+#include "vsi.h"
+
+#include <functional>
+#include <string>
+
+namespace vsi {
+
+// Creates a temporary file beside `path`, runs `write` on its name and renames
+// it onto `path` when `write` returns ""; otherwise removes it. `write`
+// returns what went wrong; a std::exception it throws counts as a failure
+// with its what() as the reason (std::bad_alloc and non-standard exceptions
+// are rethrown, the temporary removed). On failure the error is set to
+// "cannot write '<path>': <reason>" and VSI_ERR_IO returned.
+vsi_status writeThroughTemp(const std::string &path,
+                            const std::function<std::string(const std::string &tmp)> &write);
+
+// The lower-case extension of a path, with the dot (".ply"); "" if none.
+std::string fileExtension(const std::string &path);
+
+} // namespace vsi
