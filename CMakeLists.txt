@@ -57,9 +57,10 @@ target_include_directories(vsi_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
 target_compile_options(vsi_engine PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_engine PUBLIC OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG
                       Threads::Threads)
-# Only what vsi.h marks VSI_API leaves libvsi.so.
-set_target_properties(vsi_engine PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
-                      VISIBILITY_INLINES_HIDDEN ON)
+# Not built with -fvisibility=hidden: OpenVDB's header templates then get
+# hidden copies beside libopenvdb's exported ones, and openvdb::initialize()
+# crashes in an executable linking this library (test_io). libvsi.so exports
+# only vsi_* through core/vsi.map instead.
 
 # ---- libvsi.so: the engine behind the C header, nothing compiled again ------
 add_library(vsi SHARED core/vsi.h)
@@ -67,8 +68,8 @@ target_include_directories(vsi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core)
 target_link_libraries(vsi PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,vsi_engine>")
 set_target_properties(vsi PROPERTIES LINKER_LANGUAGE CXX VERSION ${PROJECT_VERSION} SOVERSION 0
                       BUILD_RPATH ${CMAKE_CURRENT_BINARY_DIR})
-# Hidden visibility still leaves the template instances of classes OpenVDB
-# marks for export; the version script keeps them local too.
+# Only the C API (vsi_*, VSI_API in vsi.h) leaves libvsi.so: OpenVDB and
+# standard-library template instances stay local.
 target_link_options(vsi PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/core/vsi.map)
 set_property(TARGET vsi APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/vsi.map)
 

@@ -54,6 +54,18 @@ std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
 
 using namespace vsi;
 
+namespace {
+// *out = v[i], or an error "WHAT I out of range".
+template <typename T>
+vsi_status copyAt(const std::vector<T> &v, size_t i, const char *what, T *out) {
+    if (i >= v.size())
+        return setError(VSI_ERR_INVALID_ARGUMENT,
+                        std::string(what) + " " + std::to_string(i) + " out of range");
+    *out = v[i];
+    return VSI_OK;
+}
+} // namespace
+
 extern "C" {
 
 vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
@@ -78,20 +90,14 @@ size_t vsi_result_energy_count(const vsi_result *r) { return r ? r->energies.siz
 
 vsi_status vsi_result_energy(const vsi_result *r, size_t i, vsi_energy_record *out) {
     if (!r || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
-    if (i >= r->energies.size())
-        return setError(VSI_ERR_INVALID_ARGUMENT, "energy record " + std::to_string(i) + " out of range");
-    *out = r->energies[i];
-    return VSI_OK;
+    return guarded([&] { return copyAt(r->energies, i, "energy record", out); });
 }
 
 size_t vsi_result_residual_count(const vsi_result *r) { return r ? r->residuals.size() : 0; }
 
 vsi_status vsi_result_residual(const vsi_result *r, size_t i, vsi_residual *out) {
     if (!r || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
-    if (i >= r->residuals.size())
-        return setError(VSI_ERR_INVALID_ARGUMENT, "residual " + std::to_string(i) + " out of range");
-    *out = r->residuals[i];
-    return VSI_OK;
+    return guarded([&] { return copyAt(r->residuals, i, "residual", out); });
 }
 
 vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *phi) {

@@ -298,6 +298,7 @@ static void toInfo(const Constraint &c, vsi_constraint_info *out) {
 }
 
 vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out) {
+    return guarded([&] {
     if (!p || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
     if (i >= p->constraints.size())
         return setError(VSI_ERR_INVALID_ARGUMENT, "constraint index " + std::to_string(i) +
@@ -306,9 +307,11 @@ vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_inf
                                                       " constraints)");
     toInfo(p->constraints[i], out);
     return VSI_OK;
+    });
 }
 
 vsi_status vsi_set_param(vsi_problem *p, vsi_param keyArg, double value) {
+    return guarded([&] {
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
     const long long key = enumArg(keyArg);
     if (key < 0 || key >= VSI_PARAM_COUNT_)
@@ -332,6 +335,7 @@ vsi_status vsi_set_param(vsi_problem *p, vsi_param keyArg, double value) {
                         "init = user needs vsi_set_init_function or vsi_set_init_vdb first");
     p->params.v[key] = value;
     return VSI_OK;
+    });
 }
 
 double vsi_get_param(const vsi_problem *p, vsi_param keyArg) {

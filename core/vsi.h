@@ -31,7 +31,7 @@
 #include <stdint.h>
 
 /* VSI_API marks what libvsi exports: the functions below and nothing else
- * (the library is built with hidden visibility). */
+ * (core/vsi.map keeps every other symbol of libvsi.so local). */
 #ifndef VSI_API
 #if defined(__GNUC__) || defined(__clang__)
 #define VSI_API __attribute__((visibility("default")))
