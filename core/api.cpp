@@ -1,4 +1,5 @@
 // The C API of the solve and of the result (vsi.h); residuals.
+#include "error.hpp"
 #include "internal.hpp"
 #include "solver.hpp"
 #include "narrowband/narrowband.hpp"
@@ -49,23 +50,19 @@ std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
     return res;
 }
 
-
 } // namespace vsi
 
 using namespace vsi;
 
 namespace {
-template <typename F>
-vsi_status guarded(F &&f) {
-    try {
-        return f();
-    } catch (const std::bad_alloc &) {
-        return setError(VSI_ERR_OUT_OF_MEMORY, "out of memory");
-    } catch (const std::exception &e) {
-        return setError(VSI_ERR_INTERNAL, std::string("internal error: ") + e.what());
-    } catch (...) {
-        return setError(VSI_ERR_INTERNAL, "internal error");
-    }
+// *out = v[i], or an error "WHAT I out of range".
+template <typename T>
+vsi_status copyAt(const std::vector<T> &v, size_t i, const char *what, T *out) {
+    if (i >= v.size())
+        return setError(VSI_ERR_INVALID_ARGUMENT,
+                        std::string(what) + " " + std::to_string(i) + " out of range");
+    *out = v[i];
+    return VSI_OK;
 }
 } // namespace
 
@@ -93,20 +90,14 @@ size_t vsi_result_energy_count(const vsi_result *r) { return r ? r->energies.siz
 
 vsi_status vsi_result_energy(const vsi_result *r, size_t i, vsi_energy_record *out) {
     if (!r || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
-    if (i >= r->energies.size())
-        return setError(VSI_ERR_INVALID_ARGUMENT, "energy record " + std::to_string(i) + " out of range");
-    *out = r->energies[i];
-    return VSI_OK;
+    return guarded([&] { return copyAt(r->energies, i, "energy record", out); });
 }
 
 size_t vsi_result_residual_count(const vsi_result *r) { return r ? r->residuals.size() : 0; }
 
 vsi_status vsi_result_residual(const vsi_result *r, size_t i, vsi_residual *out) {
     if (!r || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
-    if (i >= r->residuals.size())
-        return setError(VSI_ERR_INVALID_ARGUMENT, "residual " + std::to_string(i) + " out of range");
-    *out = r->residuals[i];
-    return VSI_OK;
+    return guarded([&] { return copyAt(r->residuals, i, "residual", out); });
 }
 
 vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *phi) {
