@@ -121,11 +121,11 @@ FloatGrid::Ptr buildUser(const InitContext &c, std::string *error) {
 }
 
 const InitialSurface kInitialSurfaces[] = {
-    {VSI_INIT_ZHAO, "zhao", buildHull, true},
-    {VSI_INIT_SPHERE, "sphere", buildSphere, false},
-    {VSI_INIT_BOX, "box", buildBox, false},
-    {VSI_INIT_PLANE, "plane", buildPlane, false},
-    {VSI_INIT_USER, "user", buildUser, false},
+    {VSI_INIT_ZHAO, buildHull, true},
+    {VSI_INIT_SPHERE, buildSphere, false},
+    {VSI_INIT_BOX, buildBox, false},
+    {VSI_INIT_PLANE, buildPlane, false},
+    {VSI_INIT_USER, buildUser, false},
 };
 
 } // namespace

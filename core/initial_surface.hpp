@@ -22,8 +22,7 @@ struct InitContext {
 };
 
 struct InitialSurface {
-    vsi_init id;
-    const char *name;
+    vsi_init id; // its name: vsi_init_name (core/problem.cpp's table)
     /// The sampled start, or null with *error set (an invalid argument).
     openvdb::FloatGrid::Ptr (*build)(const InitContext &c, std::string *error);
     /// Then moved onto the points by Zhao's flow (15) before the main flow.
