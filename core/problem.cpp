@@ -52,11 +52,13 @@ const char *const kSmoothingNames[] = {"auto", "area", "volume"};
 const char *const kPointTermNames[] = {"kernel", "paper", "zhao", "sample"};
 const char *const kKindNames[] = {"point", "normal", "specular", "contour"};
 const char *const kClipNames[] = {"none", "hull"};
+const char *const kFaultNames[] = {"none", "not_finite", "unstable", "energy", "vanished"};
 static_assert(std::size(kInitNames) == VSI_INIT_COUNT_, "one name per vsi_init");
 static_assert(std::size(kSmoothingNames) == VSI_SMOOTH_COUNT_, "one name per vsi_smoothing");
 static_assert(std::size(kPointTermNames) == VSI_POINT_TERM_COUNT_, "one name per vsi_point_term");
 static_assert(std::size(kKindNames) == VSI_CONSTRAINT_KIND_COUNT_, "one name per constraint kind");
 static_assert(std::size(kClipNames) == VSI_CLIP_COUNT_, "one name per vsi_clip");
+static_assert(std::size(kFaultNames) == VSI_FAULT_COUNT_, "one name per vsi_fault");
 
 constexpr double kMaxAbs = 1e15;
 
@@ -386,6 +388,7 @@ const char *vsi_smoothing_name(vsi_smoothing v) { return enumName(kSmoothingName
 const char *vsi_point_term_name(vsi_point_term v) { return enumName(kPointTermNames, v); }
 const char *vsi_constraint_kind_name(vsi_constraint_kind v) { return enumName(kKindNames, v); }
 const char *vsi_clip_name(vsi_clip v) { return enumName(kClipNames, v); }
+const char *vsi_fault_name(vsi_fault v) { return enumName(kFaultNames, v); }
 
 const char *vsi_stop_reason_string(vsi_stop_reason reason) {
     switch (enumArg(reason)) {

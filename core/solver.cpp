@@ -33,8 +33,11 @@ double now() {
     return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-struct Fault : std::runtime_error {
-    using std::runtime_error::runtime_error;
+// A numerical fault: its kind (vsi_summary.fault_code) and its message.
+struct Fault {
+    vsi_fault code = VSI_FAULT_NONE;
+    std::string what;
+    bool any() const { return code != VSI_FAULT_NONE; }
 };
 
 // The stop rule (docs/method.md) on samples of the zero set's mean speed,
@@ -128,7 +131,7 @@ private:
     void convect();
     vsi_init resolveInit() const;
     vsi_smoothing resolveSmoothing() const;
-    std::string checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
+    Fault checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
                            double area0, int it) const;
     nb::RebuildOptions rebuildOptions(int extra) const;
     void rebuild(int extra = 0);
@@ -160,7 +163,7 @@ private:
     vsi_progress prog_{};
     double t0_ = 0;
     bool cancelled_ = false;
-    std::string fault_;
+    Fault fault_;
 };
 
 vsi_status Solver::setup() {
@@ -371,11 +374,12 @@ bool Solver::zhaoFlow() {
         sp.measureChange = check;
         nb::StepStats st = nb::flowStep(*phi_, sp, {}, {}, &df, ws_);
         if (!st.finite || st.maxKernelMove > 2.0) {
-            fault_ = (st.finite ? "unstable: the front moved " + std::to_string(st.maxKernelMove) +
-                                      " voxels in one step"
-                                : std::string("NaN or infinity in phi")) +
-                     " during Zhao's flow at iteration " + std::to_string(it) +
-                     " (cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
+            fault_.code = st.finite ? VSI_FAULT_UNSTABLE : VSI_FAULT_NOT_FINITE;
+            fault_.what = (st.finite ? "unstable: the front moved " +
+                                           std::to_string(st.maxKernelMove) + " voxels in one step"
+                                     : std::string("NaN or infinity in phi")) +
+                          " during Zhao's flow at iteration " + std::to_string(it) +
+                          " (cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
             nb::undoStep(ws_); // the last good state
             return false;
         }
@@ -442,19 +446,21 @@ vsi_smoothing Solver::resolveSmoothing() const {
 // energy, a front moved more than two voxels (a stable explicit step moves it
 // well under one; a super-step: its measured motion), an energy or area blown
 // up, or a surface that vanished.
-std::string Solver::checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
+Fault Solver::checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
                                double area0, int it) const {
     const std::string at = " at iteration " + std::to_string(it);
     const std::string cfl = " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
     const double move = precondition ? st.maxChange : st.maxKernelMove;
-    if (!st.finite || !std::isfinite(etot)) return "NaN or infinity in phi" + at + cfl;
+    if (!st.finite || !std::isfinite(etot))
+        return {VSI_FAULT_NOT_FINITE, "NaN or infinity in phi" + at + cfl};
     if (move > 2.0)
-        return "unstable: the front moved " + std::to_string(move) + " voxels in one step" + at + cfl;
+        return {VSI_FAULT_UNSTABLE,
+                "unstable: the front moved " + std::to_string(move) + " voxels in one step" + at + cfl};
     if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0)
-        return "energy blew up" + at + " (E = " + std::to_string(etot) + ", started at " +
-               std::to_string(e0) + ")";
-    if (area0 > 0 && st.area < 1e-6 * area0) return "the surface vanished" + at;
-    return "";
+        return {VSI_FAULT_ENERGY, "energy blew up" + at + " (E = " + std::to_string(etot) +
+                                      ", started at " + std::to_string(e0) + ")"};
+    if (area0 > 0 && st.area < 1e-6 * area0) return {VSI_FAULT_VANISHED, "the surface vanished" + at};
+    return {};
 }
 
 // The iteration's time step for S stages (sp.dt, stages, normal sub-steps);
@@ -525,7 +531,7 @@ void Solver::mainFlow() {
         const double etot = totalEnergy(sp, st);
         // A fault takes the step back: phi stays the last good state.
         fault_ = checkFault(st, sp.precondition, etot, e0, area0, it);
-        if (!fault_.empty()) {
+        if (fault_.any()) {
             nb::undoStep(ws_);
             break;
         }
@@ -573,13 +579,13 @@ void Solver::mainFlow() {
         }
     }
     sum_.iterations = it;
-    if (!fault_.empty()) sum_.stop_reason = VSI_STOP_FAULT;
+    if (fault_.any()) sum_.stop_reason = VSI_STOP_FAULT;
 }
 
 vsi_result *Solver::makeResult() {
     std::unique_ptr<vsi_result> r(new vsi_result_s());
     // A final rebuild gives a clean signed distance band for the writers.
-    if (fault_.empty()) rebuild();
+    if (!fault_.any()) rebuild();
     phi_->setName("surface");
     phi_->setGridClass(openvdb::GRID_LEVEL_SET);
     r->grid = phi_;
@@ -602,7 +608,8 @@ vsi_result *Solver::makeResult() {
     sum_.active_voxels = phi_->activeVoxelCount();
     sum_.grid_bytes = phi_->memUsage();
     summariseResiduals(r->residuals, sum_);
-    if (!fault_.empty()) std::snprintf(sum_.fault, sizeof sum_.fault, "%s", fault_.c_str());
+    if (fault_.any()) std::snprintf(sum_.fault, sizeof sum_.fault, "%s", fault_.what.c_str());
+    sum_.fault_code = fault_.code;
     // The last record: the returned state.
     energies_.push_back(energyRecord(sum_.iterations, prog_.time, sum_.e_normal, sum_.e_point,
                                      sum_.area, sum_.e_total, sum_.volume, prog_.max_speed,
@@ -625,7 +632,7 @@ vsi_status Solver::run(vsi_result **out) {
     if (s == VSI_ERR_NUMERICAL) {
         sum_.stop_reason = VSI_STOP_FAULT;
         if (out && phi_) *out = makeResult();
-        return setError(VSI_ERR_NUMERICAL, fault_);
+        return setError(VSI_ERR_NUMERICAL, fault_.what);
     }
     if (s != VSI_OK) return s;
     const double t1 = now();
@@ -635,7 +642,7 @@ vsi_status Solver::run(vsi_result **out) {
     vsi_result *r = makeResult();
     if (out) *out = r;
     else vsi_result_free(r);
-    if (!fault_.empty()) return setError(VSI_ERR_NUMERICAL, fault_);
+    if (fault_.any()) return setError(VSI_ERR_NUMERICAL, fault_.what);
     return VSI_OK;
 }
 

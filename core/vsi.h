@@ -275,6 +275,20 @@ typedef enum vsi_stop_reason {
 } vsi_stop_reason;
 VSI_API const char *vsi_stop_reason_string(vsi_stop_reason r);
 
+/** What a numerical fault was (vsi_summary.fault_code; the message is in
+ *  vsi_summary.fault). */
+typedef enum vsi_fault {
+    VSI_FAULT_NONE = 0,       /* no fault */
+    VSI_FAULT_NOT_FINITE = 1, /* NaN or infinity in phi */
+    VSI_FAULT_UNSTABLE = 2,   /* the front moved over two voxels in one step */
+    VSI_FAULT_ENERGY = 3,     /* the energy or the area blew up */
+    VSI_FAULT_VANISHED = 4,   /* the surface shrank away: the model, not the step */
+    VSI_FAULT_COUNT_          /* number of values (not a value) */
+} vsi_fault;
+/** Static lower-case name of a fault ("none", "not_finite", "unstable",
+ *  "energy", "vanished"), NULL if out of range. */
+VSI_API const char *vsi_fault_name(vsi_fault v);
+
 typedef struct vsi_summary {
     vsi_stop_reason stop_reason;
     int converged;            /* stop_reason is VSI_STOP_CONVERGED or VSI_STOP_SETTLED */
@@ -294,6 +308,7 @@ typedef struct vsi_summary {
     int rays_hit, rays_total;
     double seconds_init, seconds_flow;
     char fault[256];          /* for VSI_STOP_FAULT: what went wrong */
+    vsi_fault fault_code;     /* for VSI_STOP_FAULT: which kind of fault; else VSI_FAULT_NONE */
 } vsi_summary;
 VSI_API vsi_status vsi_result_summary(const vsi_result *r, vsi_summary *out);
 

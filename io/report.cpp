@@ -422,6 +422,10 @@ void writeSummary(JsonWriter &j, const vsi_summary &s, bool timings)
     const size_t n = strnlen(s.fault, sizeof(s.fault));
     if (n) j.value(std::string(s.fault, n));
     else j.null();
+    if (s.fault_code != VSI_FAULT_NONE) { // only after a fault: the reports of good runs stay as they were
+        j.key("fault_code");
+        j.value(vsi_fault_name(s.fault_code));
+    }
     j.endObject();
 }
 

@@ -9,7 +9,8 @@
 // (docs/report.md):
 //   vsi_version                       string
 //   vsi_param_<name>                  int32 for integer parameters, else double
-//   vsi_stop_reason, vsi_init_used, vsi_smoothing_used, vsi_fault   string
+//   vsi_stop_reason, vsi_init_used, vsi_smoothing_used, vsi_fault,
+//   vsi_fault_code (only after a fault)                             string
 //   vsi_converged, vsi_iterations, vsi_init_iterations, vsi_coarse_levels,
 //   vsi_coarse_iterations,
 //   vsi_rays_hit, vsi_rays_total      int32
@@ -190,6 +191,9 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
         std::strncpy(s.fault, str.c_str(), sizeof(s.fault) - 1);
         s.fault[sizeof(s.fault) - 1] = '\0';
     }
+    if (metaString(m, "vsi_fault_code", str))
+        for (int i = 0; i < VSI_FAULT_COUNT_; ++i)
+            if (str == vsi_fault_name(vsi_fault(i))) s.fault_code = vsi_fault(i);
     s.converged = metaNumber(m, "vsi_converged", v) ? (v != 0)
                                                      : (s.stop_reason == VSI_STOP_CONVERGED ||
                                                         s.stop_reason == VSI_STOP_SETTLED);
@@ -405,6 +409,7 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
                                             s.domain_max[0], s.domain_max[1], s.domain_max[2])));
         const size_t faultLen = strnlen(s.fault, sizeof(s.fault));
         if (faultLen) str("vsi_fault", std::string(s.fault, faultLen));
+        if (s.fault_code != VSI_FAULT_NONE) str("vsi_fault_code", vsi_fault_name(s.fault_code));
 
         openvdb::GridCPtrVec grids{g};
         openvdb::MetaMap fileMeta;

@@ -562,6 +562,9 @@ grep -qF "the outputs hold the last good state" "$T/stderr" && ok || bad "fault:
 "$VSI" info out/fault.vdb >/dev/null 2>&1 && ok || bad "fault: out/fault.vdb does not re-read"
 check "fault report does not parse" json_ok out/fault.json
 grep -qF '"stop_reason": "fault"' out/fault.json && ok || bad "fault report lacks stop_reason fault"
+grep -qF '"fault_code": "unstable"' out/fault.json && ok || bad "fault report lacks fault_code unstable"
+"$VSI" info out/fault.vdb 2>/dev/null | grep -q "vsi_fault_code.*unstable" && ok ||
+    bad "fault: out/fault.vdb lacks vsi_fault_code unstable"
 rm -rf out/*
 
 # A surface that shrinks away (Zhao's term on the open octant: a few
@@ -569,7 +572,8 @@ rm -rf out/*
 # OpenVDB's "LevelSetMeasure does not support empty grids".
 cp "$SRC/examples/sphere_octant.txt" octant.txt
 run 1 "the surface vanished" reconstruct octant.txt -o out/gone.vdb --resolution 32 --coarse 0 \
-    --point-term zhao
+    --point-term zhao --report out/gone.json
+grep -qF '"fault_code": "vanished"' out/gone.json && ok || bad "vanished: report lacks fault_code vanished"
 grep -qF "point term shrank it" "$T/stderr" && ok || bad "vanished: $(cat "$T/stderr")"
 grep -qF "internal error" "$T/stderr" && bad "vanished: internal error: $(cat "$T/stderr")" || ok
 rm -rf out/*

@@ -169,7 +169,7 @@ int run_reconstruct(const run_cfg *cfg, vsi_problem *p)
             const int wrote = run_json && write_outputs(cfg, r, run_json);
             /* A vanished surface is the model, not the step: Zhao's term
              * (8) shrinks what few points do not hold. */
-            const int vanished = strstr(s.fault, "vanished") != NULL;
+            const int vanished = s.fault_code == VSI_FAULT_VANISHED;
             fail_msg("the flow failed after %d iterations: %s; %s (%s)", s.iterations, s.fault,
                      wrote ? "the outputs hold the last good state" : "nothing written",
                      vanished ? "the smoothing and the point term shrank it: try a larger "
