@@ -360,7 +360,13 @@ enum {
      *  parameter. Without it the same problem and parameters give
      *  byte-identical files whatever the thread count and however often it is
      *  run (the .vdb header's UUID is derived from the file's content). */
-    VSI_WRITE_TIMINGS = 1u
+    VSI_WRITE_TIMINGS = 1u,
+    /** vsi_result_write_vdb_ex: also a FloatGrid "density", class fog volume,
+     *  made from the level set (OpenVDB's sdfToFogVolume: 0 outside and on the
+     *  zero set, rising linearly to 1 at the band's inner edge, 1 deeper in),
+     *  so that renderers that look for "density" (Blender's Cycles and EEVEE,
+     *  Houdini) show the volume as smoke as dropped in. "surface" is unchanged. */
+    VSI_WRITE_FOG = 2u
 };
 
 /** The level set as a .vdb: one FloatGrid "surface", class level set, the

@@ -2,7 +2,8 @@
 // vsi_set_init_vdb (the file read here, the problem changed by core's
 // setInitGrid), vsi_vdb_describe, vsi_free.
 //
-// The file holds one FloatGrid "surface", class level set, with the grid's
+// The file holds one FloatGrid "surface", class level set (and, with
+// VSI_WRITE_FOG, a fog-volume FloatGrid "density" made from it), with the grid's
 // linear uniform voxel-size transform, active-mask + Blosc compression (as
 // Houdini writes level sets; Houdini, Blender and vdb_print read it) and
 // plain metadata types only (string, int32, double, vec3d). Keys
@@ -29,6 +30,7 @@
 #include <openvdb/io/File.h>
 #include <openvdb/io/Stream.h>
 #include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/tools/LevelSetUtil.h>
 
 #include <boost/uuid/name_generator_sha1.hpp>
 #include <boost/uuid/uuid_io.hpp>
@@ -412,6 +414,18 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
         if (s.fault_code != VSI_FAULT_NONE) str("vsi_fault_code", vsi_fault_name(s.fault_code));
 
         openvdb::GridCPtrVec grids{g};
+        if (flags & VSI_WRITE_FOG) {
+            // A deep copy: sdfToFogVolume rewrites the tree in place. Its
+            // cutoff is the band's half-width, the background.
+            openvdb::FloatGrid::Ptr fog = r->grid->deepCopy();
+            fog->clearMetadata();
+            openvdb::tools::sdfToFogVolume(*fog, fog->background());
+            fog->setName("density");
+            fog->setGridClass(openvdb::GRID_FOG_VOLUME);
+            fog->setCreator("vsi " VSI_VERSION_STRING);
+            fog->setSaveFloatAsHalf(false);
+            grids.push_back(fog);
+        }
         openvdb::MetaMap fileMeta;
         fileMeta.insertMeta("creator", openvdb::StringMetadata("vsi " VSI_VERSION_STRING));
         return writeThroughTemp(path, [&](const std::string &tmp) -> std::string {
