@@ -113,3 +113,9 @@ if(VSI_BUILD_BENCH)
   # Accuracy against analytic ground truth (issue 4): vsi_scene, vsi_score, `make accuracy`.
   add_subdirectory(bench/accuracy)
 endif()
+
+# ---- install: the library, its header, the Python module (io/python) -------
+include(GNUInstallDirs)
+install(TARGETS vsi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES core/vsi.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+add_subdirectory(io/python)

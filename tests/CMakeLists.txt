@@ -58,3 +58,17 @@ target_compile_options(test_perf_equiv PRIVATE -Wall -Wextra -Wno-deprecated-dec
 target_link_libraries(test_perf_equiv PRIVATE vsi_engine GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
 add_test(NAME perf_equiv COMMAND test_perf_equiv)
 set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)
+
+# ---- the Python module (io/python) ----
+# The module against the built library and program (same .vdb bytes as
+# `vsi reconstruct`), and its argument checks fuzzed; Debian's python3, unittest.
+# Not under VSI_SANITIZE: a plain python3 cannot load an ASan-built libvsi.
+if(NOT VSI_SANITIZE)
+set(VSI_PY_ENV "VSI_LIBRARY=$<TARGET_FILE:vsi>" "PYTHONPATH=${CMAKE_SOURCE_DIR}/io/python"
+    "VSI_CLI=$<TARGET_FILE:vsi_cli>" "VSI_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "PYTHONDONTWRITEBYTECODE=1")
+add_test(NAME python COMMAND python3 -m unittest -v test_vsi
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+add_test(NAME python_args COMMAND python3 -m unittest -v test_args
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set_tests_properties(python python_args PROPERTIES ENVIRONMENT "${VSI_PY_ENV}" TIMEOUT 600)
+endif()
