@@ -59,7 +59,7 @@ target_link_libraries(test_perf_equiv PRIVATE vsi_engine GTest::gtest GTest::gte
 add_test(NAME perf_equiv COMMAND test_perf_equiv)
 set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)
 
-# ---- the Python module (io/python) ----
+# ---- the Python module and the Blender add-on (io/python, io/blender) ----
 # The module against the built library and program (same .vdb bytes as
 # `vsi reconstruct`), and its argument checks fuzzed; Debian's python3, unittest.
 # Not under VSI_SANITIZE: a plain python3 cannot load an ASan-built libvsi.
@@ -71,4 +71,8 @@ add_test(NAME python COMMAND python3 -m unittest -v test_vsi
 add_test(NAME python_args COMMAND python3 -m unittest -v test_args
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
 set_tests_properties(python python_args PROPERTIES ENVIRONMENT "${VSI_PY_ENV}" TIMEOUT 600)
+# The add-on in a headless Blender (skipped, "SKIPPED", where blender is not on PATH).
+add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/run.sh
+         $<TARGET_FILE:vsi> $<TARGET_FILE:vsi_cli> ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/blender_test)
+set_tests_properties(blender PROPERTIES TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
