@@ -7,6 +7,7 @@
 #include "core/internal.hpp"
 
 #include <openvdb/io/File.h>
+#include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetSphere.h>
 
 #include <ImfRgbaFile.h>
@@ -582,6 +583,49 @@ TEST(Vdb, RoundTripKeepsGridAndMetadata)
     double phi = 1;
     ASSERT_EQ(vsi_result_sample(back, xyz, &phi), VSI_OK);
     EXPECT_NEAR(phi, 0.0, 0.01);
+}
+
+TEST(Vdb, FogGridIsADensityBesideTheUnchangedSurface)
+{
+    const Sphere sp;
+    ResultPtr r = sphereResult(sp);
+    const std::string plain = out("nofog.vdb"), fog = out("fog.vdb");
+    ASSERT_EQ(vsi_result_write_vdb_ex(r.get(), plain.c_str(), 0), VSI_OK) << vsi_last_error();
+    ASSERT_EQ(vsi_result_write_vdb_ex(r.get(), fog.c_str(), VSI_WRITE_FOG), VSI_OK)
+        << vsi_last_error();
+    auto read = [](const std::string &p) {
+        openvdb::io::File f(p);
+        f.open(false);
+        openvdb::GridPtrVecPtr g = f.getGrids();
+        f.close();
+        return g;
+    };
+    openvdb::GridPtrVecPtr a = read(plain), b = read(fog);
+    ASSERT_EQ(a->size(), 1u);
+    ASSERT_EQ(b->size(), 2u);
+    auto s0 = openvdb::gridPtrCast<openvdb::FloatGrid>((*a)[0]);
+    auto s1 = openvdb::gridPtrCast<openvdb::FloatGrid>(openvdb::findGridByName(*b, "surface"));
+    auto d = openvdb::gridPtrCast<openvdb::FloatGrid>(openvdb::findGridByName(*b, "density"));
+    ASSERT_TRUE(s0 && s1 && d);
+    // The level set is the same grid, voxel for voxel.
+    EXPECT_EQ(s1->getName(), "surface");
+    EXPECT_EQ(s1->getGridClass(), openvdb::GRID_LEVEL_SET);
+    EXPECT_EQ(s1->activeVoxelCount(), s0->activeVoxelCount());
+    auto acc0 = s0->getConstAccessor();
+    for (auto it = s1->cbeginValueOn(); it; ++it) ASSERT_EQ(*it, acc0.getValue(it.getCoord()));
+    // The fog: 0..1, 0 outside and on the zero set, 1 deep inside.
+    EXPECT_EQ(d->getName(), "density");
+    EXPECT_EQ(d->getGridClass(), openvdb::GRID_FOG_VOLUME);
+    EXPECT_EQ(d->background(), 0.0f);
+    EXPECT_EQ(d->transform(), s1->transform());
+    for (auto it = d->cbeginValueOn(); it; ++it) ASSERT_TRUE(*it > 0.0f && *it <= 1.0f) << *it;
+    const openvdb::tools::GridSampler<openvdb::FloatGrid, openvdb::tools::BoxSampler> fs(*d);
+    EXPECT_EQ(fs.wsSample(openvdb::Vec3d(sp.c)), 1.0f);                         // centre
+    EXPECT_EQ(fs.wsSample(openvdb::Vec3d(sp.c) + openvdb::Vec3d(sp.R + 0.3, 0, 0)), 0.0f); // outside
+    EXPECT_NEAR(fs.wsSample(openvdb::Vec3d(sp.c) + openvdb::Vec3d(sp.R, 0, 0)), 0.0, 0.05);
+    // Halfway into the band (2 of its 4 voxels): about half.
+    EXPECT_NEAR(fs.wsSample(openvdb::Vec3d(sp.c) + openvdb::Vec3d(sp.R - 2 * sp.h, 0, 0)), 0.5,
+                0.1);
 }
 
 TEST(Vdb, VdbPrintListsIt)
