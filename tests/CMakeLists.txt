@@ -64,7 +64,10 @@ set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)
 # `vsi reconstruct`), and its argument checks fuzzed; Debian's python3, unittest.
 # Not under VSI_SANITIZE: a plain python3 cannot load an ASan-built libvsi.
 if(NOT VSI_SANITIZE)
+add_executable(py_layout python/layout.c)  # vsi.h's struct layouts, against the ctypes ones
+target_link_libraries(py_layout PRIVATE vsi)
 set(VSI_PY_ENV "VSI_LIBRARY=$<TARGET_FILE:vsi>" "PYTHONPATH=${CMAKE_SOURCE_DIR}/io/python"
+    "VSI_LAYOUT=$<TARGET_FILE:py_layout>"
     "VSI_CLI=$<TARGET_FILE:vsi_cli>" "VSI_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "PYTHONDONTWRITEBYTECODE=1")
 add_test(NAME python COMMAND python3 -m unittest -v test_vsi
          WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)

@@ -5,6 +5,7 @@ io/python, VSI_CLI = the built program, VSI_SOURCE_DIR = the checkout.
 Standard library unittest; numpy is used when present (and the list path is
 run too, in a subprocess with VSI_NO_NUMPY=1).
 """
+import ctypes
 import filecmp
 import math
 import os
@@ -48,6 +49,27 @@ class Base(unittest.TestCase):
 
     def path(self, name):
         return os.path.join(self.d, name)
+
+
+class TestLayout(unittest.TestCase):
+    """The ctypes structs have vsi.h's sizes and offsets (tests/python/layout.c)."""
+
+    @unittest.skipUnless(os.environ.get("VSI_LAYOUT"), "VSI_LAYOUT (the py_layout program) not set")
+    def test_structs(self):
+        c = vsi._c
+        types = {"vsi_constraint_info": c.ConstraintInfo, "vsi_progress": c.ProgressInfo,
+                 "vsi_summary": c.SummaryC, "vsi_energy_record": c.EnergyC,
+                 "vsi_residual": c.ResidualC, "vsi_render_options": c.RenderOptions}
+        out = subprocess.run([os.environ["VSI_LAYOUT"]], capture_output=True, text=True,
+                             check=True).stdout.split("\n")
+        n = 0
+        for line in filter(None, out):
+            name, value = line.split()
+            t, _, field = name.partition(".")
+            got = getattr(types[t], field).offset if field else ctypes.sizeof(types[t])
+            self.assertEqual(got, int(value), name)
+            n += 1
+        self.assertGreaterEqual(n, 18)
 
 
 class TestParams(Base):
