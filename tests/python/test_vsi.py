@@ -211,8 +211,10 @@ class TestSolve(Base):
             self.assertEqual(cm.exception.result.summary.stop_reason, "fault")
 
     def test_two_threads_same_bytes(self):
-        def run(path, out):
-            p = vsi.Problem.from_file(OBJECT, resolution=48, max_stages=16, threads=1)
+        def run(path, out, threads=0):
+            # the thread counts differ: TBB's limit is process-wide while a solve
+            # runs, and results do not depend on it
+            p = vsi.Problem.from_file(OBJECT, resolution=48, max_stages=16, threads=threads)
             r = p.solve()
             r.write_vdb(path)
             out.append(path)
@@ -220,7 +222,7 @@ class TestSolve(Base):
         seq = []
         run(self.path("seq0.vdb"), seq)
         par = []
-        ts = [threading.Thread(target=run, args=(self.path("par%d.vdb" % i), par))
+        ts = [threading.Thread(target=run, args=(self.path("par%d.vdb" % i), par, i + 1))
               for i in range(2)]
         ticks = []
         stop = threading.Event()
