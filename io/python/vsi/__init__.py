@@ -155,11 +155,12 @@ def _path(p, what="path"):
 # ---- parameters --------------------------------------------------------------
 
 
-def _param_table():
+def _name_table(fn):
+    """fn(0), fn(1), ... up to its first NULL: the library's name tables."""
     names = []
     k = 0
     while True:
-        n = _L.vsi_param_name(k)
+        n = fn(k)
         if not n:
             break
         names.append(n.decode())
@@ -167,15 +168,16 @@ def _param_table():
     return names
 
 
-_PARAMS = _param_table()
+_PARAMS = _name_table(_L.vsi_param_name)
 _PARAM_KEY = {n: i for i, n in enumerate(_PARAMS)}
 # Enumerated parameters also take their value names (vsi.h's enums).
 ENUMS = {
-    "init": ["auto", "zhao", "sphere", "box", "plane", "user"],
-    "smoothing": ["auto", "area", "volume"],
-    "point_term": ["kernel", "paper", "zhao", "sample"],
+    "init": _name_table(_L.vsi_init_name),
+    "smoothing": _name_table(_L.vsi_smoothing_name),
+    "point_term": _name_table(_L.vsi_point_term_name),
 }
-KINDS = ["point", "normal", "specular", "contour"]
+KINDS = _name_table(_L.vsi_constraint_kind_name)
+FAULTS = _name_table(_L.vsi_fault_name)
 STOP_REASONS = ["converged", "max_iterations", "cancelled", "fault", "settled"]
 WRITE_TIMINGS, WRITE_FOG = 1, 2
 PARSE_ALLOW_NO_POINTS = 1
@@ -456,7 +458,7 @@ class Problem(_Handle):
         info = _c.ConstraintInfo()
         with self._use() as h:
             _check(_L.vsi_get_constraint(h, int(i), info))
-        return Constraint(KINDS[info.kind] if 0 <= info.kind < 4 else str(info.kind),
+        return Constraint(_name(KINDS, info.kind),
                           tuple(info.position), tuple(info.direction), tuple(info.normal))
 
     @property
@@ -576,6 +578,7 @@ class Summary:
     seconds_init: float
     seconds_flow: float
     fault: str
+    fault_code: str  # vsi_fault_name: "none" unless stop_reason is "fault"
 
     def as_dict(self):
         return dataclasses.asdict(self)
@@ -690,7 +693,7 @@ class Result(_Handle):
             s.grid_bytes, s.e_total, s.e_normal, s.e_point, s.area, s.volume,
             s.max_point_residual_voxels, s.mean_angle_deg, s.max_angle_deg, s.rays_hit,
             s.rays_total, s.seconds_init, s.seconds_flow,
-            s.fault.decode("utf-8", "replace"))
+            s.fault.decode("utf-8", "replace"), _name(FAULTS, s.fault_code))
 
     @property
     def residuals(self):

@@ -97,7 +97,7 @@ class SummaryC(ctypes.Structure):
                 ("mean_angle_deg", ctypes.c_double), ("max_angle_deg", ctypes.c_double),
                 ("rays_hit", ctypes.c_int), ("rays_total", ctypes.c_int),
                 ("seconds_init", ctypes.c_double), ("seconds_flow", ctypes.c_double),
-                ("fault", ctypes.c_char * 256)]
+                ("fault", ctypes.c_char * 256), ("fault_code", ctypes.c_int)]
 
 
 class EnergyC(ctypes.Structure):
@@ -157,6 +157,11 @@ _DECLS = {
     "vsi_get_param": (ctypes.c_double, [_P, ctypes.c_int]),
     "vsi_param_bounds": (_S, [ctypes.c_int, _D3, _D3, _D3]),
     "vsi_param_name": (_STR, [ctypes.c_int]),
+    "vsi_init_name": (_STR, [ctypes.c_int]),
+    "vsi_smoothing_name": (_STR, [ctypes.c_int]),
+    "vsi_point_term_name": (_STR, [ctypes.c_int]),
+    "vsi_constraint_kind_name": (_STR, [ctypes.c_int]),
+    "vsi_fault_name": (_STR, [ctypes.c_int]),
     "vsi_reset_params": (None, [_P]),
     "vsi_set_init_vdb": (_S, [_P, _STR]),
     "vsi_solve": (_S, [_P, PROGRESS_FN, ctypes.c_void_p, ctypes.POINTER(_P)]),
