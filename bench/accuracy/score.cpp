@@ -72,10 +72,14 @@ std::vector<Option> table() {
         {"--roi", nullptr, "SCENE.txt", "take the region of interest from this file's positions instead"},
         {"--voxel-size", nullptr, "H", "voxel size for 'voxels' (default: the .vdb's; needed for a mesh)"},
         {"--cover", nullptr, "V", "covered = the result passes within V voxels (default 1.5)"},
+        {"--cover-size", nullptr, "F", "for coverage_size: within F times the object size (default 0.01)"},
         {"--spacing", nullptr, "V", "spacing of the samples of the true surface, voxels (default 0.5)"},
         {"--json", nullptr, "FILE", "also write every score and every constraint's line as JSON"},
         {"--list", nullptr, nullptr, "also print one line per constraint"},
         {"--expect", nullptr, "EXPR", "check a value: 'key<x' or 'key>x' (repeatable)", true},
+        {"--oracle", nullptr, "FILE",
+         "write the oracle's constraints for vsi_rbf: every point at its closest true point with the true "
+         "normal, every ray at its true hit with its record's N_i"},
     };
 }
 
@@ -269,6 +273,7 @@ int run(int argc, char **argv) {
     const Shape &S = *shape;
     const double size = S.size();
     const double cover = o.number("--cover", 1.5, 0, 100);
+    const double coverSize = o.number("--cover-size", 0.01, 0, 1);
     const double spacing = o.number("--spacing", 0.5, 0.01, 100);
     Problem P = readConstraints(o.get("--constraints"));
     for (Record &r : P.recs) {
@@ -321,7 +326,7 @@ int run(int argc, char **argv) {
         }
     const int nu = std::min(4000, std::max(8, int(std::ceil(maxU / (spacing * h)))));
     const int nv = std::min(8000, std::max(8, int(std::ceil(maxV / (spacing * h)))));
-    double areaAll = 0, areaRoi = 0, areaCov = 0;
+    double areaAll = 0, areaRoi = 0, areaCov = 0, areaCovSize = 0;
     for (int i = 0; i < nu; ++i)
         for (int j = 0; j < nv; ++j) {
             V3 xu, xv;
@@ -330,7 +335,10 @@ int run(int argc, char **argv) {
             areaAll += w;
             if (!inRoi(x)) continue;
             areaRoi += w;
-            if (res && res->distance(x) <= cover * h) areaCov += w;
+            if (!res) continue;
+            const double d = res->distance(x);
+            if (d <= cover * h) areaCov += w;
+            if (d <= coverSize * size) areaCovSize += w;
         }
     rep.set("roi_area", areaRoi);
     rep.set("roi_fraction", areaAll > 0 ? areaRoi / areaAll : kNaN);
@@ -365,6 +373,7 @@ int run(int argc, char **argv) {
         rep.set("p95_size", st.p95 / size);
         rep.set("max_size", st.max / size);
         rep.set("completeness", areaRoi > 0 ? areaCov / areaRoi : kNaN);
+        rep.set("coverage_size", areaRoi > 0 ? areaCovSize / areaRoi : kNaN);
         // Constraints against the result.
         for (Record &r : P.recs) {
             if (r.c.kind == VSI_POINT) {
@@ -508,6 +517,21 @@ int run(int argc, char **argv) {
             }
         }
         std::fprintf(f, "\n  ]\n}\n");
+        if (std::fclose(f) != 0) throw std::runtime_error(p + ": write failed");
+    }
+
+    if (o.has("--oracle")) {
+        const std::string p = o.get("--oracle");
+        std::FILE *f = std::fopen(p.c_str(), "w");
+        if (!f) throw std::runtime_error(p + ": cannot write");
+        std::fprintf(f, "# the oracle's constraints of %s (vsi_score --oracle): kind, position, unit normal\n",
+                     o.get("--constraints").c_str());
+        for (const Record &r : P.recs) {
+            if (r.c.kind != VSI_POINT && !r.trueHit) continue; // a ray that misses the truth
+            const V3 n = r.c.kind == VSI_POINT ? r.trueNormal : v3(r.c.normal).unitSafe();
+            std::fprintf(f, "%s %.17g %.17g %.17g %.17g %.17g %.17g\n", r.c.kind == VSI_POINT ? "point" : "ray",
+                         r.truePos[0], r.truePos[1], r.truePos[2], n[0], n[1], n[2]);
+        }
         if (std::fclose(f) != 0) throw std::runtime_error(p + ": write failed");
     }
 
