@@ -46,3 +46,30 @@ scene_contour() {
 
 # The points of a constraint file without its rays (domain kept).
 points_only() { grep -v -E '^(specular|normal|contour)' "$1"; }
+
+# ---- the study of issue 13 (docs/accuracy.md, "Smoothing models and the
+# oracle RBF"): five scenes, each a function of its seed.
+
+# 40 random points on the octant x, y, z > 0.03 of the unit sphere (the data
+# of Fig. 3, denser), points only; the domain holds the whole sphere.
+scene_octant40() {
+    local dir=$1; shift
+    "$SCENE" --shape $OCTANT_SHAPE --points 40 --point-box 0.03,0.03,0.03,1,1,1 --seed 11 \
+        --domain -1.25,-1.25,-1.25,1.25,1.25,1.25 \
+        -o "$dir/octant40.txt" --truth "$dir/octant40.truth" "$@"
+}
+
+# The unit sphere from 12 random points and the sun's highlights seen by 28
+# cameras on a sphere of radius 3.5 around it: 24 of them see one.
+scene_sunsphere() {
+    local dir=$1; shift
+    "$SCENE" --shape sphere:0,0,0,1 --points 12 --cameras sphere:28:3.5 --sun 0.2,0.3,1 --seed 4 \
+        -o "$dir/sunsphere.txt" --truth "$dir/sunsphere.truth" "$@"
+}
+
+# A closed surface from points only: 30 random points on the object's ellipsoid.
+scene_closedpoints() {
+    local dir=$1; shift
+    "$SCENE" --shape $OBJECT_SHAPE --points 30 --seed 7 \
+        -o "$dir/closedpoints.txt" --truth "$dir/closedpoints.truth" "$@"
+}
