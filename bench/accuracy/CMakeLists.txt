@@ -21,6 +21,13 @@ target_include_directories(vsi_score PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SO
 target_compile_options(vsi_score PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_score PRIVATE vsi_acc_shapes vsi m)
 
+# vsi_rbf: the oracle's Hermite RBF (vsi_score --oracle) as a level set,
+# the reference row of docs/accuracy.md. Eigen is header-only.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+add_executable(vsi_rbf rbf.cpp)
+target_compile_options(vsi_rbf PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+target_link_libraries(vsi_rbf PRIVATE vsi_acc_shapes Eigen3::Eigen)
+
 if(VSI_BUILD_TESTS)
   set(ACC_ARGS $<TARGET_FILE:vsi_scene> $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_cli>)
   # The generator's records are exact on noiseless scenes.
@@ -34,6 +41,11 @@ if(VSI_BUILD_TESTS)
   # (docs/accuracy.md).
   add_test(NAME accuracy_claims
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/claims.sh test ${ACC_ARGS})
-  set_tests_properties(accuracy_generator accuracy_scorer PROPERTIES TIMEOUT 120 LABELS accuracy)
+  # The study's scenes at 48 across: the truth scores ~0, the oracle's RBF
+  # as accurate as measured (docs/accuracy.md's reference row).
+  add_test(NAME accuracy_oracle
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_oracle.sh $<TARGET_FILE:vsi_scene>
+                   $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_rbf>)
+  set_tests_properties(accuracy_generator accuracy_scorer accuracy_oracle PROPERTIES TIMEOUT 120 LABELS accuracy)
   set_tests_properties(accuracy_claims PROPERTIES TIMEOUT 400 LABELS accuracy)
 endif()
