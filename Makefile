@@ -25,6 +25,8 @@ test: build
 	cd $(BUILD) && ctest --output-on-failure
 
 # Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
+# ACC_ONLY=study make accuracy: only the smoothing models against the oracle
+# RBF (bench/accuracy/study.sh, issue 13), its section replaced in the page.
 accuracy: build
 	bash bench/accuracy/experiments.sh $(BUILD)
 

@@ -9,14 +9,18 @@
 # writes the page. Work files stay in BUILD_DIR/accuracy/ for inspection.
 # ACC_RES (default 64) sets the resolution of the main experiments;
 # ACC_QUICK=1 is a fast smoke run of the script at small sizes.
+# ACC_ONLY=study runs only study.sh (the smoothing models against the oracle
+# RBF) and replaces its section in the existing page (ACC_ONLY=study-page:
+# rewrites the section from the last run's work files, no runs).
 set -u
 BUILD=$(cd "${1:?usage: experiments.sh BUILD_DIR [SOURCE_DIR]}" && pwd)
 HERE=$(cd "$(dirname "$0")" && pwd)
 SRC=$(cd "${2:-$HERE/../..}" && pwd)
 SCENE=$BUILD/bench/accuracy/vsi_scene
 SCORE=$BUILD/bench/accuracy/vsi_score
+RBF=$BUILD/bench/accuracy/vsi_rbf
 VSI=$BUILD/vsi
-for p in "$SCENE" "$SCORE" "$VSI"; do [ -x "$p" ] || { echo "experiments: $p is missing; build first" >&2; exit 1; }; done
+for p in "$SCENE" "$SCORE" "$RBF" "$VSI"; do [ -x "$p" ] || { echo "experiments: $p is missing; build first" >&2; exit 1; }; done
 . "$HERE/scenes.sh"
 WORK=$BUILD/accuracy
 IMG=$SRC/docs/img
@@ -30,9 +34,30 @@ DNOISE="0.5 1 2 4"
 if [ "${ACC_QUICK:-0}" = 1 ]; then # a smoke run of this script, not for the page
     RES=32 OCT_RES=40 RESS="24 32" PNOISE=0.02 DNOISE=2
 fi
+log() { printf 'experiments: %s\n' "$*" >&2; }
+STUDY_HEAD='## Smoothing models against the oracle RBF'
+# splice SECTION.md: the page's study section (from its heading to the next
+# "## " heading) replaced by SECTION.md, or inserted before the claims.
+splice() {
+    awk -v head="$STUDY_HEAD" -v file="$1" '
+        function put() { while ((getline l < file) > 0) print l; done = 1 }
+        $0 == head { put(); skip = 1; next }
+        skip && /^## / { skip = 0 }
+        !done && /^## The claims as tests/ { put() }
+        !skip { print }
+        END { if (!done) put() }' "$DOC" > "$DOC.tmp" && mv "$DOC.tmp" "$DOC"
+}
+case "${ACC_ONLY:-}" in
+"") ;;
+study | study-page)
+    mkdir -p "$WORK"
+    [ "$ACC_ONLY" = study-page ] && export STUDY_PAGE_ONLY=1
+    bash "$HERE/study.sh" "$BUILD" "$WORK/study.md" && splice "$WORK/study.md" && log "done: $DOC (study section)"
+    exit ;;
+*) echo "experiments: ACC_ONLY='$ACC_ONLY': expected study or study-page" >&2; exit 2 ;;
+esac
 rm -rf "$WORK"
 mkdir -p "$WORK" "$IMG"
-log() { printf 'experiments: %s\n' "$*" >&2; }
 
 now() { date +%s.%N; }
 # run NAME FILE FULL TRUTH ROI [vsi reconstruct options]: reconstruct FILE,
@@ -186,6 +211,11 @@ run con_points "$D/points.txt" "$CON" "$D/contour.truth" "$CON" --resolution $RE
 picture contour_truth "$D/truth.vdb" "$CON" $EE $ET
 picture contour_contours "$WORK/con_contours.vdb" "$CON" $EE $ET
 picture contour_points "$WORK/con_points.vdb" "$CON" $EE $ET
+
+# ---- the smoothing models against the oracle RBF (issue 13) -----------------------
+log "study.sh"
+if [ "${ACC_QUICK:-0}" = 1 ]; then STUDY_RES=32 STUDY_SWEEP="24 32" bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"
+else bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"; fi
 
 # ---- the claims at reduced sizes (the ctest accuracy_claims) ---------------------
 log "claims.sh report"
@@ -516,6 +546,7 @@ A contour ray grazes the true surface, so on a result that lies slightly
 inside the truth (mean signed distance $(g "$(raw con_contours mean_signed_voxels)") voxels) it misses, and a ray
 that misses leaves its constraint inactive: $conhit of $contot meet this result.
 
+$(cat "$WORK/study.md")
 ## The claims as tests
 
 \`ctest -L accuracy\` runs [claims.sh](../bench/accuracy/claims.sh) on reduced

@@ -1,0 +1,240 @@
+#!/usr/bin/env bash
+# study.sh — the smoothing models side by side with the oracle's Hermite RBF
+# (issue 13): five scenes at 96 across, and a resolution sweep. Writes the
+# section "Smoothing models against the oracle RBF" of docs/accuracy.md.
+#
+#   bash study.sh BUILD_DIR OUT.md        (experiments.sh runs it; alone:
+#                                          experiments.sh BUILD study)
+#
+# Every vsi row is `vsi reconstruct FILE --resolution N --smoothing M` with
+# the engine's other defaults; the RBF row is vsi_rbf on the oracle's
+# constraints (vsi_score --oracle) on the same grid. Everything is scored by
+# vsi_score against the scene's truth. Work files: BUILD_DIR/accuracy/study/.
+# STUDY_RES (96) and STUDY_SWEEP ("48 96 192") set the sizes; STUDY_PAGE_ONLY=1
+# rewrites the section from the work files of the last run.
+set -u
+BUILD=$(cd "${1:?usage: study.sh BUILD_DIR OUT.md}" && pwd)
+OUT=${2:?usage: study.sh BUILD_DIR OUT.md}
+HERE=$(cd "$(dirname "$0")" && pwd)
+SCENE=$BUILD/bench/accuracy/vsi_scene
+SCORE=$BUILD/bench/accuracy/vsi_score
+RBF=$BUILD/bench/accuracy/vsi_rbf
+VSI=$BUILD/vsi
+for p in "$SCENE" "$SCORE" "$RBF" "$VSI"; do [ -x "$p" ] || { echo "study: $p is missing; build first" >&2; exit 1; }; done
+. "$HERE/scenes.sh"
+W=$BUILD/accuracy/study
+RES=${STUDY_RES:-96}
+SWEEP=${STUDY_SWEEP:-48 96 192}
+SCENES="octant40 sunsphere object window closedpoints"
+SWEEP_SCENES="sunsphere object"
+PAGE_ONLY=${STUDY_PAGE_ONLY:-0}
+[ "$PAGE_ONLY" = 1 ] || rm -rf "$W"
+mkdir -p "$W"
+log() { printf 'study: %s\n' "$*" >&2; }
+now() { date +%s.%N; }
+
+T0=$(now)
+MODELS="area volume"
+BENDING_NOTE=""
+if "$VSI" reconstruct --help 2>&1 | grep -q bending; then
+    MODELS="$MODELS bending"
+else
+    BENDING_NOTE="This binary has no \`--smoothing bending\` (\`vsi reconstruct --help\` does not name it): its rows are left out."
+fi
+
+# The scenes, their oracles (every point at its true position with the true
+# normal, every ray at its true hit with its N_i) and domains.
+[ "$PAGE_ONLY" = 1 ] || for s in $SCENES; do
+    mkdir -p "$W/$s"
+    "scene_$s" "$W/$s" 2> /dev/null
+    "$SCORE" --truth "$W/$s/$s.truth" --constraints "$W/$s/$s.txt" --oracle "$W/$s/$s.oracle" > /dev/null
+done
+domain() { awk '$1 == "domain" { print $2 "," $3 "," $4 "," $5 "," $6 "," $7 }' "$W/$1/$1.txt"; }
+
+# score NAME SCENE: NAME.vdb against the truth, appended to NAME.score.
+score() {
+    "$SCORE" --truth "$W/$2/$2.truth" --constraints "$W/$2/$2.txt" "$W/$1.vdb" >> "$W/$1.score" 2> "$W/$1.score.err" ||
+        log "$1: vsi_score failed: $(cat "$W/$1.score.err")"
+}
+# vsi_run SCENE MODEL RES: one reconstruction, scored; a run that fails
+# (an unstable step) is scored on the last good state it wrote.
+vsi_run() {
+    local s=$1 m=$2 r=$3 name=$1_$2_$3 t0 t1 rc
+    log "$name: vsi reconstruct $s.txt --resolution $r --smoothing $m"
+    t0=$(now)
+    nice "$VSI" reconstruct "$W/$s/$s.txt" -o "$W/$name.vdb" --resolution "$r" --smoothing "$m" -q 2> "$W/$name.err"
+    rc=$?
+    t1=$(now)
+    awk -v a="$t0" -v b="$t1" 'BEGIN { printf "wall_seconds %.1f\n", b - a }' > "$W/$name.score"
+    echo "exit_status $rc" >> "$W/$name.score"
+    [ -f "$W/$name.vdb" ] || { log "$name: no output: $(cat "$W/$name.err")"; return; }
+    "$VSI" info "$W/$name.vdb" | awk '
+        $1 == "vsi_iterations" { print "iterations", $4 }
+        $1 == "vsi_stop_reason" { print "stop_reason", $4 }' >> "$W/$name.score"
+    score "$name" "$s"
+}
+# rbf_run SCENE RES: the oracle's RBF on the grid of the area run (or of RES).
+rbf_run() {
+    local s=$1 r=$2 name=$1_rbf_$2 t0 t1 grid
+    grid="--resolution $r"
+    [ -f "$W/$1_area_$2.vdb" ] && grid="--like $W/$1_area_$2.vdb"
+    log "$name: vsi_rbf $grid"
+    t0=$(now)
+    # shellcheck disable=SC2086
+    "$RBF" --oracle "$W/$s/$s.oracle" --domain "$(domain "$s")" $grid -o "$W/$name.vdb" 2> "$W/$name.err"
+    local rc=$?
+    t1=$(now)
+    awk -v a="$t0" -v b="$t1" 'BEGIN { printf "wall_seconds %.1f\n", b - a }' > "$W/$name.score"
+    echo "exit_status $rc" >> "$W/$name.score"
+    [ $rc = 0 ] || { log "$name failed: $(cat "$W/$name.err")"; return; }
+    score "$name" "$s"
+}
+
+[ "$PAGE_ONLY" = 1 ] || for s in $SCENES; do
+    for m in $MODELS; do vsi_run "$s" "$m" "$RES"; done
+    rbf_run "$s" "$RES"
+done
+[ "$PAGE_ONLY" = 1 ] || for r in $SWEEP; do
+    [ "$r" = "$RES" ] && continue
+    for s in $SWEEP_SCENES; do
+        for m in $MODELS; do vsi_run "$s" "$m" "$r"; done
+        rbf_run "$s" "$r"
+    done
+done
+
+# ---- the section ----------------------------------------------------------------
+v() { # NAME KEY [FORMAT]
+    [ -f "$W/$1.score" ] || { echo "–"; return; }
+    awk -v k="$2" -v f="${3:-%.3g}" '$1 == k { found = 1
+        if ($2 == "null" || $2 == "") print "–"; else if ($2 ~ /^[a-z_]+$/) print $2; else printf f "\n", $2 }
+        END { if (!found) print "–" }' "$W/$1.score"
+}
+world() { # NAME: RMS in world units
+    [ -f "$W/$1.score" ] || { echo "–"; return; }
+    awk '$1 == "rms_voxels" { r = $2 } $1 == "voxel_size" { h = $2 }
+         END { if (r == "" || r == "null") print "–"; else printf "%.3g\n", r * h }' "$W/$1.score"
+}
+stop() { # NAME: how the run ended; a failed run's last good state may be a coarse level's
+    local st it h
+    st=$(v "$1" exit_status %d) it=$(v "$1" iterations %d) h=$(raw "$1" voxel_size)
+    case "$(v "$1" stop_reason)" in
+    converged) echo "$it, converged" ;;
+    settled) echo "$it, settled" ;;
+    max_iterations) echo "$it, at the cap" ;;
+    *) [ "$st" = 0 ] && echo "$it" && return
+       echo "**failed** ($(grep -o 'unstable[^;(]*' "$W/$1.err" | head -1 | sed 's/the front //; s/ *$//')$(
+           [ -n "$h" ] && [ "$(ratio "$h" "${2:-$h}")" != 1.00 ] && echo "; scored: the state at h = $(printf '%.3g' "$h")"))" ;;
+    esac
+}
+vox() { # NAME H: RMS in voxels of h = H (the grid asked for, whatever level a failed run left)
+    awk -v h="$2" '$1 == "rms_voxels" { r = $2 } $1 == "voxel_size" { g = $2 }
+         END { if (r == "" || r == "null" || h == "") print "–"; else printf "%.3g\n", r * g / h }' "$W/$1.score" 2> /dev/null || echo "–"
+}
+rayscell() { # NAME: mean angle at the ray hits, and hits
+    local n
+    n=$(v "$1" rays %d)
+    [ "$n" = 0 ] || [ "$n" = "–" ] && { echo "–"; return; }
+    echo "$(v "$1" rays_angle_mean_deg %.2f) ($(v "$1" rays_hit %d)/$n hit)"
+}
+label() { case $1 in area) echo "vsi, area" ;; volume) echo "vsi, area at fixed volume" ;;
+    bending) echo "vsi, bending" ;; rbf) echo "**oracle Hermite RBF**" ;; esac; }
+title() { case $1 in
+    octant40) echo "octant, 40 points" ;; sunsphere) echo "sphere, 12 points + 24 sun highlights" ;;
+    object) echo "ellipsoid, 22 points + 25 flash highlights" ;; window) echo "window, 2 corners + 39 sun highlights" ;;
+    closedpoints) echo "ellipsoid, 30 points only" ;; esac; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b == "" || a == "null" || b == "null" || b + 0 == 0) print "–";
+    else printf "%.2f\n", a / b }'; }
+raw() { [ -f "$W/$1.score" ] && awk -v k="$2" '$1 == k { print $2 }' "$W/$1.score"; }
+ratio1() { ratio "$@" | sed 's/^\([0-9.]*\)$/\1×/'; }
+
+REV=$(git -C "$HERE" rev-parse --short HEAD 2> /dev/null || echo unknown)
+LOAD=$(cut -d' ' -f1-3 /proc/loadavg 2> /dev/null)
+[ "$PAGE_ONLY" = 1 ] || awk -v a="$T0" -v b="$(now)" 'BEGIN { printf "%.0f\n", (b - a) / 60 }' > "$W/minutes"
+MIN=$(cat "$W/minutes" 2> /dev/null || echo "?")
+{
+cat << EOF
+## Smoothing models against the oracle RBF
+
+The scenes of issue 13, each a function of its seed ([scenes.sh](../bench/accuracy/scenes.sh)):
+40 random points on the octant x, y, z > 0.03 of the unit sphere, points
+only, in the sphere's box grown by a quarter (Fig. 3's data, denser); the
+unit sphere from 12 random points and the highlights of one sun seen by 24 of
+28 cameras around it; the ellipsoid (1, 0.7, 0.5) with 22 points and 25
+camera-flash highlights (Fig. 2's scene); the car window (the top of a
+cylinder of radius 10/3, within 0.003 of z = −0.15 x² on the patch) with its
+2 corners and 39 sun highlights (Fig. 1's scene); and a points-only closed
+case, 30 random points on the same ellipsoid. $RES voxels across the domain.
+
+Each scene is reconstructed by \`vsi reconstruct FILE --resolution $RES --smoothing M\`
+with every other option at its default, and by the row a user would pick
+instead, **given the oracle**: the Hermite RBF implicit (Macêdo, Gois &
+Velho 2011) through the true position and the true normal of every
+constraint (points at their closest true point with the truth's normal,
+rays at their true hit with their N_i), kernel \|x\|³ with a linear
+polynomial (the biharmonic \|x\| has no gradient at 0, so no Hermite
+system), a dense LU solve of 4n + 4 unknowns
+([rbf.cpp](../bench/accuracy/rbf.cpp)). It is sampled on the vsi run's
+grid and redistanced to a level set (fast sweeping, sign and zero
+crossings kept), and scored by the same \`vsi_score\`. Its residual error is
+the sampling's and the interpolant's, not the data's: a lower bound a
+smoothing model can approach, not beat by much.
+
+Columns: RMS distance of the result's surface to the truth over the region
+of interest (world units; voxels); *coverage*: the share of the region's
+true surface within 1% of the object's size (0.02) of the result (a voxel
+here is $(v octant40_rbf_$RES voxel_size %.3g)–$(v object_rbf_$RES voxel_size %.3g)); the largest \|φ\| at a point;
+the mean angle between the result's normal and the true one at the
+points, and at each ray's first crossing of the result against its N_i;
+iterations and how the run ended (converged: the mean interface speed fell
+below the tolerance; settled: it stopped falling; the cap; or a failure);
+wall time of the command. "RMS /
+oracle RMS" is issue 13's "within 2x of the oracle RBF". A run that
+fails (an unstable step) is scored on the last good state it writes.
+${BENDING_NOTE:+$BENDING_NOTE }Engine \`$REV\`; the section's runs took $MIN minutes on $(nproc) cores at
+load average $LOAD (the machine shared with other work: the wall times are
+indicative only).
+
+EOF
+for s in $SCENES; do
+    printf '### %s\n\n' "$(title "$s")"
+    printf '| model | RMS (world) | RMS (vox) | RMS / oracle RMS | coverage (1%% of size) | points max (vox) | normal at points (°) | normal at ray hits (°) | iterations | wall (s) |\n'
+    printf '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n'
+    for m in $MODELS rbf; do
+        n=${s}_${m}_$RES H=$(raw ${s}_rbf_$RES voxel_size)
+        printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n' "$(label $m)" "$(world "$n")" "$(vox "$n" "$H")" \
+            "$(ratio1 "$(raw "$n" rms_voxels)" "$(raw ${s}_rbf_$RES rms_voxels)")" \
+            "$(v "$n" coverage_size %.3f)" "$(v "$n" points_max_voxels)" "$(v "$n" points_normal_mean_deg %.2f)" \
+            "$(rayscell "$n")" "$([ $m = rbf ] && echo – || stop "$n" "$H")" "$(v "$n" wall_seconds %.1f)"
+    done
+    echo
+done
+cat << EOF
+### Resolution: does the error fall as voxels shrink?
+
+RMS in units of the object's size (2), at $(echo $SWEEP | sed 's/ /, /g') voxels across, and its ratio per
+doubling (coarse / fine: 2 for an error ∝ h, 4 for ∝ h²; 1 when it does not fall).
+
+EOF
+hdr="| scene | model |" sep="| --- | --- |"
+for r in $SWEEP; do hdr="$hdr $r |" sep="$sep --- |"; done
+prev=""
+for r in $SWEEP; do [ -n "$prev" ] && hdr="$hdr $prev→$r |" sep="$sep --- |"; prev=$r; done
+for r in $SWEEP; do hdr="$hdr coverage at $r |" sep="$sep --- |"; done
+echo "$hdr"
+echo "$sep"
+for s in $SWEEP_SCENES; do
+    for m in $MODELS rbf; do
+        line="| $(title "$s") | $(label $m) |"
+        for r in $SWEEP; do line="$line $(v ${s}_${m}_$r rms_size)$( [ "$m" != rbf ] && [ "$(v ${s}_${m}_$r exit_status %d)" != 0 ] && echo " (failed)") |"; done
+        prev=""
+        for r in $SWEEP; do
+            [ -n "$prev" ] && line="$line $(ratio "$(raw ${s}_${m}_$prev rms_size)" "$(raw ${s}_${m}_$r rms_size)") |"
+            prev=$r
+        done
+        for r in $SWEEP; do line="$line $(v ${s}_${m}_$r coverage_size %.2f) |"; done
+        echo "$line"
+    done
+done
+echo
+} > "$OUT"
+log "wrote $OUT"
