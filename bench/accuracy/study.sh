@@ -73,11 +73,12 @@ vsi_run() {
         $1 == "vsi_stop_reason" { print "stop_reason", $4 }' >> "$W/$name.score"
     score "$name" "$s"
 }
-# rbf_run SCENE RES: the oracle's RBF on the grid of the area run (or of RES).
+# rbf_run SCENE RES: the oracle's RBF on the grid vsi makes at RES across
+# (h = the domain's longest side / RES, index = world / h; --like on a vsi
+# run's file would take a coarse level's grid from a run that failed there).
 rbf_run() {
     local s=$1 r=$2 name=$1_rbf_$2 t0 t1 grid
     grid="--resolution $r"
-    [ -f "$W/$1_area_$2.vdb" ] && grid="--like $W/$1_area_$2.vdb"
     log "$name: vsi_rbf $grid"
     t0=$(now)
     # shellcheck disable=SC2086
