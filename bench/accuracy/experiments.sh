@@ -52,7 +52,7 @@ case "${ACC_ONLY:-}" in
 study | study-page)
     mkdir -p "$WORK"
     [ "$ACC_ONLY" = study-page ] && export STUDY_PAGE_ONLY=1
-    bash "$HERE/study.sh" "$BUILD" "$WORK/study.md" && splice "$WORK/study.md" && log "done: $DOC (study section)"
+    STUDY_IMG=$IMG bash "$HERE/study.sh" "$BUILD" "$WORK/study.md" && splice "$WORK/study.md" && log "done: $DOC (study section)"
     exit ;;
 *) echo "experiments: ACC_ONLY='$ACC_ONLY': expected study or study-page" >&2; exit 2 ;;
 esac
@@ -214,8 +214,8 @@ picture contour_points "$WORK/con_points.vdb" "$CON" $EE $ET
 
 # ---- the smoothing models against the oracle RBF (issue 13) -----------------------
 log "study.sh"
-if [ "${ACC_QUICK:-0}" = 1 ]; then STUDY_RES=32 STUDY_SWEEP="24 32" bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"
-else bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"; fi
+if [ "${ACC_QUICK:-0}" = 1 ]; then STUDY_IMG=$IMG STUDY_RES=32 STUDY_SWEEP="24 32" bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"
+else STUDY_IMG=$IMG bash "$HERE/study.sh" "$BUILD" "$WORK/study.md"; fi
 
 # ---- the claims at reduced sizes (the ctest accuracy_claims) ---------------------
 log "claims.sh report"

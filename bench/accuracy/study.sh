@@ -103,6 +103,20 @@ done
     done
 done
 
+# Pictures of two scenes (docs/img/acc_study_*.png), as experiments.sh's.
+IMG=${STUDY_IMG:-$HERE/../../docs/img}
+mkdir -p "$IMG"
+picture() { # NAME SCENE EYE TARGET
+    [ -f "$W/$1.vdb" ] || return 0
+    "$VSI" render "$W/$1.vdb" -o "$IMG/acc_study_$1.png" --constraints "$W/$2/$2.txt" --size 400x300 \
+        --eye "$3" --target "$4" --up 0,0,1 -q 2> "$W/render_$1.err" || log "render $1 failed: $(cat "$W/render_$1.err")"
+}
+PICS="octant40 object"
+for s in $PICS; do
+    case $s in octant40) e=2.4,1.9,2.1 t=0.35,0.35,0.35 ;; *) e=2.3,-2.9,2.0 t=0,0,0 ;; esac
+    for m in $MODELS rbf; do picture ${s}_${m}_$RES "$s" $e $t; done
+done
+
 # ---- the section ----------------------------------------------------------------
 v() { # NAME KEY [FORMAT]
     [ -f "$W/$1.score" ] || { echo "–"; return; }
@@ -178,7 +192,9 @@ system), a dense LU solve of 4n + 4 unknowns
 grid and redistanced to a level set (fast sweeping, sign and zero
 crossings kept), and scored by the same \`vsi_score\`. Its residual error is
 the sampling's and the interpolant's, not the data's: a lower bound a
-smoothing model can approach, not beat by much.
+smoothing model can approach, not beat by much. Its zero set goes on
+beyond the data (on the octant, out to the domain's walls: see the
+pictures); only the region of interest is scored.
 
 Columns: RMS distance of the result's surface to the truth over the region
 of interest (world units; voxels); *coverage*: the share of the region's
@@ -210,6 +226,20 @@ for s in $SCENES; do
     echo
 done
 cat << EOF
+### Pictures at $RES across
+
+EOF
+hdr="| scene |" sep="| --- |"
+for m in $MODELS rbf; do hdr="$hdr $(label $m | tr -d '*') |" sep="$sep --- |"; done
+echo "$hdr"
+echo "$sep"
+for s in $PICS; do
+    line="| $(title "$s") |"
+    for m in $MODELS rbf; do line="$line ![](img/acc_study_${s}_${m}_$RES.png) |"; done
+    echo "$line"
+done
+cat << EOF
+
 ### Resolution: does the error fall as voxels shrink?
 
 RMS in units of the object's size (2), at $(echo $SWEEP | sed 's/ /, /g') voxels across, and its ratio per
@@ -226,7 +256,7 @@ echo "$sep"
 for s in $SWEEP_SCENES; do
     for m in $MODELS rbf; do
         line="| $(title "$s") | $(label $m) |"
-        for r in $SWEEP; do line="$line $(v ${s}_${m}_$r rms_size)$( [ "$m" != rbf ] && [ "$(v ${s}_${m}_$r exit_status %d)" != 0 ] && echo " (failed)") |"; done
+        for r in $SWEEP; do line="$line $(v ${s}_${m}_$r rms_size)$(st=$(v ${s}_${m}_$r exit_status %d); [ "$st" != 0 ] && [ "$st" != – ] && echo " (failed)") |"; done
         prev=""
         for r in $SWEEP; do
             [ -n "$prev" ] && line="$line $(ratio "$(raw ${s}_${m}_$prev rms_size)" "$(raw ${s}_${m}_$r rms_size)") |"
@@ -237,5 +267,32 @@ for s in $SWEEP_SCENES; do
     done
 done
 echo
+# Reading: the oracle's worst RMS, and per scene the best vsi model's ratio to it.
+worst=0 cmin=1 pmax=0 best_lines=""
+for s in $SCENES; do
+    o=$(raw ${s}_rbf_$RES rms_voxels)
+    worst=$(awk -v a="$worst" -v b="${o:-0}" 'BEGIN { print (b + 0 > a + 0) ? b : a }')
+    c=$(raw ${s}_rbf_$RES coverage_size) p=$(raw ${s}_rbf_$RES points_max_voxels)
+    cmin=$(awk -v a="$cmin" -v b="${c:-0}" 'BEGIN { print (b + 0 < a + 0) ? b : a }')
+    pmax=$(awk -v a="$pmax" -v b="${p:-0}" 'BEGIN { print (b + 0 > a + 0) ? b : a }')
+    bm="" bv=""
+    for m in $MODELS; do
+        [ "$(v ${s}_${m}_$RES exit_status %d)" = 0 ] || continue
+        x=$(raw ${s}_${m}_$RES rms_size)
+        [ -n "$x" ] && [ "$x" != null ] || continue
+        if [ -z "$bv" ] || [ "$(awk -v a="$x" -v b="$bv" 'BEGIN { print (a + 0 < b + 0) }')" = 1 ]; then bm=$m bv=$x; fi
+    done
+    [ -n "$bm" ] && best_lines="$best_lines $(title "$s"): $(label "$bm" | sed 's/^vsi, //') at $(ratio1 "$(raw ${s}_${bm}_$RES rms_size)" "$(raw ${s}_rbf_$RES rms_size)")
+the oracle's RMS, coverage $(v ${s}_${bm}_$RES coverage_size %.2f);"
+done
+cat << EOF
+Reading: the oracle RBF is within $(printf '%.2g' "$worst") voxel RMS of the truth on every scene at
+$RES across (the sampling and meshing floor is about 0.02–0.04 voxel, the
+truth's own score; points only from 30 points is the interpolant's own
+error), every point within $(printf '%.2g' "$pmax") voxel, coverage ≥ $(printf '%.2f' "$cmin"). The best vsi model that ends without a
+failure, per scene:${best_lines%;}. Issue 13 asks
+a new model to come within 2× of the oracle on every scene.
+
+EOF
 } > "$OUT"
 log "wrote $OUT"
