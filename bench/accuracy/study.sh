@@ -259,7 +259,10 @@ for s in $SWEEP_SCENES; do
         for r in $SWEEP; do line="$line $(v ${s}_${m}_$r rms_size)$(st=$(v ${s}_${m}_$r exit_status %d); [ "$st" != 0 ] && [ "$st" != – ] && echo " (failed)") |"; done
         prev=""
         for r in $SWEEP; do
-            [ -n "$prev" ] && line="$line $(ratio "$(raw ${s}_${m}_$prev rms_size)" "$(raw ${s}_${m}_$r rms_size)") |"
+            if [ -n "$prev" ]; then
+                if [ "$(v ${s}_${m}_$prev exit_status %d)" = 1 ] || [ "$(v ${s}_${m}_$r exit_status %d)" = 1 ]; then line="$line – |"
+                else line="$line $(ratio "$(raw ${s}_${m}_$prev rms_size)" "$(raw ${s}_${m}_$r rms_size)") |"; fi
+            fi
             prev=$r
         done
         for r in $SWEEP; do line="$line $(v ${s}_${m}_$r coverage_size %.2f) |"; done
@@ -267,7 +270,8 @@ for s in $SWEEP_SCENES; do
     done
 done
 echo
-# Reading: the oracle's worst RMS, and per scene the best vsi model's ratio to it.
+# Reading: the oracle's worst RMS, and per scene the vsi model that covers
+# most of the truth (a speck has a small RMS) and its ratio to the oracle.
 worst=0 cmin=1 pmax=0 best_lines=""
 for s in $SCENES; do
     o=$(raw ${s}_rbf_$RES rms_voxels)
@@ -278,19 +282,23 @@ for s in $SCENES; do
     bm="" bv=""
     for m in $MODELS; do
         [ "$(v ${s}_${m}_$RES exit_status %d)" = 0 ] || continue
-        x=$(raw ${s}_${m}_$RES rms_size)
+        x=$(raw ${s}_${m}_$RES coverage_size)
         [ -n "$x" ] && [ "$x" != null ] || continue
-        if [ -z "$bv" ] || [ "$(awk -v a="$x" -v b="$bv" 'BEGIN { print (a + 0 < b + 0) }')" = 1 ]; then bm=$m bv=$x; fi
+        if [ -z "$bv" ] || [ "$(awk -v a="$x" -v b="$bv" 'BEGIN { print (a + 0 > b + 0) }')" = 1 ]; then bm=$m bv=$x; fi
     done
     [ -n "$bm" ] && best_lines="$best_lines $(title "$s"): $(label "$bm" | sed 's/^vsi, //') at $(ratio1 "$(raw ${s}_${bm}_$RES rms_size)" "$(raw ${s}_rbf_$RES rms_size)")
 the oracle's RMS, coverage $(v ${s}_${bm}_$RES coverage_size %.2f);"
 done
 cat << EOF
 Reading: the oracle RBF is within $(printf '%.2g' "$worst") voxel RMS of the truth on every scene at
-$RES across (the sampling and meshing floor is about 0.02–0.04 voxel, the
-truth's own score; points only from 30 points is the interpolant's own
-error), every point within $(printf '%.2g' "$pmax") voxel, coverage ≥ $(printf '%.2f' "$cmin"). The best vsi model that ends without a
-failure, per scene:${best_lines%;}. Issue 13 asks
+$RES across, every point within $(printf '%.2g' "$pmax") voxel, coverage ≥ $(printf '%.2f' "$cmin"). Its error is
+the interpolant's own, from this many constraints, not the grid's: in the
+sweep its RMS in units of size is $(for r in $SWEEP; do v ${SWEEP_SCENES%% *}_rbf_$r rms_size; done | paste -sd' ' | sed 's/ /, /g') on the
+sphere and $(for r in $SWEEP; do v ${SWEEP_SCENES##* }_rbf_$r rms_size; done | paste -sd' ' | sed 's/ /, /g') on the ellipsoid, at $(echo $SWEEP | sed 's/ /, /g') across (the
+truth itself scores 0.02–0.04 voxel, the meshing). RMS is taken over the
+result's own surface, so a result that shrank to a speck can show a small
+one: read it with the coverage. The vsi model that ends without a failure
+and covers most, per scene:${best_lines%;}. Issue 13 asks
 a new model to come within 2× of the oracle on every scene.
 
 EOF
