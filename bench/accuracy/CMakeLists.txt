@@ -22,11 +22,16 @@ target_compile_options(vsi_score PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_score PRIVATE vsi_acc_shapes vsi m)
 
 # vsi_rbf: the oracle's Hermite RBF (vsi_score --oracle) as a level set,
-# the reference row of docs/accuracy.md. Eigen is header-only.
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-add_executable(vsi_rbf rbf.cpp)
-target_compile_options(vsi_rbf PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
-target_link_libraries(vsi_rbf PRIVATE vsi_acc_shapes Eigen3::Eigen)
+# the reference row of docs/accuracy.md. Eigen (header-only, libeigen3-dev)
+# is needed for it alone: without it the rest builds.
+find_package(Eigen3 3.3 QUIET NO_MODULE)
+if(TARGET Eigen3::Eigen)
+  add_executable(vsi_rbf rbf.cpp)
+  target_compile_options(vsi_rbf PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
+  target_link_libraries(vsi_rbf PRIVATE vsi_acc_shapes Eigen3::Eigen)
+else()
+  message(STATUS "Eigen3 not found: no vsi_rbf (the oracle row of make accuracy)")
+endif()
 
 if(VSI_BUILD_TESTS)
   set(ACC_ARGS $<TARGET_FILE:vsi_scene> $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_cli>)
@@ -41,11 +46,14 @@ if(VSI_BUILD_TESTS)
   # (docs/accuracy.md).
   add_test(NAME accuracy_claims
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/claims.sh test ${ACC_ARGS})
-  # The study's scenes at 48 across: the truth scores ~0, the oracle's RBF
-  # as accurate as measured (docs/accuracy.md's reference row).
-  add_test(NAME accuracy_oracle
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_oracle.sh $<TARGET_FILE:vsi_scene>
-                   $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_rbf>)
-  set_tests_properties(accuracy_generator accuracy_scorer accuracy_oracle PROPERTIES TIMEOUT 120 LABELS accuracy)
+  set_tests_properties(accuracy_generator accuracy_scorer PROPERTIES TIMEOUT 120 LABELS accuracy)
+  if(TARGET vsi_rbf)
+    # The study's scenes at 48 across: the truth scores ~0, the oracle's RBF
+    # as accurate as measured (docs/accuracy.md's reference row).
+    add_test(NAME accuracy_oracle
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_oracle.sh $<TARGET_FILE:vsi_scene>
+                     $<TARGET_FILE:vsi_score> $<TARGET_FILE:vsi_rbf>)
+    set_tests_properties(accuracy_oracle PROPERTIES TIMEOUT 120 LABELS accuracy)
+  endif()
   set_tests_properties(accuracy_claims PROPERTIES TIMEOUT 400 LABELS accuracy)
 endif()
