@@ -432,14 +432,7 @@ void Solver::findBalls() {
 vsi_smoothing Solver::resolveSmoothing() const {
     const vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
     if (sm != VSI_SMOOTH_AUTO) return sm;
-    bool open = false;
-    for (auto it = phi_->tree().cbeginValueOn(); it && !open; ++it) {
-        if (std::fabs(*it) >= h_) continue;
-        const Coord p = it.getCoord();
-        for (int a = 0; a < 3; ++a)
-            if (p[a] <= interior_.min()[a] + 1 || p[a] >= interior_.max()[a] - 1) open = true;
-    }
-    return open ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
+    return zeroSetOpen(*phi_, interior_) ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
 }
 
 // Why the step just taken is a fault ("" if it is not): a non-finite phi or
@@ -526,7 +519,7 @@ void Solver::mainFlow() {
         const bool rec = it % every == 0;
         const bool sample = rec || sMax > 1;
         sp.measureChange = sample;
-        const double volBefore = rec ? nb::volume(*phi_) : 0.0;
+        const double volBefore = rec ? enclosedVolume(*phi_, interior_) : 0.0;
         nb::StepStats st = nb::flowStep(*phi_, sp, balls_, kern, df.get(), ws_);
         const double etot = totalEnergy(sp, st);
         // A fault takes the step back: phi stays the last good state.
@@ -603,7 +596,7 @@ vsi_result *Solver::makeResult() {
     sum_.e_point = st.ePoint;
     sum_.area = st.area;
     sum_.e_total = totalEnergy(sp, st);
-    sum_.volume = nb::volume(*phi_);
+    sum_.volume = enclosedVolume(*phi_, interior_);
     sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED || sum_.stop_reason == VSI_STOP_SETTLED;
     sum_.active_voxels = phi_->activeVoxelCount();
     sum_.grid_bytes = phi_->memUsage();

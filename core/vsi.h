@@ -302,9 +302,11 @@ typedef struct vsi_summary {
     double domain_min[3], domain_max[3];
     uint64_t active_voxels;
     uint64_t grid_bytes;      /* memory of the phi tree */
-    double e_total, e_normal, e_point, area, volume; /* final energies of (13) */
-    double max_point_residual_voxels;  /* max over points of |phi(y)|/h */
-    double mean_angle_deg, max_angle_deg; /* over normal constraints whose ray hits */
+    double e_total, e_normal, e_point, area, volume; /* final energies of (13); volume NaN
+                                                        for an open surface */
+    double max_point_residual_voxels;  /* max over points of |phi(y)|/h; NaN without points */
+    double mean_angle_deg, max_angle_deg; /* over normal constraints whose ray hits; NaN
+                                             if none hits */
     int rays_hit, rays_total;
     double seconds_init, seconds_flow;
     char fault[256];          /* for VSI_STOP_FAULT: what went wrong */

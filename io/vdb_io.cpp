@@ -15,7 +15,7 @@
 //   vsi_converged, vsi_iterations, vsi_init_iterations, vsi_coarse_levels,
 //   vsi_coarse_iterations,
 //   vsi_rays_hit, vsi_rays_total      int32
-//   vsi_e_total, vsi_e_normal, vsi_e_point, vsi_area, vsi_volume,
+//   vsi_e_total, vsi_e_normal, vsi_e_point, vsi_area, vsi_volume (closed surfaces only),
 //   vsi_max_point_residual_voxels, vsi_mean_angle_deg, vsi_max_angle_deg,
 //   vsi_seconds_init, vsi_seconds_flow                               double
 //   vsi_domain_min, vsi_domain_max    vec3d
@@ -239,7 +239,8 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
     if (std::isnan(s.area) || std::isnan(s.volume)) {
         try {
             if (std::isnan(s.area)) s.area = openvdb::tools::levelSetArea(g, true);
-            if (std::isnan(s.volume)) s.volume = openvdb::tools::levelSetVolume(g, true);
+            if (std::isnan(s.volume))
+                s.volume = enclosedVolume(g, domainIndexBox(s.domain_min, s.domain_max, g.voxelSize()[0]));
         } catch (const openvdb::Exception &) {
             // an empty or odd level set: leave them unknown
         }
@@ -395,7 +396,7 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
         dbl("vsi_e_normal", s.e_normal);
         dbl("vsi_e_point", s.e_point);
         dbl("vsi_area", s.area);
-        dbl("vsi_volume", s.volume);
+        if (!std::isnan(s.volume)) dbl("vsi_volume", s.volume); // an open surface has none
         dbl("vsi_max_point_residual_voxels", s.max_point_residual_voxels);
         dbl("vsi_mean_angle_deg", s.mean_angle_deg);
         dbl("vsi_max_angle_deg", s.max_angle_deg);

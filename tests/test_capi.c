@@ -267,6 +267,9 @@ static void test_summary_reread(void) {
                   "case %d: rays hit %d/%d solved, %d/%d re-read", c, a.rays_hit, a.rays_total,
                   b.rays_hit, b.rays_total);
             CHECK(a.rays_hit == (c == 1 ? 0 : 1), "case %d: rays hit %d", c, a.rays_hit);
+            CHECK((c == 1) == isnan(a.mean_angle_deg), "case %d: mean angle %g", c, a.mean_angle_deg);
+            CHECK((c == 2) == isnan(a.max_point_residual_voxels), "case %d: point residual %g", c,
+                  a.max_point_residual_voxels);
         }
         vsi_result_free(back);
         vsi_result_free(r);

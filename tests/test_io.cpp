@@ -5,6 +5,7 @@
 // computed analytically (ray-sphere intersection). No solve is needed.
 #include "core/hull.hpp"
 #include "core/internal.hpp"
+#include "core/summary.hpp"
 
 #include <openvdb/io/File.h>
 #include <openvdb/tools/Interpolation.h>
@@ -626,6 +627,43 @@ TEST(Vdb, FogGridIsADensityBesideTheUnchangedSurface)
     // Halfway into the band (2 of its 4 voxels): about half.
     EXPECT_NEAR(fs.wsSample(openvdb::Vec3d(sp.c) + openvdb::Vec3d(sp.R - 2 * sp.h, 0, 0)), 0.5,
                 0.1);
+}
+
+TEST(Vdb, OpenSurfaceHasNoVolume)
+{
+    // The sphere in a domain smaller than itself: its zero set runs out of
+    // the domain's faces, as an open surface's does, and encloses nothing.
+    const Sphere sp;
+    ResultPtr closed = sphereResult(sp), open = sphereResult(sp);
+    for (int k = 0; k < 3; ++k) {
+        open->summary.domain_min[k] = sp.c[k] - 0.8;
+        open->summary.domain_max[k] = sp.c[k] + 0.8;
+    }
+    for (auto *r : {closed.get(), open.get()})
+        r->summary.volume = vsi::enclosedVolume(
+            *r->grid, vsi::domainIndexBox(r->summary.domain_min, r->summary.domain_max, sp.h));
+    EXPECT_NEAR(closed->summary.volume, 4.0 / 3.0 * M_PI, 1e-2);
+    EXPECT_TRUE(std::isnan(open->summary.volume));
+    for (auto *r : {closed.get(), open.get()}) {
+        const bool isOpen = r == open.get();
+        const std::string vdb = out(isOpen ? "open.vdb" : "closed.vdb");
+        const std::string json = out(isOpen ? "open.json" : "closed.json");
+        ASSERT_EQ(vsi_result_write_vdb_ex(r, vdb.c_str(), 0), VSI_OK) << vsi_last_error();
+        ASSERT_EQ(vsi_result_write_report_ex(r, json.c_str(), nullptr, 0), VSI_OK);
+        openvdb::io::File f(vdb);
+        f.open(false);
+        openvdb::GridBase::Ptr g = f.readGrid("surface");
+        f.close();
+        EXPECT_EQ(bool((*g)["vsi_volume"]), !isOpen);
+        EXPECT_EQ(slurp(json).find("\"volume\": null") != std::string::npos, isOpen);
+        // Read back, the absent volume is measured again: still none when open.
+        vsi_result *back = nullptr;
+        ASSERT_EQ(vsi_result_read_vdb(vdb.c_str(), nullptr, &back), VSI_OK);
+        ResultPtr b(back);
+        vsi_summary s;
+        ASSERT_EQ(vsi_result_summary(back, &s), VSI_OK);
+        EXPECT_EQ(std::isnan(s.volume), isOpen);
+    }
 }
 
 TEST(Vdb, VdbPrintListsIt)

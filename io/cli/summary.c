@@ -81,9 +81,12 @@ void print_summary(const run_cfg *cfg, const vsi_summary *s, int sig)
                 sname ? sname : "?", s->voxel_size, s->domain_min[0],
                 s->domain_min[1], s->domain_min[2], s->domain_max[0], s->domain_max[1],
                 s->domain_max[2]);
+        char vol[64];
+        if (isnan(s->volume)) snprintf(vol, sizeof vol, "none (an open surface)");
+        else snprintf(vol, sizeof vol, "%.6g", s->volume);
         fprintf(stderr, "vsi:   %llu active voxels, %.1f MB; E %.6g (E_N %.6g, E_P %.6g, "
-                        "area %.6g); volume %.6g\n",
+                        "area %.6g); volume %s\n",
                 (unsigned long long)s->active_voxels, (double)s->grid_bytes / 1048576.0,
-                s->e_total, s->e_normal, s->e_point, s->area, s->volume);
+                s->e_total, s->e_normal, s->e_point, s->area, vol);
     }
 }

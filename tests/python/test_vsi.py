@@ -119,6 +119,7 @@ class TestWindow(Base):
         self.assertEqual((len(v), len(t)), ply_counts(cli_ply))
         s = r.summary
         self.assertIn(s.stop_reason, vsi.STOP_REASONS)
+        self.assertTrue(math.isnan(s.volume))  # an open surface has no volume
         self.assertEqual(len(r.residuals), len(p))
         self.assertEqual(s.rays_total, sum(1 for c in p.constraints if c.kind != "point"))
         # fog: a second grid 'density', the level set unchanged
@@ -142,6 +143,10 @@ class TestSolve(Base):
     def small(self, **kw):
         kw = dict(dict(resolution=40, coarse_resolution=0), **kw)
         return vsi.Problem.from_file(OBJECT, **kw)
+
+    def test_closed_surface_has_a_volume(self):
+        s = self.small(max_iterations=20).solve().summary
+        self.assertGreater(s.volume, 0.5)  # the ellipsoid's 4/3 pi 0.35 = 1.47, roughly
 
     def test_cancel_from_callback(self):
         seen = []
