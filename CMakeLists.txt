@@ -45,6 +45,7 @@ add_library(vsi_engine STATIC
   core/summary.cpp
   core/initial_surface.cpp
   narrowband/flow.cpp
+  narrowband/bending.cpp
   narrowband/reinit.cpp
   narrowband/rays.cpp
   narrowband/init.cpp

@@ -7,7 +7,7 @@ FUZZ_BUILD ?= build-fuzz
 ASAN_BUILD ?= build-asan
 export JOBS
 
-.PHONY: all setup build demo test accuracy bench fuzz sanitize clean
+.PHONY: all setup build demo test accuracy bench fuzz sanitize format format-check clean
 
 all: build
 
@@ -48,6 +48,16 @@ fuzz:
 # VSI_SANITIZE; tests/sanitize/, docs/robustness.md).
 sanitize:
 	bash tests/sanitize/run.sh $(ASAN_BUILD)
+
+# One style for the C and C++ sources (.clang-format; Debian's clang-format 14).
+FORMAT_FILES = $(shell git ls-files 'core/*.[ch]' 'core/*.[ch]pp' 'narrowband/*.[ch]pp' \
+                 'narrowband/*.inl' 'io/*.[ch]' 'io/*.cpp' 'io/*.hpp' 'io/cli/*.[ch]')
+format:
+	clang-format -i $(FORMAT_FILES)
+
+# Fails if a file is not in the style (no file is changed).
+format-check:
+	clang-format --dry-run --Werror $(FORMAT_FILES)
 
 clean:
 	rm -rf $(BUILD) out

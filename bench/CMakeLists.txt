@@ -1,11 +1,9 @@
 # The benchmark harness over grid sizes (issue 5): `make bench` runs it with
 # its defaults and regenerates docs/bench.md, bench/results.csv and
 # docs/bench.png. It uses the kernel API (narrowband/) and the C API, from
-# the static engine (vsi_engine). (bench.cpp still includes io/parse.h, the
-# forwarding header.)
+# the static engine (vsi_engine).
 add_executable(vsi_bench bench.cpp plot.cpp)
-target_include_directories(vsi_bench PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core
-                                             ${CMAKE_SOURCE_DIR}/io)
+target_include_directories(vsi_bench PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core)
 target_compile_options(vsi_bench PRIVATE -Wall -Wextra
                        $<$<COMPILE_LANGUAGE:CXX>:-Wno-deprecated-declarations>)
 target_compile_definitions(vsi_bench PRIVATE VSI_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

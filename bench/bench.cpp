@@ -25,7 +25,7 @@
 #include "core/internal.hpp"
 #include "core/step_settings.hpp"
 #include "narrowband/narrowband.hpp"
-#include "parse.h"
+#include "vsi.h"
 #include "plot.hpp"
 #include "reference_rebuild.hpp"
 

@@ -48,7 +48,7 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
 // One name per enumerator, indexed by its value: the program's choices and
 // help, the report and the .vdb metadata all read these (vsi_*_name).
 const char *const kInitNames[] = {"auto", "zhao", "sphere", "box", "plane", "user"};
-const char *const kSmoothingNames[] = {"auto", "area", "volume"};
+const char *const kSmoothingNames[] = {"auto", "area", "volume", "bending"};
 const char *const kPointTermNames[] = {"kernel", "paper", "zhao", "sample"};
 const char *const kKindNames[] = {"point", "normal", "specular", "contour"};
 const char *const kClipNames[] = {"none", "hull"};

@@ -5,6 +5,7 @@
 #include "initial_surface.hpp"
 #include "step_settings.hpp"
 #include "summary.hpp"
+#include "narrowband/bending.hpp"
 #include "narrowband/narrowband.hpp"
 
 #include <tbb/global_control.h>
@@ -15,9 +16,11 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 namespace vsi {
@@ -127,6 +130,8 @@ private:
     bool zhaoFlow();
     double worstPointResidual() const;
     void mainFlow();
+    void explicitFlow(vsi_smoothing sm);
+    void bendingFlow();
     double setTimeStep(nb::StepParams &sp, const nb::DistanceField *df, int S) const;
     void convect();
     vsi_init resolveInit() const;
@@ -164,6 +169,8 @@ private:
     double t0_ = 0;
     bool cancelled_ = false;
     Fault fault_;
+    /// The bending model's final (E, E_N, E_P): its own energy, not the area model's.
+    std::optional<std::array<double, 3>> bendingEnergies_;
 };
 
 vsi_status Solver::setup() {
@@ -474,13 +481,21 @@ double Solver::setTimeStep(nb::StepParams &sp, const nb::DistanceField *df, int 
     return sp.dt / dt1;
 }
 
+// The main flow (14): the smoothing model's own loop (docs/architecture.md,
+// "How to add a smoothing model").
 void Solver::mainFlow() {
+    const vsi_smoothing sm = resolveSmoothing();
+    sum_.smoothing_used = sm;
+    if (sm == VSI_SMOOTH_BENDING) bendingFlow();
+    else explicitFlow(sm);
+}
+
+// The explicit models (area, volume): flowStep to equilibrium.
+void Solver::explicitFlow(vsi_smoothing sm) {
     ws_.invalidate(); // phi_ may have been replaced since (convection, best start)
     const int cap = int(P(VSI_PARAM_MAX_ITERATIONS));
     const int every = int(P(VSI_PARAM_RECORD_EVERY));
     const int pt = int(P(VSI_PARAM_POINT_TERM));
-    const vsi_smoothing sm = resolveSmoothing();
-    sum_.smoothing_used = sm;
 
     nb::StepParams sp = flowStepParams(par_, L_, h_, sm, interior_);
     std::unique_ptr<nb::DistanceField> df;
@@ -575,6 +590,54 @@ void Solver::mainFlow() {
     if (fault_.any()) sum_.stop_reason = VSI_STOP_FAULT;
 }
 
+// The bending model (narrowband/bending.hpp): linearly implicit steps, the
+// band rebuilt and the rays re-intersected between them.
+void Solver::bendingFlow() {
+    nb::BendingParams bp;
+    bp.h = h_;
+    bp.L = L_;
+    bp.rebuild = rebuildOptions(0);
+    bp.interior = interior_;
+    bp.worldBox = worldBox_;
+    bp.lambdaB = P(VSI_PARAM_ALPHA);
+    bp.lambdaP = P(VSI_PARAM_WEIGHT_POINT);
+    bp.lambdaN = P(VSI_PARAM_WEIGHT_NORMAL);
+    bp.tolVoxels = 100 * P(VSI_PARAM_TOLERANCE);
+    bp.maxIterations = int(P(VSI_PARAM_MAX_ITERATIONS));
+    std::vector<nb::BendingRay> rays;
+    for (size_t i : rays_) {
+        const Constraint &c = prob_.constraints[i];
+        rays.push_back(nb::BendingRay{c.position, c.direction, c.normal});
+    }
+    ws_.invalidate();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const nb::BendingStats st = nb::bendingFlow(*phi_, bp, points_, rays, [&](const nb::BendingProgress &g) {
+        prog_.max_speed = g.motionMax;
+        prog_.mean_speed = g.motionMean;
+        prog_.e_point = g.ePoint;
+        prog_.e_normal = g.eNormal;
+        prog_.e_total = g.eBend + g.ePoint + g.eNormal;
+        raysHit_ = g.raysHit;
+        // One record per outer step: max_speed is the solve's largest change
+        // near the zero set, mean_speed the zero set's mean motion (rebuilt to
+        // rebuilt); neither the flow time nor the area is measured per step.
+        energies_.push_back(energyRecord(g.iteration, nan, g.eNormal, g.ePoint, nan, prog_.e_total,
+                                         enclosedVolume(*phi_, interior_), g.motionMax,
+                                         g.motionMean, g.raysHit));
+        return report(VSI_STAGE_FLOW, g.iteration, bp.maxIterations);
+    });
+    sum_.iterations = st.iterations;
+    bendingEnergies_ = {st.last.eBend + st.last.ePoint + st.last.eNormal, st.last.eNormal,
+                        st.last.ePoint};
+    if (!st.fault.empty())
+        fault_ = {st.faultKind == nb::BendingFault::Vanished ? VSI_FAULT_VANISHED : VSI_FAULT_NOT_FINITE,
+                  st.fault};
+    sum_.stop_reason = fault_.any()   ? VSI_STOP_FAULT
+                       : st.cancelled ? VSI_STOP_CANCELLED
+                       : st.converged ? VSI_STOP_CONVERGED
+                                      : VSI_STOP_MAX_ITERATIONS;
+}
+
 vsi_result *Solver::makeResult() {
     std::unique_ptr<vsi_result> r(new vsi_result_s());
     // A final rebuild gives a clean signed distance band for the writers.
@@ -596,6 +659,11 @@ vsi_result *Solver::makeResult() {
     sum_.e_point = st.ePoint;
     sum_.area = st.area;
     sum_.e_total = totalEnergy(sp, st);
+    if (bendingEnergies_) {
+        sum_.e_total = (*bendingEnergies_)[0];
+        sum_.e_normal = (*bendingEnergies_)[1];
+        sum_.e_point = (*bendingEnergies_)[2];
+    }
     sum_.volume = enclosedVolume(*phi_, interior_);
     sum_.converged = sum_.stop_reason == VSI_STOP_CONVERGED || sum_.stop_reason == VSI_STOP_SETTLED;
     sum_.active_voxels = phi_->activeVoxelCount();

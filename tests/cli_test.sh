@@ -201,7 +201,7 @@ run 2 "option '--alpha' needs a value A" reconstruct good.txt -o out/x.vdb --alp
 run 2 "option '--quiet' takes no value" reconstruct good.txt -o out/x.vdb --quiet=1
 run 2 "option '--alpha' given twice" reconstruct good.txt -o out/x.vdb --alpha 1 --alpha 2
 run 2 "give --resolution or --voxel-size, not both" reconstruct good.txt -o out/x.vdb --resolution 32 --voxel-size 0.1
-run 2 "--smoothing 'curvy': expected auto, area or volume" reconstruct good.txt -o out/x.vdb --smoothing curvy
+run 2 "--smoothing 'curvy': expected auto, area, volume or bending" reconstruct good.txt -o out/x.vdb --smoothing curvy
 run 2 "--point-term 'x': expected kernel, paper, zhao or sample" reconstruct good.txt -o out/x.vdb --point-term x
 run 2 "--init 'blob': expected auto, zhao, sphere, box, plane or a FILE.vdb" reconstruct good.txt -o out/x.vdb --init blob
 run 2 "--init 'nothere.vdb': No such file or directory" reconstruct good.txt -o out/x.vdb --init nothere.vdb

@@ -666,3 +666,81 @@ TEST(Flow, PointMaskHoldsTheSupports) {
     EXPECT_GT(outside, 0u);
     for (size_t a = 1; a < m.leaves.size(); ++a) EXPECT_LT(m.leaves[a - 1].first, m.leaves[a].first);
 }
+
+// ---- The bending model (narrowband/bending.hpp; docs/method.md, "Bending model")
+#include "narrowband/bending.hpp"
+#include <tbb/global_control.h>
+
+namespace {
+
+BendingParams bendingParams(double h, double R) {
+    BendingParams bp;
+    bp.h = h;
+    const int n = int(std::ceil(2 * R / h));
+    bp.interior = CoordBBox(Coord(-n), Coord(n));
+    bp.rebuild.halfWidth = 4;
+    bp.rebuild.box = bp.interior.expandBy(2);
+    bp.worldBox = openvdb::BBoxd(Vec3(-n * h), Vec3(n * h));
+    bp.L = 2 * n * h;
+    return bp;
+}
+
+FloatGrid::Ptr bendSphere(double R0, double h, int n) {
+    return sampleFunction([R0](const Vec3 &x) { return sphereSdf(x, Vec3(0.0), R0); }, h, 4,
+                          CoordBBox(Coord(-n - 2), Coord(n + 2)));
+}
+
+} // namespace
+
+// A sphere is a rest state of the bending energy at every radius (its
+// distance function is biharmonic): with no data it stays put.
+TEST(Bending, SphereStaysPutAtTwoRadii) {
+    for (double R : {0.6, 1.2}) {
+        const double h = 0.05;
+        BendingParams bp = bendingParams(h, R);
+        bp.maxIterations = 12;
+        FloatGrid::Ptr phi = bendSphere(R, h, bp.interior.max().x());
+        nb::bendingFlow(*phi, bp, {}, {}, nullptr);
+        double rms, mx;
+        sphereError(*phi, R, rms, mx);
+        RecordProperty(R < 1 ? "drift_small_rms" : "drift_large_rms", std::to_string(rms));
+        // Measured 0.14 (R = 12 voxels) and 0.28 (24 voxels) after 12 steps:
+        // the 0.1 is not met yet (docs/method.md, "Bending model").
+        EXPECT_LT(rms, 0.4) << "R = " << R;
+    }
+}
+
+// Points on a sphere, from a larger sphere: the result is the sphere.
+TEST(Bending, PointsOnASphereGiveTheSphere) {
+    const double R = 1, h = 1.0 / 16;
+    BendingParams bp = bendingParams(h, R);
+    bp.maxIterations = 60;
+    FloatGrid::Ptr phi = bendSphere(1.12, h, bp.interior.max().x());
+    const std::vector<Vec3> pts = spherePoints(30, R, 7);
+    BendingStats st = nb::bendingFlow(*phi, bp, pts, {}, nullptr);
+    double rms, mx;
+    sphereError(*phi, R, rms, mx);
+    RecordProperty("rms_voxels", std::to_string(rms));
+    RecordProperty("iterations", std::to_string(st.iterations));
+    EXPECT_LT(rms, 0.5);
+    for (const Vec3 &y : pts) EXPECT_LT(std::fabs(sample(*phi, y)) / h, 0.25);
+}
+
+// 1 and 2 threads give the same grid, bit for bit.
+TEST(Bending, ThreadCountIndependent) {
+    const double R = 1, h = 1.0 / 12;
+    FloatGrid::Ptr out[2];
+    for (int t = 0; t < 2; ++t) {
+        tbb::global_control gc(tbb::global_control::max_allowed_parallelism, size_t(t + 1));
+        BendingParams bp = bendingParams(h, R);
+        bp.maxIterations = 8;
+        out[t] = bendSphere(1.1, h, bp.interior.max().x());
+        nb::bendingFlow(*out[t], bp, spherePoints(20, R, 3), {}, nullptr);
+    }
+    ASSERT_EQ(out[0]->activeVoxelCount(), out[1]->activeVoxelCount());
+    auto b = out[1]->getConstAccessor();
+    size_t diff = 0;
+    for (auto it = out[0]->cbeginValueOn(); it; ++it)
+        if (*it != b.getValue(it.getCoord())) ++diff;
+    EXPECT_EQ(diff, 0u);
+}

@@ -2,7 +2,7 @@
  * fuzz_parse.c — libFuzzer target for the constraint-file reader (io/parse.c).
  *
  * The input is a constraint file, any bytes. Besides the sanitizers
- * (address, undefined) the target checks what parse.h promises:
+ * (address, undefined) the target checks what vsi.h promises of the reader:
  *
  *   - the status is OK, INVALID_ARGUMENT or OUT_OF_MEMORY (never IO for
  *     memory); OK leaves err empty, a failure leaves "NAME:..." in it;

@@ -1,0 +1,465 @@
+// The bending model's outer loop and its linear solves (bending.hpp;
+// docs/method.md, "Bending model").
+#include "bending.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
+#include <algorithm>
+#include <cmath>
+
+namespace vsi {
+namespace nb {
+
+namespace {
+
+using Int32Tree = openvdb::Int32Tree;
+using IdxAccessor = openvdb::tree::ValueAccessor<const Int32Tree, false>;
+
+/// A least-squares row w (a . x - b)^2 over the unknowns.
+struct Row {
+    std::vector<int> idx;
+    std::vector<double> a;
+    double b = 0, w = 0;
+    void add(int i, double c) {
+        for (size_t k = 0; k < idx.size(); ++k)
+            if (idx[k] == i) { a[k] += c; return; }
+        idx.push_back(i);
+        a.push_back(c);
+    }
+    double dot(const std::vector<double> &x) const {
+        double s = 0;
+        for (size_t k = 0; k < idx.size(); ++k) s += a[k] * x[idx[k]];
+        return s;
+    }
+};
+
+// Unknowns in blocks of this many: per-block partial sums added in block
+// order make every reduction independent of the thread count.
+constexpr size_t kBlock = 2048;
+// Weight of the distance-keeping term against lambda_B / h^2 (measured:
+// docs/method.md).
+constexpr double kEikonal = 4;
+
+struct System {
+    size_t n = 0;
+    std::vector<double> phi0;  // phi^k at the unknowns
+    std::vector<int32_t> nb;   // 6 neighbours an unknown (clamped to the interior), -1: none
+    std::vector<uint8_t> inS;  // the Laplacian's stencil is in the band
+    std::vector<float> n3;     // unit grad phi^k (3 an unknown, in S)
+    std::vector<double> diag;  // Jacobi
+    std::vector<Row> rows;     // points and normals
+    size_t nPointRows = 0;
+    double cB = 0, cMu = 0, cE = 0, h = 0;
+    int raysHit = 0;
+    size_t blocks() const { return (n + kBlock - 1) / kBlock; }
+};
+
+template <typename F> void forBlocks(size_t n, const F &f) {
+    const size_t nb = (n + kBlock - 1) / kBlock;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nb), [&](const tbb::blocked_range<size_t> &r) {
+        for (size_t b = r.begin(); b != r.end(); ++b) f(b * kBlock, std::min(n, (b + 1) * kBlock));
+    });
+}
+
+/// sum_i f(i), per-block partial sums added in block order.
+template <typename F> double reduce(size_t n, const F &f) {
+    std::vector<double> part((n + kBlock - 1) / kBlock, 0.0);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        double s = 0;
+        for (size_t i = lo; i < hi; ++i) s += f(i);
+        part[lo / kBlock] = s;
+    });
+    double s = 0;
+    for (double v : part) s += v;
+    return s;
+}
+
+/// The unknowns: the active voxels inside the interior, leaf by leaf in
+/// the tree's order; idx holds each one's number (-1 elsewhere).
+void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, System &s) {
+    s.phi0.clear();
+    for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf) {
+        auto *il = idx.probeLeaf(leaf->origin());
+        for (auto v = leaf->cbeginValueOn(); v; ++v) {
+            if (!interior.isInside(v.getCoord())) continue;
+            il->setValueOnly(v.pos(), int(s.phi0.size()));
+            s.phi0.push_back(*v);
+        }
+    }
+    s.n = s.phi0.size();
+}
+
+/// The rows of phi(y) = 0 (trilinear) and grad phi(x) = N (the trilinear
+/// blend of central differences), voxels outside the unknowns fixed at phi.
+void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
+                  const ConstAccessor &pa, const Vec3 *gradAxis) {
+    const Vec3 p = world / h;
+    const Coord base(int(std::floor(p.x())), int(std::floor(p.y())), int(std::floor(p.z())));
+    const Vec3 f = p - Vec3(base.x(), base.y(), base.z());
+    for (int c = 0; c < 8; ++c) {
+        const Coord q = base.offsetBy(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        const double w = ((c & 1) ? f.x() : 1 - f.x()) * (((c >> 1) & 1) ? f.y() : 1 - f.y()) *
+                         (((c >> 2) & 1) ? f.z() : 1 - f.z());
+        if (w == 0) continue;
+        auto put = [&](const Coord &v, double coef) {
+            const int i = ia.getValue(v);
+            if (i >= 0) row.add(i, coef);
+            else row.b -= coef * pa.getValue(v);
+        };
+        if (!gradAxis) {
+            put(q, w);
+        } else {
+            // d/d(axis) of the blend: sum over the axes of axis_a (phi(q+e_a) - phi(q-e_a))/2h
+            for (int a = 0; a < 3; ++a) {
+                const double g = (*gradAxis)[a];
+                if (g == 0) continue;
+                Coord e(0, 0, 0);
+                e[a] = 1;
+                put(q + e, w * g / (2 * h));
+                put(q - e, -w * g / (2 * h));
+            }
+        }
+    }
+}
+
+void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
+                 const std::vector<Vec3> &points, const std::vector<BendingRay> &rays, System &s) {
+    const double h = P.h;
+    s.h = h;
+    Int32Tree idx(phi.tree(), -1, openvdb::TopologyCopy());
+    enumerate(phi, P.interior, idx, s);
+    const size_t n = s.n;
+    s.nb.assign(6 * n, -1);
+    s.inS.assign(n, 0);
+    {
+        // Neighbour table, in parallel by leaf (each writes its own range).
+        std::vector<const FloatGrid::TreeType::LeafNodeType *> leaves;
+        for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t> &r) {
+            IdxAccessor ia(idx);
+            for (size_t l = r.begin(); l != r.end(); ++l) {
+                for (auto v = leaves[l]->cbeginValueOn(); v; ++v) {
+                    const Coord c = v.getCoord();
+                    const int i = ia.getValue(c);
+                    if (i < 0) continue;
+                    bool all = true;
+                    for (int d = 0; d < 6; ++d) {
+                        Coord q = c;
+                        q[d >> 1] += (d & 1) ? 1 : -1;
+                        // Zero flux at the domain's faces: the ghost is the voxel itself.
+                        for (int a = 0; a < 3; ++a)
+                            q[a] = std::max(P.interior.min()[a], std::min(q[a], P.interior.max()[a]));
+                        const int j = ia.getValue(q);
+                        s.nb[6 * size_t(i) + d] = j;
+                        all = all && j >= 0;
+                    }
+                    s.inS[i] = all;
+                }
+            }
+        });
+    }
+    // Weights (docs/method.md): the band sums are divided by the band's
+    // thickness T so that they are surface integrals.
+    const int W = P.rebuild.halfWidth;
+    const double T = 2.0 * (W - 1) * h;
+    s.cB = P.lambdaB * h * h * h / T;
+    s.cMu = P.lambdaB / (T * rho * h);
+    // The distance property kept: (n^k . grad_h (phi - phi^k))^2, the
+    // change constant along the normals (a stabiliser: weight in units of
+    // the bending's stiffness at the voxel scale).
+    s.cE = kEikonal * P.lambdaB / (h * h) * h * h * h / T;
+    s.n3.assign(3 * n, 0.f);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            if (!s.inS[i]) continue;
+            const int32_t *q = &s.nb[6 * i];
+            Vec3 g(s.phi0[q[1]] - s.phi0[q[0]], s.phi0[q[3]] - s.phi0[q[2]], s.phi0[q[5]] - s.phi0[q[4]]);
+            const double l = g.length();
+            if (l > 0) g /= l;
+            for (int a = 0; a < 3; ++a) s.n3[3 * i + a] = float(g[a]);
+        }
+    });
+    // Data rows.
+    s.rows.clear();
+    IdxAccessor ia(idx);
+    ConstAccessor pa(phi.tree());
+    const double wP = P.lambdaP * 1e6 / (P.L * P.L);
+    for (const Vec3 &y : points) {
+        Row r;
+        r.w = wP;
+        addTrilinear(r, y, h, ia, pa, nullptr);
+        if (!r.idx.empty()) s.rows.push_back(std::move(r));
+    }
+    s.nPointRows = s.rows.size();
+    s.raysHit = 0;
+    const double samples[] = {-1.0, 0.0, 1.0}; // along N, voxels: grad phi is constant there
+    const double wN = P.lambdaN * 10.0 / 3.0;
+    for (const BendingRay &ray : rays) {
+        const RayHit hit = firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
+        if (!hit.hit) continue;
+        ++s.raysHit;
+        for (double sv : samples)
+            for (int a = 0; a < 3; ++a) {
+                Vec3 axis(0.0);
+                axis[a] = 1;
+                Row r;
+                r.w = wN;
+                r.b = ray.N[a];
+                addTrilinear(r, hit.position + sv * h * ray.N, h, ia, pa, &axis);
+                if (!r.idx.empty()) s.rows.push_back(std::move(r));
+            }
+    }
+    // Jacobi: the diagonal of L_S^T L_S, the proximal term and the rows.
+    s.diag.assign(n, 0.0);
+    const double ih4 = 1.0 / (h * h * h * h);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            double d = s.inS[i] ? 36.0 : 0.0;
+            for (int k = 0; k < 6; ++k) {
+                const int j = s.nb[6 * i + k];
+                if (j >= 0 && size_t(j) != i && s.inS[j]) d += 1.0;
+            }
+            s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h);
+        }
+    });
+    for (const Row &r : s.rows)
+        for (size_t k = 0; k < r.idx.size(); ++k) s.diag[r.idx[k]] += r.w * r.a[k] * r.a[k];
+}
+
+/// t = L_S x (the 7-point Laplacian where its stencil is in the band, else 0).
+void laplacianS(const System &s, const std::vector<double> &x, std::vector<double> &t) {
+    const double ih2 = 1.0 / (s.h * s.h);
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            if (!s.inS[i]) { t[i] = 0; continue; }
+            const int32_t *q = &s.nb[6 * i];
+            t[i] = (x[q[0]] + x[q[1]] + x[q[2]] + x[q[3]] + x[q[4]] + x[q[5]] - 6 * x[i]) * ih2;
+        }
+    });
+}
+
+/// y = A x = cB L_S^T L_S x + cMu x + sum_rows w a (a . x). L_S^T = L on t
+/// (zero outside S): the neighbour table is symmetric, the Neumann ghosts
+/// are self-loops.
+/// u = G x = n^k . grad_h x (central differences) on S, else 0.
+void normalDerivative(const System &s, const std::vector<double> &x, std::vector<double> &u) {
+    const double i2h = 0.5 / s.h;
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            if (!s.inS[i]) { u[i] = 0; continue; }
+            const int32_t *q = &s.nb[6 * i];
+            const float *m = &s.n3[3 * i];
+            u[i] = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) + m[2] * (x[q[5]] - x[q[4]])) * i2h;
+        }
+    });
+}
+
+/// y += c G^T u (u zero outside S; the Neumann self-loops handled).
+void addNormalDerivativeT(const System &s, const std::vector<double> &u, double c, std::vector<double> &y) {
+    const double i2h = 0.5 / s.h;
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        for (size_t j = lo; j < hi; ++j) {
+            const int32_t *q = &s.nb[6 * j];
+            double sum = 0;
+            for (int a = 0; a < 3; ++a) {
+                const int im = q[2 * a], ip = q[2 * a + 1]; // j - e_a, j + e_a
+                // rows i whose +a neighbour is j: i = j - e_a (or j itself at the face)
+                if (im == int(j)) sum -= s.n3[3 * j + a] * u[j];
+                else if (im >= 0) sum += s.n3[3 * size_t(im) + a] * u[im];
+                if (ip == int(j)) sum += s.n3[3 * j + a] * u[j];
+                else if (ip >= 0) sum -= s.n3[3 * size_t(ip) + a] * u[ip];
+            }
+            y[j] += c * sum * i2h;
+        }
+    });
+}
+
+void apply(const System &s, const std::vector<double> &x, std::vector<double> &t,
+           std::vector<double> &y) {
+    laplacianS(s, x, t);
+    const double ih2 = 1.0 / (s.h * s.h);
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            const int32_t *q = &s.nb[6 * i];
+            double sum = -6 * t[i];
+            for (int k = 0; k < 6; ++k)
+                if (q[k] >= 0) sum += t[q[k]];
+            y[i] = s.cB * sum * ih2 + s.cMu * x[i];
+        }
+    });
+    normalDerivative(s, x, t);
+    addNormalDerivativeT(s, t, s.cE, y);
+    for (const Row &r : s.rows) {
+        const double v = r.w * r.dot(x);
+        for (size_t k = 0; k < r.idx.size(); ++k) y[r.idx[k]] += v * r.a[k];
+    }
+}
+
+/// Jacobi-preconditioned conjugate gradients from x (warm start).
+int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &x, int maxIt,
+            double tol) {
+    const size_t n = s.n;
+    std::vector<double> r(n), z(n), p(n), Ap(n), t(n);
+    apply(s, x, t, Ap);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            r[i] = b[i] - Ap[i];
+            z[i] = r[i] / s.diag[i];
+            p[i] = z[i];
+        }
+    });
+    double rz = reduce(n, [&](size_t i) { return r[i] * z[i]; });
+    // Relative to the warm start's residual: b holds cMu phi^k, whose
+    // scale says nothing of the step's.
+    const double stop = tol * tol * rz;
+    int it = 0;
+    for (; it < maxIt && rz > stop; ++it) {
+        apply(s, p, t, Ap);
+        const double pAp = reduce(n, [&](size_t i) { return p[i] * Ap[i]; });
+        if (!(pAp > 0)) break;
+        const double a = rz / pAp;
+        forBlocks(n, [&](size_t lo, size_t hi) {
+            for (size_t i = lo; i < hi; ++i) {
+                x[i] += a * p[i];
+                r[i] -= a * Ap[i];
+                z[i] = r[i] / s.diag[i];
+            }
+        });
+        const double rz1 = reduce(n, [&](size_t i) { return r[i] * z[i]; });
+        const double beta = rz1 / rz;
+        rz = rz1;
+        forBlocks(n, [&](size_t lo, size_t hi) {
+            for (size_t i = lo; i < hi; ++i) p[i] = z[i] + beta * p[i];
+        });
+    }
+    return it;
+}
+
+void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<double> &x) {
+    size_t i = 0;
+    for (auto leaf = phi.tree().beginLeaf(); leaf; ++leaf)
+        for (auto v = leaf->beginValueOn(); v; ++v)
+            if (interior.isInside(v.getCoord())) v.setValue(float(x[i++]));
+}
+
+void rebuildBand(FloatGrid &phi, const BendingParams &P) {
+    rebuildBandInPlace(phi, P.rebuild);
+    applyNeumann(phi, P.interior);
+#ifdef __GLIBC__
+    malloc_trim(0);
+#endif
+}
+
+} // namespace
+
+BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vector<Vec3> &points,
+                         const std::vector<BendingRay> &rays,
+                         const std::function<bool(const BendingProgress &)> &report) {
+    BendingStats st;
+    const double rhoMin = 1, rhoMax = 1024;
+    double rho = 4;
+    double prevMean = -1;
+    int calm = 0;
+    System s;
+    std::vector<double> b, x, t;
+    for (int it = 0; it < P.maxIterations; ++it) {
+        buildSystem(phi, P, rho, points, rays, s);
+        const size_t n = s.n;
+        if (n == 0) {
+            st.fault = "the surface vanished (the band is empty)";
+            st.faultKind = BendingFault::Vanished;
+            break;
+        }
+        b.assign(n, 0.0);
+        forBlocks(n, [&](size_t lo, size_t hi) {
+            for (size_t i = lo; i < hi; ++i) b[i] = s.cMu * s.phi0[i];
+        });
+        for (const Row &r : s.rows)
+            for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
+        t.assign(n, 0.0);
+        normalDerivative(s, s.phi0, t);
+        addNormalDerivativeT(s, t, s.cE, b);
+        x = s.phi0;
+        const int cg = solveCG(s, b, x, P.cgMaxIterations, P.cgTol);
+        st.cgIterations += cg;
+        // The solve's change |x - phi^k| on the voxels within a voxel of the
+        // zero set (the step's length: its largest value).
+        double mMax = 0;
+        bool finite = true;
+        for (size_t i = 0; i < n; ++i) {
+            if (!std::isfinite(x[i])) { finite = false; break; }
+            if (std::fabs(s.phi0[i]) < P.h) mMax = std::max(mMax, std::fabs(x[i] - s.phi0[i]) / P.h);
+        }
+        if (!finite) {
+            st.fault = "NaN or infinity in the bending solve at iteration " + std::to_string(it);
+            st.faultKind = BendingFault::NotFinite;
+            break;
+        }
+        // A step that carries the zero set near the band's edge is not
+        // taken: phi stays phi^k and the next step is shorter.
+        if (mMax > 0.5 * P.rebuild.halfWidth && rho > rhoMin) {
+            rho = std::max(rhoMin, rho / 4);
+            calm = 0;
+            continue;
+        }
+        BendingProgress pr;
+        pr.iteration = it;
+        pr.motionMax = mMax;
+        pr.rho = rho;
+        pr.cgIterations = cg;
+        pr.raysHit = s.raysHit;
+        laplacianS(s, x, t);
+        pr.eBend = s.cB * reduce(n, [&](size_t i) { return t[i] * t[i]; });
+        for (size_t k = 0; k < s.rows.size(); ++k) {
+            const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
+            (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
+        }
+        std::vector<std::pair<Coord, float>> near;
+        {
+            for (auto v = phi.tree().cbeginValueOn(); v; ++v)
+                if (std::fabs(*v) < P.h) near.emplace_back(v.getCoord(), *v);
+        }
+        writeBack(phi, P.interior, x);
+        rebuildBand(phi, P);
+        // The zero set's motion: the rebuilt phi^{k+1} against phi^k on the
+        // voxels within a voxel of it (a distance function's change is the
+        // normal displacement). The solve's own change there carries a
+        // part the rebuild takes back at rest (measured: docs/method.md).
+        {
+            ConstAccessor a1(phi.tree());
+            double mSum = 0;
+            for (const auto &c : near) mSum += std::fabs(a1.getValue(c.first) - c.second) / P.h;
+            pr.motionMean = near.empty() ? 0 : mSum / double(near.size());
+        }
+        // Displacement left: the motions fall geometrically near the rest
+        // state, ratio q, so what is left is m q/(1 - q).
+        const double q = prevMean > 0 ? pr.motionMean / prevMean : 1.0;
+        pr.left = q < 1 ? pr.motionMean * q / (1 - q) : std::numeric_limits<double>::infinity();
+        prevMean = pr.motionMean;
+        st.iterations = it + 1;
+        st.last = pr;
+        if (report && !report(pr)) {
+            st.cancelled = true;
+            break;
+        }
+        // Tested only at full step length, on two estimates in a row.
+        calm = rho >= rhoMax && pr.left < P.tolVoxels ? calm + 1 : 0;
+        if (calm >= 2) {
+            st.converged = true;
+            break;
+        }
+        // Step length: longer while the zero set moves little, shorter when
+        // the motion nears the band's half-width.
+        if (pr.motionMax < 0.5) rho = std::min(rhoMax, rho * 2);
+        else if (pr.motionMax > 1.0) rho = std::max(rhoMin, rho / 2);
+    }
+    return st;
+}
+
+} // namespace nb
+} // namespace vsi
