@@ -58,3 +58,15 @@ target_compile_options(test_perf_equiv PRIVATE -Wall -Wextra -Wno-deprecated-dec
 target_link_libraries(test_perf_equiv PRIVATE vsi GTest::gtest GTest::gtest_main OpenVDB::openvdb TBB::tbb)
 add_test(NAME perf_equiv COMMAND test_perf_equiv)
 set_tests_properties(perf_equiv PROPERTIES TIMEOUT 300)
+
+# ---- COLMAP models and their import (io/colmap.c, issue 15) ----
+# A synthetic model written in text and binary: same model, rays through
+# known points, the constraint file read back, a table of bad inputs.
+# (io/colmap.c is compiled here until the library target takes it.)
+add_executable(test_colmap test_colmap.c ${CMAKE_SOURCE_DIR}/io/colmap.c ${CMAKE_SOURCE_DIR}/io/parse.c)
+target_include_directories(test_colmap PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io
+                           ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(test_colmap PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(test_colmap PRIVATE vsi m)
+add_test(NAME colmap COMMAND test_colmap)
+set_tests_properties(colmap PROPERTIES TIMEOUT 120)
