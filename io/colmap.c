@@ -571,7 +571,7 @@ static vsi_status finish_images(reading *r)
 static vsi_status finish_points(reading *r)
 {
     vsi_colmap *m = r->m;
-    qsort(m->points, m->npoints, sizeof *m->points, cmp_point);
+    if (m->npoints > 1) qsort(m->points, m->npoints, sizeof *m->points, cmp_point);
     for (size_t i = 1; i < m->npoints; i++)
         if (m->points[i].id == m->points[i - 1].id) {
             set_err(r->err, r->errlen, "%s: point %llu is defined twice (%s %zu and %zu)", r->names[2],
@@ -1342,7 +1342,7 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
 }
 
 /* Writes the constraint file to a temporary beside path, then renames it. */
-static vsi_status write_file(const char *path, const char *header, const recs *rs,
+static vsi_status write_file(const char *path, const char *header, const char *hl_name, const recs *rs,
                              const vsi_colmap_import_info *info, const vsi_colmap *m, char *err,
                              size_t errlen)
 {
@@ -1371,9 +1371,9 @@ static vsi_status write_file(const char *path, const char *header, const recs *r
             fprintf(fp, "point %.17g %.17g %.17g\n", v[0], v[1], v[2]);
         } else {
             const vsi_colmap_image *im = find_image_id(m, r->image_id);
-            fprintf(fp, "specular %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.17g %.17g (line %zu)\n",
+            fprintf(fp, "specular %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.17g %.17g, %s:%zu\n",
                     v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], im ? im->name : "?",
-                    r->uv[0], r->uv[1], r->line);
+                    r->uv[0], r->uv[1], hl_name, r->line);
         }
     }
     int bad = ferror(fp);
@@ -1542,17 +1542,18 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         if (o->domain) snprintf(dom, sizeof dom, " --margin %.17g", o->margin);
         else snprintf(dom, sizeof dom, " --no-domain");
         char hl[1200] = "";
-        if (hl_data) snprintf(hl, sizeof hl, " --highlights %s", hl_name ? hl_name : "<highlights>");
+        if (hl_data)
+            snprintf(hl, sizeof hl, " --highlights %s --light %s", hl_name ? hl_name : "<highlights>", lt);
         snprintf(hdr, sizeof hdr,
                  "# vsi import colmap: model %s (%s), %zu cameras, %zu images, %zu points3D\n"
-                 "# options: --min-track %llu --max-error %.17g%s%s --light %s%s\n"
+                 "# options: --min-track %llu --max-error %.17g%s%s%s\n"
                  "# kept %zu points (%zu with a shorter track, %zu with a larger error, %zu outside the "
                  "crop box, %zu repeated positions dropped), %zu speculars\n",
                  model, m->binary ? "binary" : "text", m->ncameras, m->nimages, m->npoints,
-                 (unsigned long long)o->min_track_length, o->max_error, crop, hl, lt, dom,
+                 (unsigned long long)o->min_track_length, o->max_error, crop, hl, dom,
                  info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
                  info.dropped_duplicate, info.speculars);
-        st = write_file(out_path, hdr, &rs, &info, m, err, errlen);
+        st = write_file(out_path, hdr, hl_name ? hl_name : "<highlights>", &rs, &info, m, err, errlen);
     }
     vsi_problem_free(scratch);
     if (st == VSI_OK && p) {

@@ -497,6 +497,15 @@ static void test_dirs(int verbose)
 
 int main(int argc, char **argv)
 {
+    if (argc == 3 && strcmp(argv[1], "--write-model") == 0) { /* for colmap_cli_test.sh */
+        char d[600];
+        mkdir(argv[2], 0755);
+        snprintf(d, sizeof d, "%s/text", argv[2]);
+        write_model(d, 0);
+        snprintf(d, sizeof d, "%s/bin", argv[2]);
+        write_model(d, 1);
+        return 0;
+    }
     int verbose = argc > 1 && strcmp(argv[1], "--table") == 0;
     const char *base = getenv("TMPDIR");
     snprintf(g_tmp, sizeof g_tmp, "%s/vsi-test-colmap-%ld", base && *base ? base : "/tmp", (long)getpid());

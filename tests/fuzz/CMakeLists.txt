@@ -6,6 +6,8 @@
 #                narrowband/*.cpp plainly at -O0, linked but never run (vsi_solve is
 #                reached for its setup only); the io/ writers are not built
 #   make_api_seeds  plain C, no sanitizers: seed programs from examples/*.txt
+#   fuzz_colmap  io/colmap.c + io/parse.c + core/problem.cpp (COLMAP models, highlights)
+#   make_colmap_seeds  plain C: the synthetic model of tests/colmap_synth.h
 #
 # What the targets run is compiled with -fsanitize=fuzzer-no-link,address,undefined;
 # OpenVDB, TBB and the C/C++ runtimes are the system's, uninstrumented.
@@ -83,3 +85,16 @@ endforeach()
 
 add_executable(make_api_seeds make_api_seeds.c)
 target_compile_options(make_api_seeds PRIVATE -O1 -Wall -Wextra)
+
+# The COLMAP readers (text and binary) and the highlights file (issue 15).
+add_executable(fuzz_colmap fuzz_colmap.c ${VSI_ROOT}/io/colmap.c ${VSI_ROOT}/io/parse.c)
+target_include_directories(fuzz_colmap PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/io ${VSI_ROOT}/tests)
+target_link_libraries(fuzz_colmap PRIVATE vsi_fuzz_problem m)
+target_compile_options(fuzz_colmap PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer -Wall -Wextra)
+target_link_options(fuzz_colmap PRIVATE ${VSI_FUZZ_LINK})
+set_target_properties(fuzz_colmap PROPERTIES LINKER_LANGUAGE CXX)
+
+add_executable(make_colmap_seeds make_colmap_seeds.c)
+target_include_directories(make_colmap_seeds PRIVATE ${VSI_ROOT}/tests)
+target_compile_options(make_colmap_seeds PRIVATE -O1 -Wall -Wextra)
+target_link_libraries(make_colmap_seeds PRIVATE m)

@@ -11,7 +11,7 @@
 #   FUZZ_RUNS     executions per target (default 200000; at least 100000 in CI)
 #   FUZZ_SEED     libFuzzer's random seed (default 1: CI runs are repeatable;
 #                 0 lets libFuzzer pick one, for longer local runs)
-#   FUZZ_TARGETS  which targets (default "parse api")
+#   FUZZ_TARGETS  which targets (default "parse api colmap")
 #   JOBS          build parallelism (default 2)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -19,7 +19,7 @@ root=$PWD
 B=${1:-build-fuzz}
 RUNS=${FUZZ_RUNS:-200000}
 SEED=${FUZZ_SEED:-1}
-TARGETS=${FUZZ_TARGETS:-parse api}
+TARGETS=${FUZZ_TARGETS:-parse api colmap}
 JOBS=${JOBS:-2}
 
 t0=$(date +%s)
@@ -59,6 +59,9 @@ seed_corpus() { # TARGET DIR
   api)
     "$B/make_api_seeds" "$dir" examples/*.txt
     ;;
+  colmap)
+    "$B/make_colmap_seeds" "$dir"
+    ;;
   esac
 }
 
@@ -93,6 +96,7 @@ for t in $TARGETS; do
   case $t in
   parse) extra=(-dict=tests/fuzz/parse.dict -max_len=12288) ;;  # lines of up to 4096 bytes, and longer
   api) extra=(-max_len=4096) ;;
+  colmap) extra=(-max_len=16384) ;;
   esac
   t1=$(date +%s)
   log="$B/fuzz-$t.log"
