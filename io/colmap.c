@@ -1341,6 +1341,38 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
     return st;
 }
 
+/* text as it may appear in a comment of the constraint file, which must be
+ * UTF-8 without control bytes: any other byte becomes '?'. */
+static const char *comment_safe(const char *text, char *buf, size_t n)
+{
+    const unsigned char *s = (const unsigned char *)text;
+    size_t w = 0, i = 0, len = strlen(text);
+    while (i < len && w + 5 < n) {
+        unsigned c = s[i];
+        size_t k = c < 0x80 ? 1 : c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3
+                                 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+        int ok = k > 0 && i + k <= len && !(c < 0x20 || c == 0x7f);
+        unsigned cp = k == 1 ? c : k == 2 ? (c & 0x1F) : k == 3 ? (c & 0x0F) : (c & 0x07);
+        for (size_t j = 1; ok && j < k; j++) {
+            if ((s[i + j] & 0xC0) != 0x80) ok = 0;
+            cp = (cp << 6) | (s[i + j] & 0x3F);
+        }
+        if (ok && ((k == 3 && cp < 0x800) || (k == 4 && (cp < 0x10000 || cp > 0x10FFFF)) ||
+                   (cp >= 0xD800 && cp <= 0xDFFF)))
+            ok = 0;
+        if (!ok) {
+            buf[w++] = '?';
+            i++;
+            continue;
+        }
+        memcpy(buf + w, s + i, k);
+        w += k;
+        i += k;
+    }
+    buf[w] = '\0';
+    return buf;
+}
+
 /* Writes the constraint file to a temporary beside path, then renames it. */
 static vsi_status write_file(const char *path, const char *header, const char *hl_name, const recs *rs,
                              const vsi_colmap_import_info *info, const vsi_colmap *m, char *err,
@@ -1371,9 +1403,10 @@ static vsi_status write_file(const char *path, const char *header, const char *h
             fprintf(fp, "point %.17g %.17g %.17g\n", v[0], v[1], v[2]);
         } else {
             const vsi_colmap_image *im = find_image_id(m, r->image_id);
+            char nb[600], hb[600];
             fprintf(fp, "specular %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.17g %.17g, %s:%zu\n",
-                    v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], im ? im->name : "?",
-                    r->uv[0], r->uv[1], hl_name, r->line);
+                    v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], comment_safe(im ? im->name : "?", nb, sizeof nb),
+                    r->uv[0], r->uv[1], comment_safe(hl_name, hb, sizeof hb), r->line);
         }
     }
     int bad = ferror(fp);
@@ -1533,7 +1566,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         }
     }
     if (st == VSI_OK && out_path) {
-        char hdr[4096], lt[128], crop[512] = "";
+        char hdr[4096], lt[128], crop[512] = "", mb[1200], hb[1200];
         light_text(&o->light, lt, sizeof lt);
         if (o->crop)
             snprintf(crop, sizeof crop, " --crop %.17g,%.17g,%.17g,%.17g,%.17g,%.17g", o->crop_min[0],
@@ -1543,13 +1576,14 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         else snprintf(dom, sizeof dom, " --no-domain");
         char hl[1200] = "";
         if (hl_data)
-            snprintf(hl, sizeof hl, " --highlights %s --light %s", hl_name ? hl_name : "<highlights>", lt);
+            snprintf(hl, sizeof hl, " --highlights %s --light %s",
+                     comment_safe(hl_name ? hl_name : "<highlights>", hb, sizeof hb), lt);
         snprintf(hdr, sizeof hdr,
                  "# vsi import colmap: model %s (%s), %zu cameras, %zu images, %zu points3D\n"
                  "# options: --min-track %llu --max-error %.17g%s%s%s\n"
                  "# kept %zu points (%zu with a shorter track, %zu with a larger error, %zu outside the "
                  "crop box, %zu repeated positions dropped), %zu speculars\n",
-                 model, m->binary ? "binary" : "text", m->ncameras, m->nimages, m->npoints,
+                 comment_safe(model, mb, sizeof mb), m->binary ? "binary" : "text", m->ncameras, m->nimages, m->npoints,
                  (unsigned long long)o->min_track_length, o->max_error, crop, hl, dom,
                  info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
                  info.dropped_duplicate, info.speculars);

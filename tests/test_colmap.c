@@ -274,6 +274,24 @@ static void test_import(void)
     if (fp) fclose(fp);
     vsi_problem_free(q);
     vsi_problem_free(p);
+    p = NULL;
+
+    /* names that are not UTF-8 text (binary models may hold any bytes) stay
+     * out of the file's comments: it still reads */
+    strcpy(m->images[0].name, "img_00.jp\xff");
+    snprintf(hl, sizeof hl, "img_00.jp\xff 100 100\n");
+    vsi_colmap_import_options_default(&o);
+    o.light.kind = VSI_COLMAP_LIGHT_FLASH;
+    o.model_name = "line\nbreak";
+    st = vsi_colmap_import_buffer(m, &o, "h\x01.txt", hl, strlen(hl), NULL, out, &info, err, sizeof err);
+    CHECK(st == VSI_OK, "odd names: %s", err);
+    q = vsi_problem_new();
+    st = vsi_parse_file(out, q, err, sizeof err);
+    CHECK(st == VSI_OK && vsi_constraint_count(q) == want + 1, "odd names, parse back: %s", err);
+    vsi_problem_free(q);
+    strcpy(m->images[0].name, "img_00.jpg");
+    snprintf(hl, sizeof hl, "# highlights\nimg_00.jpg %.17g %.17g\n\nimg_04.jpg %.17g %.17g sun:0,0,1 # a sun\n",
+             uv0[0], uv0[1], uv1[0], uv1[1]);
 
     /* point light: l at the centroid's depth; crop box; no domain */
     vsi_colmap_import_options_default(&o);
