@@ -222,9 +222,16 @@ vsi_status vsi_colmap_backproject(const vsi_colmap_camera *cam, const vsi_colmap
             return VSI_ERR_NUMERICAL;
         }
     }
+    if (!isfinite(x) || !isfinite(y)) {
+        set_err(err, errlen, "pixel (%.9g, %.9g) of image %s maps to no finite ray (focal length %g)",
+                u, v, img->name, fx < fy ? fx : fy);
+        return VSI_ERR_NUMERICAL;
+    }
+    /* (x, y, 1) scaled to at most 1 first, so that its length cannot overflow */
+    const double s = fmax(1.0, fmax(fabs(x), fabs(y)));
     const double *R = img->R;
     double d[3];
-    for (int a = 0; a < 3; a++) d[a] = R[a] * x + R[3 + a] * y + R[6 + a];
+    for (int a = 0; a < 3; a++) d[a] = R[a] * (x / s) + R[3 + a] * (y / s) + R[6 + a] / s;
     double n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (int a = 0; a < 3; a++) {
         dir[a] = d[a] / n;
