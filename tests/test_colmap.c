@@ -304,6 +304,29 @@ static void test_import(void)
     st = vsi_colmap_import_buffer(m, &o, "hl.txt", hl, strlen(hl), p, NULL, &info, err, sizeof err);
     CHECK(st == VSI_OK, "point light import: %s", err);
     CHECK(!info.has_domain && info.dropped_crop > 0 && info.speculars == 2, "crop %zu", info.dropped_crop);
+    /* the first highlight (no light of its own): l = P - x, x the ray's point
+     * nearest the kept points' centroid; the second keeps its sun */
+    double c[3] = {0, 0, 0};
+    for (size_t i = 0; i < info.points_kept; i++) {
+        vsi_constraint_info ci;
+        vsi_get_constraint(p, i, &ci);
+        CHECK(ci.kind == VSI_POINT && ci.position[2] >= 0, "a kept point outside the crop box");
+        for (int a = 0; a < 3; a++) c[a] += ci.position[a] / (double)info.points_kept;
+    }
+    vsi_get_constraint(p, info.points_kept, &s0);
+    double d = 0, l[3], ln = 0, nn = 0, nrm[3];
+    for (int a = 0; a < 3; a++) d += (c[a] - s0.position[a]) * s0.direction[a];
+    for (int a = 0; a < 3; a++) {
+        l[a] = (a == 2 ? 6.0 : 0.0) - (s0.position[a] + d * s0.direction[a]);
+        ln += l[a] * l[a];
+    }
+    for (int a = 0; a < 3; a++) {
+        nrm[a] = l[a] / sqrt(ln) - s0.direction[a];
+        nn += nrm[a] * nrm[a];
+    }
+    for (int a = 0; a < 3; a++)
+        CHECK(fabs(s0.normal[a] - nrm[a] / sqrt(nn)) < 1e-9, "point light normal %d: %.17g vs %.17g", a,
+              s0.normal[a], nrm[a] / sqrt(nn));
     vsi_problem_free(p);
 
     /* nothing written, nothing added on error */
