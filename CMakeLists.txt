@@ -34,8 +34,8 @@ set(VSI_CXX_QUIET -Wno-deprecated-declarations)
 
 # ---- the engine: every translation unit once, a static PIC library ----------
 # core/ (problem, solve, result), narrowband/ (the kernels) and io/ (formats,
-# writers, the constraint-file reader). The C++ tests and bench link it for
-# the internals; everything else links libvsi.so.
+# writers, the constraint-file reader, COLMAP models). The C++ tests and bench
+# link it for the internals; everything else links libvsi.so.
 add_library(vsi_engine STATIC
   core/api.cpp
   core/problem.cpp
@@ -54,12 +54,13 @@ add_library(vsi_engine STATIC
   io/render.cpp
   io/report.cpp
   io/parse.c
+  io/colmap.c
 )
 target_include_directories(vsi_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
                                       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(vsi_engine PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_engine PUBLIC OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG
-                      Threads::Threads)
+                      Threads::Threads m)
 # Not built with -fvisibility=hidden: OpenVDB's header templates then get
 # hidden copies beside libopenvdb's exported ones, and openvdb::initialize()
 # crashes in an executable linking this library (test_io). libvsi.so exports
@@ -89,6 +90,7 @@ add_executable(vsi_cli
   io/cli/demo.c
   io/cli/render.c
   io/cli/info.c
+  io/cli/import.c
 )
 set_target_properties(vsi_cli PROPERTIES OUTPUT_NAME vsi)
 target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)

@@ -1,6 +1,7 @@
 /*
  * colmap.c — COLMAP sparse models (text and binary) and their import as
- * constraints (see colmap.h; the workflow is docs/photographs.md).
+ * constraints (declared in vsi.h, "Photographs (COLMAP)"; the workflow is
+ * docs/photographs.md).
  *
  * Files are read whole into memory, then parsed from there: text a line at
  * a time (no length limit: an image's POINTS2D line can be long), binary
@@ -9,7 +10,7 @@
  */
 #define _POSIX_C_SOURCE 200809L /* fileno, fstat, getpid */
 
-#include "colmap.h"
+#include "vsi.h"
 
 #include <errno.h>
 #include <math.h>
@@ -19,8 +20,6 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include "parse.h" /* vsi_parse_number */
 
 /* ---- messages ------------------------------------------------------------ */
 

@@ -83,23 +83,15 @@ endif()
 # ---- COLMAP models and their import (io/colmap.c, issue 15) ----
 # A synthetic model written in text and binary: same model, rays through
 # known points, the constraint file read back, a table of bad inputs.
-# (io/colmap.c is compiled here until the library target takes it.)
-add_executable(test_colmap test_colmap.c ${CMAKE_SOURCE_DIR}/io/colmap.c ${CMAKE_SOURCE_DIR}/io/parse.c)
-target_include_directories(test_colmap PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io
-                           ${CMAKE_CURRENT_SOURCE_DIR})
+add_executable(test_colmap test_colmap.c)
+target_include_directories(test_colmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(test_colmap PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(test_colmap PRIVATE vsi m)
 add_test(NAME colmap COMMAND test_colmap)
 set_tests_properties(colmap PROPERTIES TIMEOUT 120)
 
-# `vsi import colmap` (io/cli/import.c) as a program of its own until it is
-# wired into vsi: text = binary model, errors and exit codes, a reconstruction.
-add_executable(vsi_import_colmap ${CMAKE_SOURCE_DIR}/io/cli/import.c ${CMAKE_SOURCE_DIR}/io/colmap.c
-               ${CMAKE_SOURCE_DIR}/io/parse.c)
-target_include_directories(vsi_import_colmap PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/io)
-target_compile_definitions(vsi_import_colmap PRIVATE VSI_IMPORT_STANDALONE)
-target_compile_options(vsi_import_colmap PRIVATE -Wall -Wextra -pedantic)
-target_link_libraries(vsi_import_colmap PRIVATE vsi m)
+# `vsi import colmap` (io/cli/import.c): text = binary model, errors and exit
+# codes, a reconstruction of the imported file.
 add_test(NAME colmap_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/colmap_cli_test.sh
-         $<TARGET_FILE:vsi_import_colmap> $<TARGET_FILE:test_colmap> $<TARGET_FILE:vsi_cli>)
+         $<TARGET_FILE:vsi_cli> $<TARGET_FILE:test_colmap>)
 set_tests_properties(colmap_cli PROPERTIES TIMEOUT 300)

@@ -19,9 +19,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "colmap.h"
 #include "colmap_synth.h"
-#include "parse.h"
 #include "vsi.h"
 
 static int g_failures, g_checks;

@@ -1,6 +1,6 @@
 /*
  * cli.h — the `vsi` program's internal header: reconstruct, render, info,
- * demo (C11, against vsi.h only; the files of io/cli/).
+ * demo, import (C11, against vsi.h only; the files of io/cli/).
  *
  * Every option is declared once, in OPTIONS (options.c); the same table drives
  * parsing, validation and the generated --help, and the defaults it shows
@@ -73,7 +73,10 @@ typedef struct sbuf {
     int oom;
 } sbuf;
 
-enum { CMD_RECONSTRUCT = 1u, CMD_RENDER = 2u, CMD_INFO = 4u, CMD_DEMO = 8u, CMD_ALL = 15u };
+enum {
+    CMD_RECONSTRUCT = 1u, CMD_RENDER = 2u, CMD_INFO = 4u, CMD_DEMO = 8u, CMD_IMPORT = 16u,
+    CMD_ALL = 31u
+};
 
 typedef enum opt_kind {
     K_OUTPUT,      /* an output file; exts lists the extensions */
@@ -87,17 +90,22 @@ typedef enum opt_kind {
     K_SIZE,        /* WxH */
     K_VEC3,        /* X,Y,Z */
     K_REAL,        /* a number */
+    K_INT,         /* a whole number */
+    K_BOX,         /* X0,Y0,Z0,X1,Y1,Z1 */
+    K_TEXT,        /* a word the command reads itself (--light) */
     K_FLAG,
     K_HELP
 } opt_kind;
 
 typedef enum opt_id {
-    O_OUTPUT_VDB, O_OUTPUT_IMAGE, O_OUTPUT_DIR, O_MESH, O_REPORT, O_RENDER, O_CONSTRAINTS,
+    O_OUTPUT_VDB, O_OUTPUT_IMAGE, O_OUTPUT_DIR, O_OUTPUT_TXT, O_MESH, O_REPORT, O_RENDER, O_CONSTRAINTS,
     O_RESOLUTION, O_VOXEL_SIZE, O_BAND, O_MARGIN, O_MEMORY_LIMIT, O_COARSE,
     O_INIT, O_INIT_ITERATIONS, O_CONVECT,
     O_ALPHA, O_ITERATIONS, O_TOLERANCE, O_SMOOTHING, O_POINT_TERM, O_BALL_RADIUS,
     O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_STAGES, O_RECORD_EVERY,
     O_CLIP, O_SIZE, O_EYE, O_TARGET, O_UP, O_FOV, O_NO_MARKERS,
+    O_HIGHLIGHTS, O_LIGHT, O_MIN_TRACK, O_MAX_ERROR, O_CROP, O_IMPORT_MARGIN, O_NO_DOMAIN,
+    O_MASKS,
     O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE, O_HELP,
     O_COUNT
 } opt_id;
@@ -180,6 +188,7 @@ extern const int NCOMMANDS;
 double now_seconds(void);
 void fail_msg(const char *fmt, ...);
 const char *lib_error(const char *from, const char *to);
+const char *path_shown(const char *msg, const char *from, const char *to);
 void fail_path(const char *path, const char *msg);
 void errf(char *err, size_t n, const char *fmt, ...);
 int ends_with_ci(const char *s, const char *suffix);
@@ -205,6 +214,12 @@ void print_global_help(FILE *f);
 void print_version(void);
 int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, size_t n);
 int choice_index(const opt_spec *o, const char *s);
+int parse_real(const char *opt, const char *s, double *out, char *err, size_t n);
+int parse_int(const char *opt, const char *s, long *out, char *err, size_t n);
+/* count comma-separated numbers; `shape` names them in the message
+ * ("three numbers X,Y,Z"). */
+int parse_numbers(const char *opt, const char *s, double *v, int count, const char *shape,
+                  char *err, size_t n);
 int check_output_file(const char *opt, const char *path, const char *exts, char *err,
                              size_t n);
 int check_input_file(const char *what, const char *path, char *err, size_t n);
@@ -233,6 +248,9 @@ int cmd_render(const args *a, int argc, char **argv);
 
 /* info.c */
 int cmd_info(const args *a, int argc, char **argv);
+
+/* import.c */
+int cmd_import(const args *a, int argc, char **argv);
 
 /* main.c */
 int usage_error(const cmd_spec *c, const char *msg);

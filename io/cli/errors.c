@@ -21,13 +21,11 @@ void fail_msg(const char *fmt, ...)
     va_end(ap);
 }
 
-/* The library's last message with every occurrence of `from` (a staging
- * path) shown as `to` (the output the user asked for). */
-const char *lib_error(const char *from, const char *to)
+/* msg with every occurrence of `from` (a staging path) shown as `to` (the
+ * output the user asked for); msg itself if from or to is NULL. */
+const char *path_shown(const char *msg, const char *from, const char *to)
 {
     static char buf[4 * PATH_MAX];
-    const char *msg = vsi_last_error();
-    if (!msg || !*msg) return "unknown error";
     if (!from || !*from || !to) return msg;
     size_t fl = strlen(from), tl = strlen(to), w = 0;
     for (const char *r = msg; *r && w + 1 < sizeof buf;) {
@@ -41,6 +39,14 @@ const char *lib_error(const char *from, const char *to)
     }
     buf[w] = '\0';
     return buf;
+}
+
+/* The library's last message, staging paths shown as the user's (path_shown). */
+const char *lib_error(const char *from, const char *to)
+{
+    const char *msg = vsi_last_error();
+    if (!msg || !*msg) return "unknown error";
+    return path_shown(msg, from, to);
 }
 
 /* "PATH: message", unless the library's message names the path already. */

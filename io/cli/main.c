@@ -42,7 +42,7 @@ int main(int argc, char **argv)
             if (strcmp(argv[2], COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
         if (!cmd || argc > 3) {
             char msg[256];
-            snprintf(msg, sizeof msg, "'vsi help' takes one command name (reconstruct, render, info or demo)");
+            snprintf(msg, sizeof msg, "'vsi help' takes one command name (reconstruct, render, info, demo or import)");
             return usage_error(NULL, msg);
         }
         print_command_help(stdout, cmd);
@@ -52,7 +52,7 @@ int main(int argc, char **argv)
         if (strcmp(c, COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
     if (!cmd) {
         char msg[256];
-        snprintf(msg, sizeof msg, "unknown %s '%.60s' (expected reconstruct, render, info or demo)",
+        snprintf(msg, sizeof msg, "unknown %s '%.60s' (expected reconstruct, render, info, demo or import)",
                  c[0] == '-' ? "option" : "command", c);
         return usage_error(NULL, msg);
     }
@@ -72,6 +72,7 @@ int main(int argc, char **argv)
     case CMD_RECONSTRUCT: code = cmd_reconstruct(&a, argc, argv); break;
     case CMD_RENDER: code = cmd_render(&a, argc, argv); break;
     case CMD_INFO: code = cmd_info(&a, argc, argv); break;
+    case CMD_IMPORT: code = cmd_import(&a, argc, argv); break;
     default: code = cmd_demo(&a, argc, argv); break;
     }
     /* A signal that came too late to stop anything still says "interrupted". */

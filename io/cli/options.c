@@ -14,8 +14,10 @@ const char *clip_choice(int v) { return vsi_clip_name((vsi_clip)v); }
 #define R CMD_RECONSTRUCT
 #define N CMD_RENDER
 #define D CMD_DEMO
+#define I CMD_IMPORT
 static const char S_OUT[] = "Outputs", S_GRID[] = "Grid", S_INIT[] = "Initial surface",
-                  S_FLOW[] = "Flow (14)", S_PIC[] = "Mesh and picture", S_RUN[] = "Run";
+                  S_FLOW[] = "Flow (14)", S_PIC[] = "Mesh and picture", S_RUN[] = "Run",
+                  S_MODEL[] = "Model", S_HL[] = "Highlights", S_DOM[] = "Domain";
 
 const opt_spec OPTIONS[] = {
     {O_OUTPUT_VDB, "--output", "-o", "OUT.vdb", R, S_OUT, K_OUTPUT, -1, NULL, ".vdb", NULL, NULL,
@@ -24,6 +26,8 @@ const opt_spec OPTIONS[] = {
      NULL, NULL, "the picture, EXR (half RGBA) or PNG by extension (required)"},
     {O_OUTPUT_DIR, "--output", "-o", "DIR", D, S_OUT, K_OUTPUT_DIR, -1, NULL, NULL, NULL, "out",
      "directory for demo.vdb, demo.ply, demo.json and demo.png; created if missing"},
+    {O_OUTPUT_TXT, "--output", "-o", "OUT.txt", I, S_OUT, K_OUTPUT, -1, NULL, ".txt", NULL, NULL,
+     "the constraint file to write (required)"},
     {O_MESH, "--mesh", NULL, "OUT.ply|OUT.obj", R, S_OUT, K_OUTPUT, -1, NULL, ".ply .obj", NULL,
      NULL, "also a triangle mesh of the surface, binary PLY or OBJ by extension"},
     {O_REPORT, "--report", NULL, "OUT.json", R, S_OUT, K_OUTPUT, -1, NULL, ".json", NULL, NULL,
@@ -122,13 +126,32 @@ const opt_spec OPTIONS[] = {
     {O_NO_MARKERS, "--no-markers", NULL, NULL, R | N | D, S_PIC, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "draw the surface only, without the constraint markers"},
 
+    {O_MIN_TRACK, "--min-track", NULL, "N", I, S_MODEL, K_INT, -1, NULL, NULL, NULL, NULL,
+     "keep the points seen in at least N images"},
+    {O_MAX_ERROR, "--max-error", NULL, "PX", I, S_MODEL, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "keep the points with a reprojection error of at most PX pixels"},
+    {O_CROP, "--crop", NULL, "X0,Y0,Z0,X1,Y1,Z1", I, S_MODEL, K_BOX, -1, NULL, NULL, NULL, NULL,
+     "keep only the points inside this box, in model units"},
+    {O_HIGHLIGHTS, "--highlights", NULL, "FILE", I, S_HL, K_INPUT, -1, NULL, NULL, NULL, NULL,
+     "a 'specular' record per line 'IMAGE_NAME U V [LIGHT]', in COLMAP pixels (the top-left "
+     "pixel's centre is (0.5, 0.5))"},
+    {O_LIGHT, "--light", NULL, "LIGHT", I, S_HL, K_TEXT, -1, NULL, NULL, NULL, NULL,
+     "the light of the highlight lines that name none: flash (at the camera), sun:X,Y,Z "
+     "(towards the sun) or point:X,Y,Z (a lamp, taken at the points' depth)"},
+    {O_MASKS, "--masks", NULL, "DIR", I, S_HL, K_TEXT, -1, NULL, NULL, NULL, NULL,
+     "contours from silhouette masks: not implemented yet (refused)"},
+    {O_IMPORT_MARGIN, "--margin", NULL, "F", I, S_DOM, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "the domain record: the kept points' box grown by F times its longest side"},
+    {O_NO_DOMAIN, "--no-domain", NULL, NULL, I, S_DOM, K_FLAG, -1, NULL, NULL, NULL, NULL,
+     "write no domain record ('vsi reconstruct' then chooses one)"},
+
     {O_THREADS, "--threads", NULL, "N", R | D, S_RUN, K_PARAM_INT, VSI_PARAM_THREADS, NULL, NULL,
      "all cores", NULL, "worker threads"},
     {O_TIMINGS, "--timings", NULL, NULL, R | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "also record what varies from run to run in the report and the .vdb: wall-clock times, "
      "thread and core counts, the full command line (without it, the same input and options "
      "give byte-identical outputs whatever --threads)"},
-    {O_QUIET, "--quiet", "-q", NULL, R | N | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
+    {O_QUIET, "--quiet", "-q", NULL, R | N | D | I, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "print nothing but errors"},
     {O_VERBOSE, "--verbose", "-v", NULL, R | N | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "also print the stage timings, the full summary and every constraint's residual"},
@@ -138,6 +161,7 @@ const opt_spec OPTIONS[] = {
 #undef R
 #undef N
 #undef D
+#undef I
 const int NOPTIONS = (int)(sizeof OPTIONS / sizeof OPTIONS[0]);
 
 
@@ -161,6 +185,12 @@ const cmd_spec COMMANDS[] = {
      "and 25 camera-flash highlights, as in the paper's Figure 2) with the options given and "
      "writes DIR/demo.vdb, demo.ply, "
      "demo.json and demo.png."},
+    {"import", CMD_IMPORT, "vsi import colmap MODEL -o OUT.txt [options]",
+     "turn a COLMAP sparse model into a constraint file",
+     "Turns the COLMAP sparse model MODEL (a directory with cameras, images and points3D, .bin "
+     "or .txt) into a constraint file for 'vsi reconstruct': 'point' records from the 3D points "
+     "that pass the filters, 'specular' records from a highlights file, a 'domain' record around "
+     "them. The workflow, the camera models and the lights are in docs/photographs.md."},
 };
 const int NCOMMANDS = (int)(sizeof COMMANDS / sizeof COMMANDS[0]);
 
@@ -223,6 +253,15 @@ static void option_defaults(const opt_spec *o, char *buf, size_t n)
             snprintf(buf, n, "range [%s, %s], 0 = %s; default %s", slo, shi, o->zero, sdef);
         else
             snprintf(buf, n, "range [%s, %s]; default %s", slo, shi, sdef);
+        return;
+    }
+    if (o->id == O_MIN_TRACK || o->id == O_MAX_ERROR || o->id == O_IMPORT_MARGIN) {
+        vsi_colmap_import_options io;
+        vsi_colmap_import_options_default(&io);
+        if (o->id == O_MIN_TRACK)
+            snprintf(buf, n, "default %llu", (unsigned long long)io.min_track_length);
+        if (o->id == O_MAX_ERROR) snprintf(buf, n, "default %g", io.max_error);
+        if (o->id == O_IMPORT_MARGIN) snprintf(buf, n, "range [0, 100]; default %g", io.margin);
         return;
     }
     if (o->id == O_SIZE || o->id == O_FOV || o->id == O_UP) {
@@ -437,7 +476,7 @@ int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, s
 
 /* ---- validating values -------------------------------------------------- */
 
-static int parse_real(const char *opt, const char *s, double *out, char *err, size_t n)
+int parse_real(const char *opt, const char *s, double *out, char *err, size_t n)
 {
     switch (vsi_parse_number(s, out)) {
     case VSI_NUMBER_OK: return 1;
@@ -448,7 +487,7 @@ static int parse_real(const char *opt, const char *s, double *out, char *err, si
     }
 }
 
-static int parse_int(const char *opt, const char *s, long *out, char *err, size_t n)
+int parse_int(const char *opt, const char *s, long *out, char *err, size_t n)
 {
     double v;
     if (!parse_real(opt, s, &v, err, n)) return 0;
@@ -483,7 +522,8 @@ static void choices_text(const opt_spec *o, const char *last, char *buf, size_t 
     }
 }
 
-static int parse_vec3(const char *opt, const char *s, double v[3], char *err, size_t n)
+int parse_numbers(const char *opt, const char *s, double *v, int count, const char *shape,
+                  char *err, size_t n)
 {
     char buf[256];
     if (strlen(s) >= sizeof buf) {
@@ -491,12 +531,12 @@ static int parse_vec3(const char *opt, const char *s, double v[3], char *err, si
         return 0;
     }
     strcpy(buf, s);
-    char *parts[3];
+    char *parts[8];
     int k = 0;
     char *p = buf;
     for (;;) {
-        if (k == 3) {
-            errf(err, n, "%s '%s': expected three numbers X,Y,Z", opt, s);
+        if (k == count || k == 8) {
+            errf(err, n, "%s '%s': expected %s", opt, s, shape);
             return 0;
         }
         parts[k++] = p;
@@ -505,13 +545,18 @@ static int parse_vec3(const char *opt, const char *s, double v[3], char *err, si
         *c = '\0';
         p = c + 1;
     }
-    if (k != 3) {
-        errf(err, n, "%s '%s': expected three numbers X,Y,Z", opt, s);
+    if (k != count) {
+        errf(err, n, "%s '%s': expected %s", opt, s, shape);
         return 0;
     }
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < count; i++)
         if (!parse_real(opt, parts[i], &v[i], err, n)) return 0;
     return 1;
+}
+
+static int parse_vec3(const char *opt, const char *s, double v[3], char *err, size_t n)
+{
+    return parse_numbers(opt, s, v, 3, "three numbers X,Y,Z", err, n);
 }
 
 enum { MAX_IMAGE_SIDE = 16384 };

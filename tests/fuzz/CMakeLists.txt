@@ -89,7 +89,7 @@ target_compile_options(make_api_seeds PRIVATE -O1 -Wall -Wextra)
 
 # The COLMAP readers (text and binary) and the highlights file (issue 15).
 add_executable(fuzz_colmap fuzz_colmap.c ${VSI_ROOT}/io/colmap.c ${VSI_ROOT}/io/parse.c)
-target_include_directories(fuzz_colmap PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/io ${VSI_ROOT}/tests)
+target_include_directories(fuzz_colmap PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/tests)
 target_link_libraries(fuzz_colmap PRIVATE vsi_fuzz_problem m)
 target_compile_options(fuzz_colmap PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer -Wall -Wextra)
 target_link_options(fuzz_colmap PRIVATE ${VSI_FUZZ_LINK})

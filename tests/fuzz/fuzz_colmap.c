@@ -9,7 +9,7 @@
  *   2  a highlights file (from byte 2), imported against the synthetic text
  *      model of tests/colmap_synth.h; byte 1 odd: no --light (each line must
  *      name its own), even: --light flash.
- * Besides the sanitizers the target checks what colmap.h promises:
+ * Besides the sanitizers the target checks what vsi.h promises of them:
  *   - the status is OK, INVALID_ARGUMENT or OUT_OF_MEMORY (never IO from
  *     memory); a failure names the file at the start of its message and
  *     leaves no model; OK leaves err empty;
@@ -27,7 +27,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "colmap.h"
 #include "colmap_synth.h"
 #include "vsi.h"
 
