@@ -57,11 +57,16 @@ foreach(lib vsi_fuzz_problem vsi_fuzz_engine)
                          -Wno-deprecated-declarations)
   target_link_libraries(${lib} PUBLIC OpenVDB::openvdb TBB::tbb Threads::Threads)
 endforeach()
-# The kernels the solver links. fuzz_api never runs them (every vsi_solve it
-# makes is refused at the memory estimate, and the target aborts if one is
-# not), so they are compiled plainly at -O0 to keep the build short.
+# The kernels the solver links, and the solver's helpers used after the
+# memory estimate (step settings, initial surface, summary). fuzz_api never
+# runs them (every vsi_solve it makes is refused at the memory estimate, and
+# the target aborts if one is not), so they are compiled plainly at -O0 to
+# keep the build short.
 add_library(vsi_fuzz_kernels STATIC
   ${VSI_ROOT}/core/hull.cpp
+  ${VSI_ROOT}/core/step_settings.cpp
+  ${VSI_ROOT}/core/initial_surface.cpp
+  ${VSI_ROOT}/core/summary.cpp
   ${VSI_ROOT}/narrowband/flow.cpp
   ${VSI_ROOT}/narrowband/reinit.cpp
   ${VSI_ROOT}/narrowband/rays.cpp
