@@ -79,3 +79,19 @@ add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/run.sh
          $<TARGET_FILE:vsi> $<TARGET_FILE:vsi_cli> ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/blender_test)
 set_tests_properties(blender PROPERTIES TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
+
+# ---- COLMAP models and their import (io/colmap.c, issue 15) ----
+# A synthetic model written in text and binary: same model, rays through
+# known points, the constraint file read back, a table of bad inputs.
+add_executable(test_colmap test_colmap.c)
+target_include_directories(test_colmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(test_colmap PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(test_colmap PRIVATE vsi m)
+add_test(NAME colmap COMMAND test_colmap)
+set_tests_properties(colmap PROPERTIES TIMEOUT 120)
+
+# `vsi import colmap` (io/cli/import.c): text = binary model, errors and exit
+# codes, a reconstruction of the imported file.
+add_test(NAME colmap_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/colmap_cli_test.sh
+         $<TARGET_FILE:vsi_cli> $<TARGET_FILE:test_colmap>)
+set_tests_properties(colmap_cli PROPERTIES TIMEOUT 300)
