@@ -68,6 +68,7 @@ add_library(vsi_fuzz_kernels STATIC
   ${VSI_ROOT}/core/initial_surface.cpp
   ${VSI_ROOT}/core/summary.cpp
   ${VSI_ROOT}/narrowband/flow.cpp
+  ${VSI_ROOT}/narrowband/bending.cpp
   ${VSI_ROOT}/narrowband/reinit.cpp
   ${VSI_ROOT}/narrowband/rays.cpp
   ${VSI_ROOT}/narrowband/init.cpp
