@@ -52,12 +52,13 @@ sanitize:
 # One style for the C and C++ sources (.clang-format; Debian's clang-format 14).
 FORMAT_FILES = $(shell git ls-files 'core/*.[ch]' 'core/*.[ch]pp' 'narrowband/*.[ch]pp' \
                  'narrowband/*.inl' 'io/*.[ch]' 'io/*.cpp' 'io/*.hpp' 'io/cli/*.[ch]')
+CLANG_FORMAT ?= clang-format
 format:
-	clang-format -i $(FORMAT_FILES)
+	$(CLANG_FORMAT) -i $(FORMAT_FILES)
 
 # Fails if a file is not in the style (no file is changed).
 format-check:
-	clang-format --dry-run --Werror $(FORMAT_FILES)
+	$(CLANG_FORMAT) --dry-run --Werror $(FORMAT_FILES)
 
 clean:
 	rm -rf $(BUILD) out

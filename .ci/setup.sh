@@ -3,6 +3,8 @@
 set -euo pipefail
 pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev libboost-iostreams-dev
       libpng-dev libgtest-dev libopenvdb-tools python3
+      # the style check (ctest format, make format)
+      clang-format
       # bench/accuracy: the oracle Hermite RBF (vsi_rbf), header-only Eigen
       libeigen3-dev
       # the Blender add-on's test (tests/blender: about a minute, skipped without it)

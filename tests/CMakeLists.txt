@@ -95,3 +95,16 @@ set_tests_properties(colmap PROPERTIES TIMEOUT 120)
 add_test(NAME colmap_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/colmap_cli_test.sh
          $<TARGET_FILE:vsi_cli> $<TARGET_FILE:test_colmap>)
 set_tests_properties(colmap_cli PROPERTIES TIMEOUT 300)
+
+# One brace style (.clang-format): the engine's and the program's sources as
+# `make format` leaves them. Needs Debian 12's clang-format (14): another
+# version formats differently, so the test is only made when that one is there.
+find_program(VSI_CLANG_FORMAT NAMES clang-format-14 clang-format)
+if(VSI_CLANG_FORMAT)
+  execute_process(COMMAND ${VSI_CLANG_FORMAT} --version OUTPUT_VARIABLE VSI_CLANG_FORMAT_VERSION)
+  if(VSI_CLANG_FORMAT_VERSION MATCHES "version 14\\.")
+    add_test(NAME format COMMAND make -s -C ${CMAKE_SOURCE_DIR} format-check
+             CLANG_FORMAT=${VSI_CLANG_FORMAT})
+    set_tests_properties(format PROPERTIES TIMEOUT 120)
+  endif()
+endif()
