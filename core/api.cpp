@@ -68,8 +68,7 @@ vsi_status copyAt(const std::vector<T> &v, size_t i, const char *what, T *out) {
 
 extern "C" {
 
-vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
-                     vsi_result **out) {
+vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user, vsi_result **out) {
     if (out) *out = nullptr;
     if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
     return guarded([&] {
@@ -109,7 +108,8 @@ vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], double *p
 }
 
 vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]) {
-    if (!r || !r->grid || !imin || !imax) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
+    if (!r || !r->grid || !imin || !imax)
+        return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
     const openvdb::CoordBBox b = r->grid->evalActiveVoxelBoundingBox();
     for (int a = 0; a < 3; ++a) {
         imin[a] = b.min()[a];
@@ -130,7 +130,8 @@ vsi_status vsi_result_copy_dense(const vsi_result *r, const int imin[3], const i
         for (int k = imin[2]; k <= imax[2]; ++k)
             for (int j = imin[1]; j <= imax[1]; ++j)
                 for (int i = imin[0]; i <= imax[0]; ++i)
-                    out[size_t(i - imin[0]) + nx * (size_t(j - imin[1]) + ny * size_t(k - imin[2]))] =
+                    out[size_t(i - imin[0]) +
+                        nx * (size_t(j - imin[1]) + ny * size_t(k - imin[2]))] =
                         acc.getValue(openvdb::Coord(i, j, k));
         return VSI_OK;
     });

@@ -22,8 +22,7 @@ vsi_status setErrorNoThrow(vsi_status s, const char *fn, const char *what,
 // Runs an entry point's body: std::bad_alloc -> VSI_ERR_OUT_OF_MEMORY, any
 // other exception -> VSI_ERR_INTERNAL, the message prefixed by "FN: " when
 // fn is given.
-template <typename F>
-vsi_status guarded(const char *fn, F &&body) noexcept {
+template <typename F> vsi_status guarded(const char *fn, F &&body) noexcept {
     try {
         return body();
     } catch (const std::bad_alloc &) {
@@ -36,8 +35,7 @@ vsi_status guarded(const char *fn, F &&body) noexcept {
 }
 
 // The same without a prefix.
-template <typename F>
-vsi_status guarded(F &&body) noexcept {
+template <typename F> vsi_status guarded(F &&body) noexcept {
     return guarded(nullptr, static_cast<F &&>(body));
 }
 

@@ -12,8 +12,7 @@ namespace {
 
 // Symmetric 3x3 eigen-decomposition by cyclic Jacobi rotations. a is
 // overwritten; on return the columns of v are the eigenvectors.
-void jacobiEigen(double a[3][3], double v[3][3], double w[3])
-{
+void jacobiEigen(double a[3][3], double v[3][3], double w[3]) {
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) v[i][j] = (i == j) ? 1.0 : 0.0;
     for (int sweep = 0; sweep < 50; ++sweep) {
@@ -24,8 +23,8 @@ void jacobiEigen(double a[3][3], double v[3][3], double w[3])
             for (int q = p + 1; q < 3; ++q) {
                 if (a[p][q] == 0.0) continue;
                 const double theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                const double t = (theta >= 0 ? 1.0 : -1.0) /
-                                 (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
+                const double t =
+                    (theta >= 0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1.0));
                 const double c = 1.0 / std::sqrt(t * t + 1.0), s = t * c;
                 for (int k = 0; k < 3; ++k) { // A <- A J
                     const double akp = a[k][p], akq = a[k][q];
@@ -49,17 +48,16 @@ void jacobiEigen(double a[3][3], double v[3][3], double w[3])
 }
 
 // Any unit vector perpendicular to unit u.
-Vec3 perpendicular(const Vec3 &u)
-{
-    const Vec3 a = (std::fabs(u.x()) < 0.6) ? Vec3(1, 0, 0)
-                   : (std::fabs(u.y()) < 0.6) ? Vec3(0, 1, 0) : Vec3(0, 0, 1);
+Vec3 perpendicular(const Vec3 &u) {
+    const Vec3 a = (std::fabs(u.x()) < 0.6)   ? Vec3(1, 0, 0)
+                   : (std::fabs(u.y()) < 0.6) ? Vec3(0, 1, 0)
+                                              : Vec3(0, 0, 1);
     Vec3 p = u.cross(a);
     p.normalize();
     return p;
 }
 
-double support(const std::vector<Vec3> &pts, const Vec3 &n)
-{
+double support(const std::vector<Vec3> &pts, const Vec3 &n) {
     double m = -HUGE_VAL;
     for (const Vec3 &p : pts) m = std::max(m, n.dot(p));
     return m;
@@ -67,8 +65,7 @@ double support(const std::vector<Vec3> &pts, const Vec3 &n)
 
 // Adds the half-space with unit normal n at the support of pts, plus thicken.
 void addSupported(std::vector<HalfSpace> &out, const std::vector<Vec3> &pts, const Vec3 &n,
-                  double thicken)
-{
+                  double thicken) {
     out.push_back(HalfSpace{n, support(pts, n) + thicken});
 }
 
@@ -83,10 +80,11 @@ struct Face {
 
 // 2D hull (Andrew's monotone chain) of points projected on the plane spanned
 // by unit u, v (w = u x v its normal); emits the edge planes and the slab.
-void hull2D(const std::vector<Vec3> &pts, const Vec3 &u, const Vec3 &v, const Vec3 &w,
-            double eps, double thicken, std::vector<HalfSpace> &out)
-{
-    struct P2 { double x, y; };
+void hull2D(const std::vector<Vec3> &pts, const Vec3 &u, const Vec3 &v, const Vec3 &w, double eps,
+            double thicken, std::vector<HalfSpace> &out) {
+    struct P2 {
+        double x, y;
+    };
     std::vector<P2> q(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) q[i] = {u.dot(pts[i]), v.dot(pts[i])};
     std::sort(q.begin(), q.end(),
@@ -125,15 +123,13 @@ void hull2D(const std::vector<Vec3> &pts, const Vec3 &u, const Vec3 &v, const Ve
 
 } // namespace
 
-bool insideAll(const std::vector<HalfSpace> &hull, const Vec3 &x, double tol)
-{
+bool insideAll(const std::vector<HalfSpace> &hull, const Vec3 &x, double tol) {
     for (const HalfSpace &h : hull)
         if (h.n.dot(x) > h.d + tol) return false;
     return true;
 }
 
-PointSpread pointSpread(const std::vector<Vec3> &pts)
-{
+PointSpread pointSpread(const std::vector<Vec3> &pts) {
     PointSpread s;
     if (pts.empty()) return s;
     Vec3 c(0.0);
@@ -179,8 +175,7 @@ PointSpread pointSpread(const std::vector<Vec3> &pts)
     return s;
 }
 
-std::vector<Vec3> padThinDirections(const std::vector<Vec3> &pts, double minExtent, double pad)
-{
+std::vector<Vec3> padThinDirections(const std::vector<Vec3> &pts, double minExtent, double pad) {
     const PointSpread s = pointSpread(pts);
     std::vector<Vec3> out = pts;
     for (int k = 0; k < 3; ++k) {
@@ -202,8 +197,7 @@ struct HullTolerances {
     double eps, degTol;
 };
 
-HullTolerances hullTolerances(const std::vector<Vec3> &pts)
-{
+HullTolerances hullTolerances(const std::vector<Vec3> &pts) {
     Vec3 lo(HUGE_VAL), hi(-HUGE_VAL);
     for (const Vec3 &p : pts)
         for (int k = 0; k < 3; ++k) {
@@ -211,7 +205,8 @@ HullTolerances hullTolerances(const std::vector<Vec3> &pts)
             hi[k] = std::max(hi[k], p[k]);
         }
     double scale = (hi - lo).length();
-    for (int k = 0; k < 3; ++k) scale = std::max(scale, std::max(std::fabs(lo[k]), std::fabs(hi[k])));
+    for (int k = 0; k < 3; ++k)
+        scale = std::max(scale, std::max(std::fabs(lo[k]), std::fabs(hi[k])));
     if (!(scale > 0)) scale = 1.0;
     return HullTolerances{1e-11 * scale, 1e-9 * scale};
 }
@@ -226,8 +221,7 @@ struct Simplex {
     Vec3 u{0.0}, w{0.0};
 };
 
-Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
-{
+Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol) {
     Simplex s;
     int ext[6] = {0, 0, 0, 0, 0, 0};
     for (int i = 0; i < int(pts.size()); ++i)
@@ -240,7 +234,11 @@ Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
     for (int a = 0; a < 6; ++a)
         for (int b = a + 1; b < 6; ++b) {
             const double dd = (pts[ext[a]] - pts[ext[b]]).lengthSqr();
-            if (dd > best) { best = dd; i0 = ext[a]; i1 = ext[b]; }
+            if (dd > best) {
+                best = dd;
+                i0 = ext[a];
+                i1 = ext[b];
+            }
         }
     if (std::sqrt(best) <= degTol) return s; // a single point
     s.dim = 1;
@@ -251,7 +249,10 @@ Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
     for (int i = 0; i < int(pts.size()); ++i) {
         const Vec3 d = pts[i] - pts[i0];
         const double dd = (d - s.u * s.u.dot(d)).lengthSqr();
-        if (dd > best) { best = dd; i2 = i; }
+        if (dd > best) {
+            best = dd;
+            i2 = i;
+        }
     }
     if (std::sqrt(best) <= degTol) return s; // collinear
     s.dim = 2;
@@ -261,7 +262,10 @@ Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
     best = -1;
     for (int i = 0; i < int(pts.size()); ++i) {
         const double dd = std::fabs(s.w.dot(pts[i] - pts[i0]));
-        if (dd > best) { best = dd; i3 = i; }
+        if (dd > best) {
+            best = dd;
+            i3 = i;
+        }
     }
     if (best <= degTol) return s; // coplanar
     s.dim = 3;
@@ -275,8 +279,8 @@ Simplex initialSimplex(const std::vector<Vec3> &pts, double degTol)
 // and fanning new faces from it.
 class IncrementalHull {
 public:
-    IncrementalHull(const std::vector<Vec3> &pts, double eps, const int t[4]) : pts_(pts), eps_(eps)
-    {
+    IncrementalHull(const std::vector<Vec3> &pts, double eps, const int t[4])
+        : pts_(pts), eps_(eps) {
         const Vec3 centre = (pts[t[0]] + pts[t[1]] + pts[t[2]] + pts[t[3]]) * 0.25;
         const int tri[4][3] = {{0, 1, 2}, {0, 3, 1}, {1, 3, 2}, {0, 2, 3}};
         for (const auto &tr : tri) {
@@ -286,25 +290,26 @@ public:
         }
     }
 
-    void add(int pi)
-    {
+    void add(int pi) {
         const int seed = mostVisibleFace(pts_[pi]);
         if (seed < 0) return; // inside (within tolerance)
         growVisible(pts_[pi], seed);
         if (!findHorizon()) return; // ambiguous: skip (the support pass covers it)
         for (int f : visible_) removeFace(f);
         for (size_t h = 0; h < horizon_.size(); ++h)
-            addFace(makeFace(horizon_[h].first, horizon_[h].second, pi, faces_[horizonOwner_[h]].n));
+            addFace(
+                makeFace(horizon_[h].first, horizon_[h].second, pi, faces_[horizonOwner_[h]].n));
         compactIfSparse();
     }
 
     const std::vector<Face> &faces() const { return faces_; }
 
 private:
-    Face makeFace(int a, int b, int c, const Vec3 &fallbackN) const
-    {
+    Face makeFace(int a, int b, int c, const Vec3 &fallbackN) const {
         Face f;
-        f.v[0] = a; f.v[1] = b; f.v[2] = c;
+        f.v[0] = a;
+        f.v[1] = b;
+        f.v[2] = c;
         Vec3 n = (pts_[b] - pts_[a]).cross(pts_[c] - pts_[a]);
         const double len = n.length();
         f.n = (len > 0) ? n / len : fallbackN;
@@ -313,15 +318,13 @@ private:
         return f;
     }
 
-    void addFace(const Face &f)
-    {
+    void addFace(const Face &f) {
         const int id = int(faces_.size());
         faces_.push_back(f);
         for (int e = 0; e < 3; ++e) edgeFace_[edgeKey(f.v[e], f.v[(e + 1) % 3])] = id;
     }
 
-    void removeFace(int f)
-    {
+    void removeFace(int f) {
         faces_[f].alive = false;
         for (int e = 0; e < 3; ++e) {
             auto it = edgeFace_.find(edgeKey(faces_[f].v[e], faces_[f].v[(e + 1) % 3]));
@@ -329,21 +332,22 @@ private:
         }
     }
 
-    int mostVisibleFace(const Vec3 &p) const
-    {
+    int mostVisibleFace(const Vec3 &p) const {
         int seed = -1;
         double far = eps_;
         for (int f = 0; f < int(faces_.size()); ++f) {
             if (!faces_[f].alive) continue;
             const double dist = faces_[f].n.dot(p) - faces_[f].d;
-            if (dist > far) { far = dist; seed = f; }
+            if (dist > far) {
+                far = dist;
+                seed = f;
+            }
         }
         return seed;
     }
 
     // The faces p sees, grown from the most visible one so they stay connected.
-    void growVisible(const Vec3 &p, int seed)
-    {
+    void growVisible(const Vec3 &p, int seed) {
         mark_.assign(faces_.size(), 0);
         visible_.clear();
         stack_.assign(1, seed);
@@ -367,8 +371,7 @@ private:
 
     // The edges of visible faces whose twin is not visible; false unless
     // they form a simple loop of at least 3 edges.
-    bool findHorizon()
-    {
+    bool findHorizon() {
         horizon_.clear();
         horizonOwner_.clear();
         starts_.clear();
@@ -387,8 +390,7 @@ private:
     }
 
     // Drops the dead faces now and then so the scans stay proportional to the hull.
-    void compactIfSparse()
-    {
+    void compactIfSparse() {
         if (!(faces_.size() > 64 && faces_.size() > 4 * edgeFace_.size() / 3 + 64)) return;
         std::vector<Face> alive;
         alive.reserve(edgeFace_.size() / 3 + 1);
@@ -404,7 +406,7 @@ private:
     std::vector<Face> faces_;
     std::unordered_map<uint64_t, int> edgeFace_; // directed edge -> face owning it
     std::vector<int> visible_, stack_;
-    std::vector<char> mark_; // per face: 0 unvisited, 1 visible, 2 not visible
+    std::vector<char> mark_;                   // per face: 0 unvisited, 1 visible, 2 not visible
     std::vector<std::pair<int, int>> horizon_; // (a, b), with the face beyond it
     std::vector<int> horizonOwner_;
     std::unordered_set<int> starts_;
@@ -413,8 +415,7 @@ private:
 // The faces' planes moved to the support of all points, near-duplicates
 // merged (sorted by normal), then pushed out by thicken.
 std::vector<HalfSpace> supportPlanes(const std::vector<Face> &faces, const std::vector<Vec3> &pts,
-                                     double eps, double thicken)
-{
+                                     double eps, double thicken) {
     std::vector<HalfSpace> planes, out;
     for (const Face &f : faces)
         if (f.alive) planes.push_back(HalfSpace{f.n, support(pts, f.n)});
@@ -440,8 +441,7 @@ std::vector<HalfSpace> supportPlanes(const std::vector<Face> &faces, const std::
 
 } // namespace
 
-std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken)
-{
+std::vector<HalfSpace> convexHull(const std::vector<Vec3> &pts, double thicken) {
     std::vector<HalfSpace> out;
     if (pts.empty()) return out;
     if (!(thicken >= 0)) thicken = 0;

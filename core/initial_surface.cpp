@@ -91,8 +91,10 @@ FloatGrid::Ptr buildPlane(const InitContext &c, std::string *) {
         if (points.size() == 2) {
             const Vec3 a = (points[1] - points[0]).unitSafe();
             n = (n - n.dot(a) * a);
-            if (n.length() < 1e-9) n = perpendicular(a);
-            else n.normalize();
+            if (n.length() < 1e-9)
+                n = perpendicular(a);
+            else
+                n.normalize();
         }
     } else if (points.size() == 2) {
         n = perpendicular((points[1] - points[0]).unitSafe());
@@ -121,10 +123,8 @@ FloatGrid::Ptr buildUser(const InitContext &c, std::string *error) {
 }
 
 const InitialSurface kInitialSurfaces[] = {
-    {VSI_INIT_ZHAO, buildHull, true},
-    {VSI_INIT_SPHERE, buildSphere, false},
-    {VSI_INIT_BOX, buildBox, false},
-    {VSI_INIT_PLANE, buildPlane, false},
+    {VSI_INIT_ZHAO, buildHull, true},  {VSI_INIT_SPHERE, buildSphere, false},
+    {VSI_INIT_BOX, buildBox, false},   {VSI_INIT_PLANE, buildPlane, false},
     {VSI_INIT_USER, buildUser, false},
 };
 

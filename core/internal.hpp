@@ -18,10 +18,10 @@ using Vec3 = openvdb::Vec3d;
 
 struct Constraint {
     vsi_constraint_kind kind = VSI_POINT;
-    Vec3 position{0.0};   // point, or ray origin O
-    Vec3 direction{0.0};  // unit r (rays)
-    Vec3 normal{0.0};     // unit N_i (rays)
-    Vec3 raw{0.0};        // the vector as given: normal, light or tangent
+    Vec3 position{0.0};  // point, or ray origin O
+    Vec3 direction{0.0}; // unit r (rays)
+    Vec3 normal{0.0};    // unit N_i (rays)
+    Vec3 raw{0.0};       // the vector as given: normal, light or tangent
 };
 
 struct ParamSpec {
@@ -56,7 +56,7 @@ struct vsi_result_s {
     vsi::Params params;                       // as used (AUTO values resolved in summary)
     vsi_summary summary{};
     std::vector<vsi_energy_record> energies;
-    std::vector<vsi_residual> residuals;      // one per constraint
+    std::vector<vsi_residual> residuals; // one per constraint
 };
 
 namespace vsi {

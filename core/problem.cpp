@@ -33,15 +33,18 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"tolerance", 0, 1, 2e-4, false, "equilibrium: mean interface speed, voxels/iteration"},
     {"init", 0, VSI_INIT_COUNT_ - 1, VSI_INIT_AUTO, true, "initial surface (vsi_init)"},
     {"convect", -1, 1, 0, false, "constant c of the passive convection (16)"},
-    {"smoothing", 0, VSI_SMOOTH_COUNT_ - 1, VSI_SMOOTH_AUTO, true, "smoothing term (vsi_smoothing)"},
-    {"point_term", 0, VSI_POINT_TERM_COUNT_ - 1, VSI_POINT_SAMPLE, true, "point term (vsi_point_term)"},
+    {"smoothing", 0, VSI_SMOOTH_COUNT_ - 1, VSI_SMOOTH_AUTO, true,
+     "smoothing term (vsi_smoothing)"},
+    {"point_term", 0, VSI_POINT_TERM_COUNT_ - 1, VSI_POINT_SAMPLE, true,
+     "point term (vsi_point_term)"},
     {"threads", 0, 1024, 0, true, "worker threads (0: all cores)"},
     {"record_every", 1, 1e6, 10, true, "energies recorded every N iterations"},
     {"init_iterations", 0, 1e7, 3000, true, "cap of Zhao's flow (15)"},
     {"domain_margin", 0, 10, 0.25, false, "domain margin, fraction of the constraints' extent"},
     {"cfl", 0.01, 100, 0.8, false, "fraction of the explicit stability limit (> 1 is unstable)"},
     {"memory_limit_mb", 0, 1e9, 0, false, "refuse problems estimated above this (0: RAM)"},
-    {"coarse_resolution", 0, 4096, 48, true, "coarse-to-fine: coarser levels down to this (0: off)"},
+    {"coarse_resolution", 0, 4096, 48, true,
+     "coarse-to-fine: coarser levels down to this (0: off)"},
     {"max_stages", 1, 64, 1, true, "largest stage count of an RKL1 flow iteration (1: explicit)"},
 };
 
@@ -65,16 +68,14 @@ constexpr double kMaxAbs = 1e15;
 // The value of an enum argument from a C caller, who may pass any int: in
 // C++ loading a value outside the enum's range is undefined behaviour, so
 // read its bytes (docs/robustness.md, fuzz findings).
-template <typename E>
-long long enumArg(const E &e) {
+template <typename E> long long enumArg(const E &e) {
     std::underlying_type_t<E> v;
     std::memcpy(&v, &e, sizeof v);
     return static_cast<long long>(v);
 }
 
 // names[e], or NULL when e is out of range.
-template <typename E, size_t N>
-const char *enumName(const char *const (&names)[N], const E &e) {
+template <typename E, size_t N> const char *enumName(const char *const (&names)[N], const E &e) {
     const long long v = enumArg(e);
     return (v >= 0 && v < static_cast<long long>(N)) ? names[v] : nullptr;
 }
@@ -117,8 +118,7 @@ vsi_status setErrorNoThrow(vsi_status s, const char *fn, const char *what,
         tlsError = fn ? std::string(fn) + ": " : std::string();
         tlsError += what;
         tlsError += detail;
-    } catch (...) {
-    }
+    } catch (...) {}
     return s;
 }
 
@@ -139,15 +139,15 @@ Params::Params() {
 // v / |v| for the vectors checkVec accepted (|v| > 1e-12), computed as
 // Vec3::normalize() does; normalize() itself leaves vectors shorter than its
 // 1e-7 tolerance unscaled (docs/robustness.md, fuzz findings).
-static Vec3 unitVec(const Vec3 &v) {
-    return v * (1.0 / v.length());
-}
+static Vec3 unitVec(const Vec3 &v) { return v * (1.0 / v.length()); }
 
 // Validates a ray constraint and fills c (direction normalised). 'vec' is
 // the kind's third vector; the target normal follows eqs. (1) and (2).
 static vsi_status makeRay(vsi_constraint_kind kind, const double o[3], const double d[3],
                           const double vec[3], Constraint &c) {
-    const char *vecName = kind == VSI_NORMAL ? "normal" : kind == VSI_SPECULAR ? "light" : "tangent";
+    const char *vecName = kind == VSI_NORMAL     ? "normal"
+                          : kind == VSI_SPECULAR ? "light"
+                                                 : "tangent";
     std::string e = checkVec("ray origin", o, false);
     if (e.empty()) e = checkVec("ray direction", d, true);
     if (e.empty()) e = checkVec(vecName, vec, true);
@@ -236,55 +236,55 @@ static vsi_status pushConstraint(vsi_problem *p, const Constraint &c, size_t *in
 
 vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index) {
     return guarded([&] {
-    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
-    std::string e = checkVec("point", xyz, false);
-    if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
-    Constraint c;
-    c.kind = VSI_POINT;
-    c.position = Vec3(xyz[0], xyz[1], xyz[2]);
-    return pushConstraint(p, c, index);
+        if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+        std::string e = checkVec("point", xyz, false);
+        if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
+        Constraint c;
+        c.kind = VSI_POINT;
+        c.position = Vec3(xyz[0], xyz[1], xyz[2]);
+        return pushConstraint(p, c, index);
     });
 }
 
 static vsi_status addRay(vsi_problem *p, vsi_constraint_kind k, const double o[3],
                          const double d[3], const double v[3], size_t *index) {
     return guarded([&] {
-    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
-    Constraint c;
-    vsi_status s = makeRay(k, o, d, v, c);
-    if (s != VSI_OK) return s;
-    return pushConstraint(p, c, index);
+        if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+        Constraint c;
+        vsi_status s = makeRay(k, o, d, v, c);
+        if (s != VSI_OK) return s;
+        return pushConstraint(p, c, index);
     });
 }
 
-vsi_status vsi_add_normal(vsi_problem *p, const double o[3], const double d[3],
-                          const double n[3], size_t *index) {
+vsi_status vsi_add_normal(vsi_problem *p, const double o[3], const double d[3], const double n[3],
+                          size_t *index) {
     return addRay(p, VSI_NORMAL, o, d, n, index);
 }
-vsi_status vsi_add_specular(vsi_problem *p, const double o[3], const double d[3],
-                            const double l[3], size_t *index) {
+vsi_status vsi_add_specular(vsi_problem *p, const double o[3], const double d[3], const double l[3],
+                            size_t *index) {
     return addRay(p, VSI_SPECULAR, o, d, l, index);
 }
-vsi_status vsi_add_contour(vsi_problem *p, const double o[3], const double d[3],
-                           const double t[3], size_t *index) {
+vsi_status vsi_add_contour(vsi_problem *p, const double o[3], const double d[3], const double t[3],
+                           size_t *index) {
     return addRay(p, VSI_CONTOUR, o, d, t, index);
 }
 
 vsi_status vsi_set_domain(vsi_problem *p, const double mn[3], const double mx[3]) {
     return guarded([&] {
-    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
-    std::string e = checkVec("domain min", mn, false);
-    if (e.empty()) e = checkVec("domain max", mx, false);
-    if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
-    for (int i = 0; i < 3; ++i)
-        if (!(mn[i] < mx[i]))
-            return setError(VSI_ERR_INVALID_ARGUMENT,
-                            std::string("domain min must be below max on every axis (axis ") +
-                                "xyz"[i] + ")");
-    p->hasDomain = true;
-    p->domainMin = Vec3(mn[0], mn[1], mn[2]);
-    p->domainMax = Vec3(mx[0], mx[1], mx[2]);
-    return VSI_OK;
+        if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+        std::string e = checkVec("domain min", mn, false);
+        if (e.empty()) e = checkVec("domain max", mx, false);
+        if (!e.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, e);
+        for (int i = 0; i < 3; ++i)
+            if (!(mn[i] < mx[i]))
+                return setError(VSI_ERR_INVALID_ARGUMENT,
+                                std::string("domain min must be below max on every axis (axis ") +
+                                    "xyz"[i] + ")");
+        p->hasDomain = true;
+        p->domainMin = Vec3(mn[0], mn[1], mn[2]);
+        p->domainMax = Vec3(mx[0], mx[1], mx[2]);
+        return VSI_OK;
     });
 }
 
@@ -301,42 +301,41 @@ static void toInfo(const Constraint &c, vsi_constraint_info *out) {
 
 vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constraint_info *out) {
     return guarded([&] {
-    if (!p || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
-    if (i >= p->constraints.size())
-        return setError(VSI_ERR_INVALID_ARGUMENT, "constraint index " + std::to_string(i) +
-                                                      " out of range (" +
-                                                      std::to_string(p->constraints.size()) +
-                                                      " constraints)");
-    toInfo(p->constraints[i], out);
-    return VSI_OK;
+        if (!p || !out) return setError(VSI_ERR_INVALID_ARGUMENT, "NULL argument");
+        if (i >= p->constraints.size())
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "constraint index " + std::to_string(i) + " out of range (" +
+                                std::to_string(p->constraints.size()) + " constraints)");
+        toInfo(p->constraints[i], out);
+        return VSI_OK;
     });
 }
 
 vsi_status vsi_set_param(vsi_problem *p, vsi_param keyArg, double value) {
     return guarded([&] {
-    if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
-    const long long key = enumArg(keyArg);
-    if (key < 0 || key >= VSI_PARAM_COUNT_)
-        return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
-    const ParamSpec &s = kParams[key];
-    std::ostringstream m;
-    if (!std::isfinite(value)) {
-        m << s.name << " must be a finite number";
-        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
-    }
-    if (value < s.lo || value > s.hi) {
-        m << s.name << " = " << value << " is out of range [" << s.lo << ", " << s.hi << "]";
-        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
-    }
-    if (s.integer && value != std::floor(value)) {
-        m << s.name << " must be a whole number, got " << value;
-        return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
-    }
-    if (key == VSI_PARAM_INIT && value == VSI_INIT_USER && !p->initFn && !p->initGrid)
-        return setError(VSI_ERR_INVALID_ARGUMENT,
-                        "init = user needs vsi_set_init_function or vsi_set_init_vdb first");
-    p->params.v[key] = value;
-    return VSI_OK;
+        if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "problem is NULL");
+        const long long key = enumArg(keyArg);
+        if (key < 0 || key >= VSI_PARAM_COUNT_)
+            return setError(VSI_ERR_INVALID_ARGUMENT, "unknown parameter " + std::to_string(key));
+        const ParamSpec &s = kParams[key];
+        std::ostringstream m;
+        if (!std::isfinite(value)) {
+            m << s.name << " must be a finite number";
+            return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+        }
+        if (value < s.lo || value > s.hi) {
+            m << s.name << " = " << value << " is out of range [" << s.lo << ", " << s.hi << "]";
+            return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+        }
+        if (s.integer && value != std::floor(value)) {
+            m << s.name << " must be a whole number, got " << value;
+            return setError(VSI_ERR_INVALID_ARGUMENT, m.str());
+        }
+        if (key == VSI_PARAM_INIT && value == VSI_INIT_USER && !p->initFn && !p->initGrid)
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "init = user needs vsi_set_init_function or vsi_set_init_vdb first");
+        p->params.v[key] = value;
+        return VSI_OK;
     });
 }
 

@@ -137,7 +137,7 @@ private:
     vsi_init resolveInit() const;
     vsi_smoothing resolveSmoothing() const;
     Fault checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
-                           double area0, int it) const;
+                     double area0, int it) const;
     nb::RebuildOptions rebuildOptions(int extra) const;
     void rebuild(int extra = 0);
     void findBalls();
@@ -176,8 +176,10 @@ private:
 vsi_status Solver::setup() {
     for (size_t i = 0; i < prob_.constraints.size(); ++i) {
         const Constraint &c = prob_.constraints[i];
-        if (c.kind == VSI_POINT) points_.push_back(c.position);
-        else rays_.push_back(i);
+        if (c.kind == VSI_POINT)
+            points_.push_back(c.position);
+        else
+            rays_.push_back(i);
     }
     const bool userInit = P(VSI_PARAM_INIT) == VSI_INIT_USER;
     if (points_.empty() && !userInit)
@@ -239,21 +241,23 @@ vsi_status Solver::setup() {
     interior_ = CoordBBox(lo, hi);
     box_ = interior_;
     box_.expand(2); // the Neumann ghost layer
-    worldBox_ = openvdb::BBoxd(Vec3(lo.x(), lo.y(), lo.z()) * h_, Vec3(hi.x(), hi.y(), hi.z()) * h_);
+    worldBox_ =
+        openvdb::BBoxd(Vec3(lo.x(), lo.y(), lo.z()) * h_, Vec3(hi.x(), hi.y(), hi.z()) * h_);
 
     // Memory estimate, refused before any allocation: a surface as large as
     // the box's faces, (2W+3) voxels thick, ~40 bytes a band voxel (phi, the
     // step's buffer, leaf overhead, the distance field of Zhao's flow), plus
     // the leaf-block scan of the initial sampling.
     const Coord d = interior_.dim();
-    const double faces = 2.0 * (double(d.x()) * d.y() + double(d.y()) * d.z() + double(d.x()) * d.z());
+    const double faces =
+        2.0 * (double(d.x()) * d.y() + double(d.y()) * d.z() + double(d.x()) * d.z());
     const double bytes = faces * (2 * W_ + 3) * 40.0 + cells / 512.0 * 32.0;
     double limit = P(VSI_PARAM_MEMORY_LIMIT_MB) * 1024.0 * 1024.0;
     if (limit <= 0) limit = 0.8 * double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
     if (bytes > limit) {
         std::ostringstream m;
-        m << "the grid would need about " << std::llround(bytes / 1048576.0) << " MiB ("
-          << d.x() << " x " << d.y() << " x " << d.z() << " voxels of size " << h_
+        m << "the grid would need about " << std::llround(bytes / 1048576.0) << " MiB (" << d.x()
+          << " x " << d.y() << " x " << d.z() << " voxels of size " << h_
           << "), above the limit of " << std::llround(limit / 1048576.0)
           << " MiB; lower the resolution or raise the voxel size";
         return setError(VSI_ERR_OUT_OF_MEMORY, m.str());
@@ -410,10 +414,19 @@ bool Solver::zhaoFlow() {
                 bestWorst = worst;
                 best = phi_->deepCopy();
             }
-            if (worst < 0.5) { ++it; break; }
-            if (st.meanChange < P(VSI_PARAM_TOLERANCE)) { ++it; break; }
+            if (worst < 0.5) {
+                ++it;
+                break;
+            }
+            if (st.meanChange < P(VSI_PARAM_TOLERANCE)) {
+                ++it;
+                break;
+            }
         }
-        if (!report(VSI_STAGE_INIT, it, cap)) { ++it; break; }
+        if (!report(VSI_STAGE_INIT, it, cap)) {
+            ++it;
+            break;
+        }
     }
     sum_.init_iterations = it;
     if (best) phi_ = best;
@@ -447,19 +460,21 @@ vsi_smoothing Solver::resolveSmoothing() const {
 // well under one; a super-step: its measured motion), an energy or area blown
 // up, or a surface that vanished.
 Fault Solver::checkFault(const nb::StepStats &st, bool precondition, double etot, double e0,
-                               double area0, int it) const {
+                         double area0, int it) const {
     const std::string at = " at iteration " + std::to_string(it);
-    const std::string cfl = " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
+    const std::string cfl =
+        " (time step too large? cfl = " + std::to_string(P(VSI_PARAM_CFL)) + ")";
     const double move = precondition ? st.maxChange : st.maxKernelMove;
     if (!st.finite || !std::isfinite(etot))
         return {VSI_FAULT_NOT_FINITE, "NaN or infinity in phi" + at + cfl};
     if (move > 2.0)
-        return {VSI_FAULT_UNSTABLE,
-                "unstable: the front moved " + std::to_string(move) + " voxels in one step" + at + cfl};
+        return {VSI_FAULT_UNSTABLE, "unstable: the front moved " + std::to_string(move) +
+                                        " voxels in one step" + at + cfl};
     if (etot > 1e3 * std::max(e0, 1e-30) + 1e-30 || st.area > 100 * area0)
         return {VSI_FAULT_ENERGY, "energy blew up" + at + " (E = " + std::to_string(etot) +
                                       ", started at " + std::to_string(e0) + ")"};
-    if (area0 > 0 && st.area < 1e-6 * area0) return {VSI_FAULT_VANISHED, "the surface vanished" + at};
+    if (area0 > 0 && st.area < 1e-6 * area0)
+        return {VSI_FAULT_VANISHED, "the surface vanished" + at};
     return {};
 }
 
@@ -486,8 +501,10 @@ double Solver::setTimeStep(nb::StepParams &sp, const nb::DistanceField *df, int 
 void Solver::mainFlow() {
     const vsi_smoothing sm = resolveSmoothing();
     sum_.smoothing_used = sm;
-    if (sm == VSI_SMOOTH_BENDING) bendingFlow();
-    else explicitFlow(sm);
+    if (sm == VSI_SMOOTH_BENDING)
+        bendingFlow();
+    else
+        explicitFlow(sm);
 }
 
 // The explicit models (area, volume): flowStep to equilibrium.
@@ -549,8 +566,8 @@ void Solver::explicitFlow(vsi_smoothing sm) {
         // supports, where the pulls make new crossings (as in the flow
         // step's own motion test; its workspace made their mask).
         if (sinceRebuild % 5 == 0 || S > 1)
-            moved = nb::maxInterfaceChange(*phi_, atRebuild,
-                                           sMax > 1 && ws_.pointMaskMade ? &ws_.pointMask : nullptr);
+            moved = nb::maxInterfaceChange(
+                *phi_, atRebuild, sMax > 1 && ws_.pointMaskMade ? &ws_.pointMask : nullptr);
         sp.kappaBar = st.area > 0 ? st.kappaArea / st.area : 0.0;
         const double vMax = st.maxChange / equiv, vMean = st.meanChange / equiv;
         if (rec) {
@@ -611,26 +628,28 @@ void Solver::bendingFlow() {
     }
     ws_.invalidate();
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    const nb::BendingStats st = nb::bendingFlow(*phi_, bp, points_, rays, [&](const nb::BendingProgress &g) {
-        prog_.max_speed = g.motionMax;
-        prog_.mean_speed = g.motionMean;
-        prog_.e_point = g.ePoint;
-        prog_.e_normal = g.eNormal;
-        prog_.e_total = g.eBend + g.ePoint + g.eNormal;
-        raysHit_ = g.raysHit;
-        // One record per outer step: max_speed is the solve's largest change
-        // near the zero set, mean_speed the zero set's mean motion (rebuilt to
-        // rebuilt); neither the flow time nor the area is measured per step.
-        energies_.push_back(energyRecord(g.iteration, nan, g.eNormal, g.ePoint, nan, prog_.e_total,
-                                         enclosedVolume(*phi_, interior_), g.motionMax,
-                                         g.motionMean, g.raysHit));
-        return report(VSI_STAGE_FLOW, g.iteration, bp.maxIterations);
-    });
+    const nb::BendingStats st =
+        nb::bendingFlow(*phi_, bp, points_, rays, [&](const nb::BendingProgress &g) {
+            prog_.max_speed = g.motionMax;
+            prog_.mean_speed = g.motionMean;
+            prog_.e_point = g.ePoint;
+            prog_.e_normal = g.eNormal;
+            prog_.e_total = g.eBend + g.ePoint + g.eNormal;
+            raysHit_ = g.raysHit;
+            // One record per outer step: max_speed is the solve's largest change
+            // near the zero set, mean_speed the zero set's mean motion (rebuilt to
+            // rebuilt); neither the flow time nor the area is measured per step.
+            energies_.push_back(energyRecord(g.iteration, nan, g.eNormal, g.ePoint, nan,
+                                             prog_.e_total, enclosedVolume(*phi_, interior_),
+                                             g.motionMax, g.motionMean, g.raysHit));
+            return report(VSI_STAGE_FLOW, g.iteration, bp.maxIterations);
+        });
     sum_.iterations = st.iterations;
     bendingEnergies_ = {st.last.eBend + st.last.ePoint + st.last.eNormal, st.last.eNormal,
                         st.last.ePoint};
     if (!st.fault.empty())
-        fault_ = {st.faultKind == nb::BendingFault::Vanished ? VSI_FAULT_VANISHED : VSI_FAULT_NOT_FINITE,
+        fault_ = {st.faultKind == nb::BendingFault::Vanished ? VSI_FAULT_VANISHED
+                                                             : VSI_FAULT_NOT_FINITE,
                   st.fault};
     sum_.stop_reason = fault_.any()   ? VSI_STOP_FAULT
                        : st.cancelled ? VSI_STOP_CANCELLED
@@ -697,12 +716,16 @@ vsi_status Solver::run(vsi_result **out) {
     }
     if (s != VSI_OK) return s;
     const double t1 = now();
-    if (!cancelled_) mainFlow();
-    else sum_.stop_reason = VSI_STOP_CANCELLED;
+    if (!cancelled_)
+        mainFlow();
+    else
+        sum_.stop_reason = VSI_STOP_CANCELLED;
     sum_.seconds_flow = now() - t1;
     vsi_result *r = makeResult();
-    if (out) *out = r;
-    else vsi_result_free(r);
+    if (out)
+        *out = r;
+    else
+        vsi_result_free(r);
     if (fault_.any()) return setError(VSI_ERR_NUMERICAL, fault_.what);
     return VSI_OK;
 }
@@ -737,8 +760,10 @@ vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi
     vsi_result *c = nullptr;
     vsi_status st = solve(lower, progress, user, &c);
     if (st != VSI_OK || !c || c->summary.stop_reason == VSI_STOP_CANCELLED) {
-        if (out) *out = c;
-        else delete c;
+        if (out)
+            *out = c;
+        else
+            delete c;
         return st;
     }
     vsi_problem_s finer = p;
@@ -758,8 +783,10 @@ vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi
         f->summary.seconds_init += c->summary.seconds_init + c->summary.seconds_flow;
     }
     delete c;
-    if (out) *out = f;
-    else delete f;
+    if (out)
+        *out = f;
+    else
+        delete f;
     return st;
 }
 

@@ -85,10 +85,10 @@ VSI_API vsi_problem *vsi_problem_new(void);
 VSI_API void vsi_problem_free(vsi_problem *p);
 
 typedef enum vsi_constraint_kind {
-    VSI_POINT = 0,    /* the surface passes through a point */
-    VSI_NORMAL = 1,   /* ray + the normal where it first meets the surface */
-    VSI_SPECULAR = 2, /* ray + light direction l: N = (l - r)/|l - r| (eq. 1) */
-    VSI_CONTOUR = 3,  /* ray + image tangent t: N = (t x r)/|t x r| (eq. 2) */
+    VSI_POINT = 0,             /* the surface passes through a point */
+    VSI_NORMAL = 1,            /* ray + the normal where it first meets the surface */
+    VSI_SPECULAR = 2,          /* ray + light direction l: N = (l - r)/|l - r| (eq. 1) */
+    VSI_CONTOUR = 3,           /* ray + image tangent t: N = (t x r)/|t x r| (eq. 2) */
     VSI_CONSTRAINT_KIND_COUNT_ /* number of kinds (not a kind) */
 } vsi_constraint_kind;
 
@@ -103,13 +103,13 @@ typedef enum vsi_constraint_kind {
 VSI_API vsi_status vsi_add_point(vsi_problem *p, const double xyz[3], size_t *index);
 /** Normal constraint: ray origin O, direction D, normal N (outward). */
 VSI_API vsi_status vsi_add_normal(vsi_problem *p, const double origin[3], const double dir[3],
-                          const double normal[3], size_t *index);
+                                  const double normal[3], size_t *index);
 /** Specular highlight: light direction l (from the surface towards the light). */
 VSI_API vsi_status vsi_add_specular(vsi_problem *p, const double origin[3], const double dir[3],
-                            const double light[3], size_t *index);
+                                    const double light[3], size_t *index);
 /** Apparent contour: image-curve tangent t, oriented so that t x r is outward. */
 VSI_API vsi_status vsi_add_contour(vsi_problem *p, const double origin[3], const double dir[3],
-                           const double tangent[3], size_t *index);
+                                   const double tangent[3], size_t *index);
 /** Optional domain box (world units). Without one, the domain is the
  *  bounding box of the points and ray origins' nearest approach, grown by
  *  VSI_PARAM_DOMAIN_MARGIN. min < max on every axis. */
@@ -119,9 +119,9 @@ VSI_API size_t vsi_constraint_count(const vsi_problem *p);
 
 typedef struct vsi_constraint_info {
     vsi_constraint_kind kind;
-    double position[3]; /* VSI_POINT: the point; rays: the origin O */
-    double direction[3];/* rays: unit direction r; points: 0 */
-    double normal[3];   /* rays: the unit target normal N_i; points: 0 */
+    double position[3];  /* VSI_POINT: the point; rays: the origin O */
+    double direction[3]; /* rays: unit direction r; points: 0 */
+    double normal[3];    /* rays: the unit target normal N_i; points: 0 */
 } vsi_constraint_info;
 
 /** Describes constraint i (0 <= i < vsi_constraint_count). */
@@ -132,41 +132,41 @@ VSI_API vsi_status vsi_get_constraint(const vsi_problem *p, size_t i, vsi_constr
  * not change the ABI. Each has bounds and a default (vsi_param_bounds);
  * enumerated parameters take the enum values below, passed as doubles. */
 typedef enum vsi_param {
-    VSI_PARAM_ALPHA = 0,           /* smoothing weight alpha of (12), > 0. default 0.1 */
-    VSI_PARAM_RESOLUTION,          /* voxels across the domain's longest side. default 96 */
-    VSI_PARAM_VOXEL_SIZE,          /* h in world units; 0 = from RESOLUTION. default 0 */
-    VSI_PARAM_BAND_HALF_WIDTH,     /* narrow band half-width, voxels (>= 3). default 4 */
-    VSI_PARAM_BALL_RADIUS,         /* radius eps of the normal balls B_eps(x_i), voxels. default 3 */
-    VSI_PARAM_POINT_WIDTH,         /* std. dev. of the point Gaussians delta_eps, voxels. default 1 */
-    VSI_PARAM_WEIGHT_NORMAL,       /* weight of E_N in (13). default 1 */
-    VSI_PARAM_WEIGHT_POINT,        /* weight of E_P in (13). default 1 */
-    VSI_PARAM_MAX_ITERATIONS,      /* iteration cap of the main flow (14), per level. default 4000 */
-    VSI_PARAM_TOLERANCE,           /* equilibrium: mean interface speed, voxels per
+    VSI_PARAM_ALPHA = 0,         /* smoothing weight alpha of (12), > 0. default 0.1 */
+    VSI_PARAM_RESOLUTION,        /* voxels across the domain's longest side. default 96 */
+    VSI_PARAM_VOXEL_SIZE,        /* h in world units; 0 = from RESOLUTION. default 0 */
+    VSI_PARAM_BAND_HALF_WIDTH,   /* narrow band half-width, voxels (>= 3). default 4 */
+    VSI_PARAM_BALL_RADIUS,       /* radius eps of the normal balls B_eps(x_i), voxels. default 3 */
+    VSI_PARAM_POINT_WIDTH,       /* std. dev. of the point Gaussians delta_eps, voxels. default 1 */
+    VSI_PARAM_WEIGHT_NORMAL,     /* weight of E_N in (13). default 1 */
+    VSI_PARAM_WEIGHT_POINT,      /* weight of E_P in (13). default 1 */
+    VSI_PARAM_MAX_ITERATIONS,    /* iteration cap of the main flow (14), per level. default 4000 */
+    VSI_PARAM_TOLERANCE,         /* equilibrium: mean interface speed, voxels per
                                       iteration, below which (in three records in a row)
                                       the flow has settled. default 2e-4 */
-    VSI_PARAM_INIT,                /* vsi_init. default VSI_INIT_AUTO */
-    VSI_PARAM_CONVECT,             /* constant c of the passive convection (16), world
+    VSI_PARAM_INIT,              /* vsi_init. default VSI_INIT_AUTO */
+    VSI_PARAM_CONVECT,           /* constant c of the passive convection (16), world
                                       units per unit distance; 0 = off. default 0 */
-    VSI_PARAM_SMOOTHING,           /* vsi_smoothing. default VSI_SMOOTH_AUTO */
-    VSI_PARAM_POINT_TERM,          /* vsi_point_term. default VSI_POINT_SAMPLE */
-    VSI_PARAM_THREADS,             /* worker threads; 0 = all cores. default 0 */
-    VSI_PARAM_RECORD_EVERY,        /* energies recorded every N iterations. default 10 */
-    VSI_PARAM_INIT_ITERATIONS,     /* cap of Zhao's flow (15) for the initial surface. default 3000 */
-    VSI_PARAM_DOMAIN_MARGIN,       /* margin around the constraints' bounds, as a fraction
+    VSI_PARAM_SMOOTHING,         /* vsi_smoothing. default VSI_SMOOTH_AUTO */
+    VSI_PARAM_POINT_TERM,        /* vsi_point_term. default VSI_POINT_SAMPLE */
+    VSI_PARAM_THREADS,           /* worker threads; 0 = all cores. default 0 */
+    VSI_PARAM_RECORD_EVERY,      /* energies recorded every N iterations. default 10 */
+    VSI_PARAM_INIT_ITERATIONS,   /* cap of Zhao's flow (15) for the initial surface. default 3000 */
+    VSI_PARAM_DOMAIN_MARGIN,     /* margin around the constraints' bounds, as a fraction
                                       of their largest extent. default 0.25 */
-    VSI_PARAM_CFL,                 /* fraction of the explicit stability limit (0.01..100;
+    VSI_PARAM_CFL,               /* fraction of the explicit stability limit (0.01..100;
                                       above 1 is unstable, for fault tests). default 0.8 */
-    VSI_PARAM_MEMORY_LIMIT_MB,     /* refuse problems estimated above this; 0 = physical
+    VSI_PARAM_MEMORY_LIMIT_MB,   /* refuse problems estimated above this; 0 = physical
                                       memory. default 0 */
-    VSI_PARAM_COARSE_RESOLUTION,   /* coarse-to-fine: the problem is first solved at half
+    VSI_PARAM_COARSE_RESOLUTION, /* coarse-to-fine: the problem is first solved at half
                                       the resolution (recursively) while that is at least
                                       this many voxels across, and each finer level starts
                                       from the coarser result; 0 = off. default 48 */
-    VSI_PARAM_MAX_STAGES,          /* largest number of stages of a flow iteration: with
+    VSI_PARAM_MAX_STAGES,        /* largest number of stages of a flow iteration: with
                                       S > 1 stages an iteration is one Runge-Kutta-Legendre
                                       super-step as long as (S^2+S)/2 explicit steps; the
                                       solver adapts S (docs/method.md); 1 = explicit. default 1 */
-    VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
+    VSI_PARAM_COUNT_             /* number of parameters (not a parameter) */
 } vsi_param;
 
 typedef enum vsi_init {
@@ -180,21 +180,21 @@ typedef enum vsi_init {
 } vsi_init;
 
 typedef enum vsi_smoothing {
-    VSI_SMOOTH_AUTO = 0,   /* VOLUME for a closed initial surface, AREA for an open one */
-    VSI_SMOOTH_AREA = 1,   /* area, mean-curvature motion: alpha*kappa (the paper) */
-    VSI_SMOOTH_VOLUME = 2, /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
+    VSI_SMOOTH_AUTO = 0,    /* VOLUME for a closed initial surface, AREA for an open one */
+    VSI_SMOOTH_AREA = 1,    /* area, mean-curvature motion: alpha*kappa (the paper) */
+    VSI_SMOOTH_VOLUME = 2,  /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
     VSI_SMOOTH_BENDING = 3, /* bending: alpha * sum (Laplacian phi)^2 on the band, linearly
                                implicit steps (docs/method.md, "Bending model") */
-    VSI_SMOOTH_COUNT_      /* number of smoothing models (not one) */
+    VSI_SMOOTH_COUNT_       /* number of smoothing models (not one) */
 } vsi_smoothing;
 
 typedef enum vsi_point_term {
-    VSI_POINT_KERNEL = 0,  /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: phi read through the kernel */
-    VSI_POINT_PAPER = 1,   /* (10)/(11) as written: phi <- phi exp(-dt delta_eps) */
-    VSI_POINT_ZHAO = 2,    /* the distance potential (8), flow (15), for comparison (Fig. 3) */
-    VSI_POINT_SAMPLE = 3,  /* E_P = 1/2 sum_y phi(y)^2 (9), phi(y) trilinear, descended along
+    VSI_POINT_KERNEL = 0, /* E_P = 1/2 sum_y (phi * delta_eps)(y)^2: phi read through the kernel */
+    VSI_POINT_PAPER = 1,  /* (10)/(11) as written: phi <- phi exp(-dt delta_eps) */
+    VSI_POINT_ZHAO = 2,   /* the distance potential (8), flow (15), for comparison (Fig. 3) */
+    VSI_POINT_SAMPLE = 3, /* E_P = 1/2 sum_y phi(y)^2 (9), phi(y) trilinear, descended along
                               the Gaussian delta_eps (the default: docs/method.md) */
-    VSI_POINT_TERM_COUNT_  /* number of point terms (not one) */
+    VSI_POINT_TERM_COUNT_ /* number of point terms (not one) */
 } vsi_point_term;
 
 /** Sets a parameter; out-of-bounds or non-finite values are refused with a
@@ -233,18 +233,18 @@ VSI_API double vsi_init_vdb_voxel_size(const vsi_problem *p);
 typedef struct vsi_result_s vsi_result; /* the outcome of a solve (below) */
 
 typedef enum vsi_stage {
-    VSI_STAGE_INIT = 0,  /* building the initial surface (Zhao's flow, convection) */
-    VSI_STAGE_FLOW = 1   /* the main flow (14) */
+    VSI_STAGE_INIT = 0, /* building the initial surface (Zhao's flow, convection) */
+    VSI_STAGE_FLOW = 1  /* the main flow (14) */
 } vsi_stage;
 
 typedef struct vsi_progress {
     vsi_stage stage;
-    int iteration;        /* of this stage, from 0 */
-    int max_iterations;   /* cap of this stage */
-    double time;          /* flow time reached */
+    int iteration;                           /* of this stage, from 0 */
+    int max_iterations;                      /* cap of this stage */
+    double time;                             /* flow time reached */
     double e_total, e_normal, e_point, area; /* last recorded energies (13) */
-    double max_speed;     /* largest interface speed, voxels per iteration */
-    double mean_speed;    /* mean interface speed, voxels per iteration */
+    double max_speed;                        /* largest interface speed, voxels per iteration */
+    double mean_speed;                       /* mean interface speed, voxels per iteration */
     int rays_hit, rays_total;
     double elapsed_seconds;
 } vsi_progress;
@@ -260,18 +260,18 @@ typedef int (*vsi_progress_fn)(const vsi_progress *info, void *user);
  *  the last good state is still returned in *out (when out is not NULL and a
  *  state exists) together with VSI_ERR_NUMERICAL. */
 VSI_API vsi_status vsi_solve(const vsi_problem *p, vsi_progress_fn progress, void *user,
-                     vsi_result **out);
+                             vsi_result **out);
 
 /* ---- Result ------------------------------------------------------------ */
 /* vsi_result is declared above vsi_solve. */
 VSI_API void vsi_result_free(vsi_result *r);
 
 typedef enum vsi_stop_reason {
-    VSI_STOP_CONVERGED = 0,  /* mean interface speed below the tolerance */
+    VSI_STOP_CONVERGED = 0, /* mean interface speed below the tolerance */
     VSI_STOP_MAX_ITERATIONS = 1,
-    VSI_STOP_CANCELLED = 2,  /* the progress callback asked to stop */
-    VSI_STOP_FAULT = 3,      /* numerical fault: this is the last good state */
-    VSI_STOP_SETTLED = 4     /* the mean interface speed stopped falling (over 200
+    VSI_STOP_CANCELLED = 2, /* the progress callback asked to stop */
+    VSI_STOP_FAULT = 3,     /* numerical fault: this is the last good state */
+    VSI_STOP_SETTLED = 4    /* the mean interface speed stopped falling (over 200
                                 iterations, by less than 3%): at the floor the normal
                                 term keeps, above the tolerance */
 } vsi_stop_reason;
@@ -293,26 +293,26 @@ VSI_API const char *vsi_fault_name(vsi_fault v);
 
 typedef struct vsi_summary {
     vsi_stop_reason stop_reason;
-    int converged;            /* stop_reason is VSI_STOP_CONVERGED or VSI_STOP_SETTLED */
-    int iterations;           /* of the main flow */
-    int init_iterations;      /* of Zhao's flow, 0 for other initial surfaces */
-    int coarse_levels;        /* coarser levels solved first (VSI_PARAM_COARSE_RESOLUTION) */
-    int coarse_iterations;    /* flow iterations of those levels, together */
-    vsi_init init_used;       /* AUTO resolved */
+    int converged;         /* stop_reason is VSI_STOP_CONVERGED or VSI_STOP_SETTLED */
+    int iterations;        /* of the main flow */
+    int init_iterations;   /* of Zhao's flow, 0 for other initial surfaces */
+    int coarse_levels;     /* coarser levels solved first (VSI_PARAM_COARSE_RESOLUTION) */
+    int coarse_iterations; /* flow iterations of those levels, together */
+    vsi_init init_used;    /* AUTO resolved */
     vsi_smoothing smoothing_used;
     double voxel_size;
     double domain_min[3], domain_max[3];
     uint64_t active_voxels;
-    uint64_t grid_bytes;      /* memory of the phi tree */
+    uint64_t grid_bytes;                             /* memory of the phi tree */
     double e_total, e_normal, e_point, area, volume; /* final energies of (13); volume NaN
                                                         for an open surface */
-    double max_point_residual_voxels;  /* max over points of |phi(y)|/h; NaN without points */
+    double max_point_residual_voxels;     /* max over points of |phi(y)|/h; NaN without points */
     double mean_angle_deg, max_angle_deg; /* over normal constraints whose ray hits; NaN
                                              if none hits */
     int rays_hit, rays_total;
     double seconds_init, seconds_flow;
-    char fault[256];          /* for VSI_STOP_FAULT: what went wrong */
-    vsi_fault fault_code;     /* for VSI_STOP_FAULT: which kind of fault; else VSI_FAULT_NONE */
+    char fault[256];      /* for VSI_STOP_FAULT: what went wrong */
+    vsi_fault fault_code; /* for VSI_STOP_FAULT: which kind of fault; else VSI_FAULT_NONE */
 } vsi_summary;
 VSI_API vsi_status vsi_result_summary(const vsi_result *r, vsi_summary *out);
 
@@ -320,8 +320,8 @@ typedef struct vsi_energy_record {
     int iteration;
     double time;
     double e_total, e_normal, e_point, area, volume;
-    double max_speed;          /* voxels per iteration: the largest interface speed */
-    double mean_speed;         /* voxels per iteration: the mean over the interface */
+    double max_speed;  /* voxels per iteration: the largest interface speed */
+    double mean_speed; /* voxels per iteration: the mean over the interface */
     int rays_hit;
 } vsi_energy_record;
 VSI_API size_t vsi_result_energy_count(const vsi_result *r);
@@ -335,7 +335,7 @@ typedef struct vsi_residual {
      * surface normal there and N_i */
     int hit;
     double hit_position[3];
-    double depth;              /* distance from the origin to the hit */
+    double depth; /* distance from the origin to the hit */
     double angle_deg;
     double surface_normal[3];
 } vsi_residual;
@@ -349,7 +349,7 @@ VSI_API vsi_status vsi_result_sample(const vsi_result *r, const double xyz[3], d
  *  voxel coordinates: world = index * voxel_size), x fastest. out holds
  *  (imax-imin+1) products of floats. */
 VSI_API vsi_status vsi_result_copy_dense(const vsi_result *r, const int imin[3], const int imax[3],
-                                 float *out);
+                                         float *out);
 /** The index box of the active voxels. */
 VSI_API vsi_status vsi_result_index_bounds(const vsi_result *r, int imin[3], int imax[3]);
 
@@ -384,7 +384,7 @@ VSI_API vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path
 typedef enum vsi_clip {
     VSI_CLIP_NONE = 0,
     VSI_CLIP_HULL = 1,
-    VSI_CLIP_COUNT_  /* number of clip modes (not one) */
+    VSI_CLIP_COUNT_ /* number of clip modes (not one) */
 } vsi_clip;
 /** Static name of a clip mode ("none", "hull"), NULL if out of range. */
 VSI_API const char *vsi_clip_name(vsi_clip v);
@@ -399,31 +399,31 @@ VSI_API vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, 
  *  extra_json, if not NULL, is a JSON object text merged in as "run".
  *  The same as vsi_result_write_report_ex with VSI_WRITE_TIMINGS. */
 VSI_API vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
-                                   const char *extra_json);
+                                           const char *extra_json);
 /** vsi_result_write_report with flags (VSI_WRITE_*; 0: reproducible bytes). */
 VSI_API vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
-                                      const char *extra_json, unsigned flags);
+                                              const char *extra_json, unsigned flags);
 
 typedef struct vsi_render_options {
-    int width, height;         /* pixels; default 640 x 480 */
-    int draw_constraints;      /* markers for points, rays and normals; default 1 */
+    int width, height;    /* pixels; default 640 x 480 */
+    int draw_constraints; /* markers for points, rays and normals; default 1 */
     /* camera: 0 = frame the constraints automatically */
     int has_camera;
     double eye[3], target[3], up[3];
-    double fov_deg;            /* vertical field of view; default 35 */
+    double fov_deg; /* vertical field of view; default 35 */
 } vsi_render_options;
 VSI_API void vsi_render_options_default(vsi_render_options *o);
 
 /** A shaded picture of the surface, EXR (".exr", half RGBA) or PNG (".png").
  *  Constraint markers come from the result's problem. */
 VSI_API vsi_status vsi_result_render(const vsi_result *r, const char *path,
-                             const vsi_render_options *opts);
+                                     const vsi_render_options *opts);
 
 /** Re-reads a .vdb written by vsi (or any float level set) as a result with
  *  the grid, the metadata summary, and no energies; constraints, if
  *  problem is not NULL, are taken from it and their residuals computed. */
 VSI_API vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem,
-                               vsi_result **out);
+                                       vsi_result **out);
 
 /** A human-readable description of a .vdb file (grids, class, voxel size,
  *  active voxels, bounds, metadata), malloc'ed; free with vsi_free(). */
@@ -477,12 +477,12 @@ enum {
 
 /** What a successful parse found; filled by the _ex variants. */
 typedef struct vsi_parse_info {
-    size_t first_index;   /* index of the first constraint added by this parse */
-    size_t count;         /* constraints added */
-    size_t *lines;        /* lines[k]: line of constraint first_index + k (malloc'ed) */
+    size_t first_index; /* index of the first constraint added by this parse */
+    size_t count;       /* constraints added */
+    size_t *lines;      /* lines[k]: line of constraint first_index + k (malloc'ed) */
     size_t points, normals, speculars, contours;
-    size_t domain_line;   /* line of the domain record, 0 if none */
-    size_t line_count;    /* lines read */
+    size_t domain_line; /* line of the domain record, 0 if none */
+    size_t line_count;  /* lines read */
 } vsi_parse_info;
 
 /** Frees info->lines and zeroes *info. NULL is a no-op. */
@@ -499,21 +499,22 @@ VSI_API vsi_status vsi_parse_file(const char *path, vsi_problem *p, char *err, s
 /** The same from memory: data[0..len) need not be NUL-terminated and may
  *  hold any bytes; name is used in messages. */
 VSI_API vsi_status vsi_parse_buffer(const char *name, const char *data, size_t len, vsi_problem *p,
-                            char *err, size_t errlen);
+                                    char *err, size_t errlen);
 
 /** As above with flags (VSI_PARSE_*) and, if info is not NULL, a description
  *  of what was read (free it with vsi_parse_info_free; on failure *info is
  *  zeroed and holds nothing to free). */
 VSI_API vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p,
-                             vsi_parse_info *info, char *err, size_t errlen);
-VSI_API vsi_status vsi_parse_buffer_ex(const char *name, const char *data, size_t len, unsigned flags,
-                               vsi_problem *p, vsi_parse_info *info, char *err, size_t errlen);
+                                     vsi_parse_info *info, char *err, size_t errlen);
+VSI_API vsi_status vsi_parse_buffer_ex(const char *name, const char *data, size_t len,
+                                       unsigned flags, vsi_problem *p, vsi_parse_info *info,
+                                       char *err, size_t errlen);
 
 /** The problem's check that the point constraints fix the depth: fails with
  *  "NAME: no point constraint (...)" when p holds no VSI_POINT. The parser
  *  runs it unless VSI_PARSE_ALLOW_NO_POINTS is given. */
 VSI_API vsi_status vsi_parse_require_points(const char *name, const vsi_problem *p, char *err,
-                                    size_t errlen);
+                                            size_t errlen);
 
 /** How a token reads as a number. */
 typedef enum vsi_number_status {
@@ -579,12 +580,12 @@ typedef struct vsi_colmap_camera {
 typedef struct vsi_colmap_image {
     uint32_t id;
     uint32_t camera_id;
-    size_t camera;     /* index into vsi_colmap.cameras */
-    double q[4];       /* qw, qx, qy, qz as read, normalised */
+    size_t camera; /* index into vsi_colmap.cameras */
+    double q[4];   /* qw, qx, qy, qz as read, normalised */
     double t[3];
-    double R[9];       /* world to camera, row-major, from q */
-    double centre[3];  /* C = -R^T t */
-    char *name;        /* as in the model (no spaces) */
+    double R[9];      /* world to camera, row-major, from q */
+    double centre[3]; /* C = -R^T t */
+    char *name;       /* as in the model (no spaces) */
     uint64_t num_points2d;
     size_t source;
 } vsi_colmap_image;
@@ -663,18 +664,19 @@ typedef struct vsi_colmap_light {
 
 /** Parses "flash", "sun:X,Y,Z" or "point:X,Y,Z" (numbers as in a
  *  constraint file). 0 on success, else -1 with a message in err. */
-VSI_API int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, size_t errlen);
+VSI_API int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err,
+                                   size_t errlen);
 
 typedef struct vsi_colmap_import_options {
     uint64_t min_track_length; /* keep points seen by at least this many images (3) */
     double max_error;          /* and with a reprojection error at most this, px (2) */
     int crop;                  /* 1: keep only points inside [crop_min, crop_max] (0) */
     double crop_min[3], crop_max[3];
-    const char *highlights;    /* highlights file, NULL for none */
-    vsi_colmap_light light;    /* for highlight lines without their own (NONE) */
-    int domain;                /* 1: a domain record around the kept points (1) */
-    double margin;             /* that box grown by margin x its largest side (0.25) */
-    const char *model_name;    /* named in the header comment (NULL: "<model>") */
+    const char *highlights; /* highlights file, NULL for none */
+    vsi_colmap_light light; /* for highlight lines without their own (NONE) */
+    int domain;             /* 1: a domain record around the kept points (1) */
+    double margin;          /* that box grown by margin x its largest side (0.25) */
+    const char *model_name; /* named in the header comment (NULL: "<model>") */
 } vsi_colmap_import_options;
 
 /** The defaults above. */

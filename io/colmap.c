@@ -23,8 +23,7 @@
 
 /* ---- messages ------------------------------------------------------------ */
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
+static void set_err(char *err, size_t errlen, const char *fmt, ...) {
     if (!err || errlen == 0) return;
     va_list ap;
     va_start(ap, fmt);
@@ -34,24 +33,33 @@ static void set_err(char *err, size_t errlen, const char *fmt, ...)
 
 /* A token as shown in a message: at most 40 bytes, "..." when cut, bytes that
  * are not printable ASCII as '?'. */
-static const char *shown(const char *tok, size_t n, char buf[48])
-{
+static const char *shown(const char *tok, size_t n, char buf[48]) {
     size_t lim = n > 40 ? 40 : n, k;
     for (k = 0; k < lim; k++) {
         unsigned char c = (unsigned char)tok[k];
         buf[k] = c >= 0x20 && c < 0x7f ? (char)c : '?';
     }
-    if (n > lim) memcpy(buf + k, "...", 4);
-    else buf[k] = '\0';
+    if (n > lim)
+        memcpy(buf + k, "...", 4);
+    else
+        buf[k] = '\0';
     return buf;
 }
 
 /* ---- models and their parameters ----------------------------------------- */
 
-static const char *const MODEL_NAMES[] = {
-    "SIMPLE_PINHOLE", "PINHOLE", "SIMPLE_RADIAL", "RADIAL", "OPENCV", "OPENCV_FISHEYE",
-    "FULL_OPENCV", "FOV", "SIMPLE_RADIAL_FISHEYE", "RADIAL_FISHEYE", "THIN_PRISM_FISHEYE",
-    "RAD_TAN_THIN_PRISM_FISHEYE"};
+static const char *const MODEL_NAMES[] = {"SIMPLE_PINHOLE",
+                                          "PINHOLE",
+                                          "SIMPLE_RADIAL",
+                                          "RADIAL",
+                                          "OPENCV",
+                                          "OPENCV_FISHEYE",
+                                          "FULL_OPENCV",
+                                          "FOV",
+                                          "SIMPLE_RADIAL_FISHEYE",
+                                          "RADIAL_FISHEYE",
+                                          "THIN_PRISM_FISHEYE",
+                                          "RAD_TAN_THIN_PRISM_FISHEYE"};
 enum { N_MODEL_NAMES = sizeof MODEL_NAMES / sizeof MODEL_NAMES[0], N_SUPPORTED = 5 };
 
 static const struct model_spec {
@@ -67,14 +75,12 @@ static const struct model_spec {
 
 static const char SUPPORTED[] = "SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL or OPENCV";
 
-const char *vsi_colmap_model_name(int model_id)
-{
+const char *vsi_colmap_model_name(int model_id) {
     return model_id >= 0 && model_id < (int)N_MODEL_NAMES ? MODEL_NAMES[model_id] : NULL;
 }
 
 /* Focal lengths and principal point of a camera. */
-static void intrinsics(const vsi_colmap_camera *c, double *fx, double *fy, double *cx, double *cy)
-{
+static void intrinsics(const vsi_colmap_camera *c, double *fx, double *fy, double *cx, double *cy) {
     const double *p = c->params;
     if (c->model == VSI_COLMAP_PINHOLE || c->model == VSI_COLMAP_OPENCV) {
         *fx = p[0], *fy = p[1], *cx = p[2], *cy = p[3];
@@ -84,8 +90,7 @@ static void intrinsics(const vsi_colmap_camera *c, double *fx, double *fy, doubl
 }
 
 /* Checks a camera's parameters (where: "FILE:LINE" or "FILE: byte N"). */
-static int check_camera(const vsi_colmap_camera *c, const char *where, char *err, size_t errlen)
-{
+static int check_camera(const vsi_colmap_camera *c, const char *where, char *err, size_t errlen) {
     const struct model_spec *ms = &MODELS[c->model];
     if (c->width < 1 || c->height < 1 || c->width > 1000000 || c->height > 1000000) {
         set_err(err, errlen, "%s: camera %u: image size %llux%llu is not within 1..1000000", where,
@@ -95,7 +100,8 @@ static int check_camera(const vsi_colmap_camera *c, const char *where, char *err
     for (int i = 0; i < ms->nparams; i++) {
         double v = c->params[i];
         if (!isfinite(v) || fabs(v) > VSI_PARSE_MAX_ABS) {
-            set_err(err, errlen, "%s: camera %u: parameter %s = %g is not a finite number of at most 1e15",
+            set_err(err, errlen,
+                    "%s: camera %u: parameter %s = %g is not a finite number of at most 1e15",
                     where, c->id, ms->params[i], v);
             return 0;
         }
@@ -103,8 +109,8 @@ static int check_camera(const vsi_colmap_camera *c, const char *where, char *err
     double fx, fy, cx, cy;
     intrinsics(c, &fx, &fy, &cx, &cy);
     if (!(fx > 0) || !(fy > 0)) {
-        set_err(err, errlen, "%s: camera %u: focal length %s = %.17g must be positive", where, c->id,
-                !(fx > 0) ? ms->params[0] : "fy", !(fx > 0) ? fx : fy);
+        set_err(err, errlen, "%s: camera %u: focal length %s = %.17g must be positive", where,
+                c->id, !(fx > 0) ? ms->params[0] : "fy", !(fx > 0) ? fx : fy);
         return 0;
     }
     return 1;
@@ -113,8 +119,7 @@ static int check_camera(const vsi_colmap_camera *c, const char *where, char *err
 /* ---- geometry ------------------------------------------------------------ */
 
 /* R (row-major) of the unit quaternion (w, x, y, z), as Eigen and COLMAP. */
-static void quat_to_R(const double q[4], double R[9])
-{
+static void quat_to_R(const double q[4], double R[9]) {
     double w = q[0], x = q[1], y = q[2], z = q[3];
     R[0] = 1 - 2 * (y * y + z * z), R[1] = 2 * (x * y - w * z), R[2] = 2 * (x * z + w * y);
     R[3] = 2 * (x * y + w * z), R[4] = 1 - 2 * (x * x + z * z), R[5] = 2 * (y * z - w * x);
@@ -122,10 +127,9 @@ static void quat_to_R(const double q[4], double R[9])
 }
 
 /* Normalises q and sets R and the centre; 0 if |q| is not 1 within 1e-6. */
-static int set_pose(vsi_colmap_image *im, const char *where, char *err, size_t errlen)
-{
-    double n = sqrt(im->q[0] * im->q[0] + im->q[1] * im->q[1] + im->q[2] * im->q[2] +
-                    im->q[3] * im->q[3]);
+static int set_pose(vsi_colmap_image *im, const char *where, char *err, size_t errlen) {
+    double n =
+        sqrt(im->q[0] * im->q[0] + im->q[1] * im->q[1] + im->q[2] * im->q[2] + im->q[3] * im->q[3]);
     if (!(fabs(n - 1) <= 1e-6)) {
         set_err(err, errlen,
                 "%s: image %u: quaternion (%g, %g, %g, %g) has length %.9g, not 1 (tolerance 1e-6)",
@@ -135,16 +139,14 @@ static int set_pose(vsi_colmap_image *im, const char *where, char *err, size_t e
     for (int i = 0; i < 4; i++) im->q[i] /= n;
     quat_to_R(im->q, im->R);
     const double *R = im->R, *t = im->t;
-    for (int a = 0; a < 3; a++)
-        im->centre[a] = -(R[a] * t[0] + R[3 + a] * t[1] + R[6 + a] * t[2]);
+    for (int a = 0; a < 3; a++) im->centre[a] = -(R[a] * t[0] + R[3 + a] * t[1] + R[6 + a] * t[2]);
     return 1;
 }
 
 /* COLMAP's distortion of a normalised point (x, y) -> (xd, yd), and its
  * Jacobian J = d(xd, yd)/d(x, y), row-major. */
 static void distort(const vsi_colmap_camera *c, double x, double y, double *xd, double *yd,
-                    double J[4])
-{
+                    double J[4]) {
     const double *p = c->params;
     double k1 = 0, k2 = 0, p1 = 0, p2 = 0;
     switch (c->model) {
@@ -165,12 +167,12 @@ static void distort(const vsi_colmap_camera *c, double x, double y, double *xd, 
 }
 
 vsi_status vsi_colmap_project(const vsi_colmap_camera *cam, const vsi_colmap_image *img,
-                              const double X[3], double uv[2])
-{
+                              const double X[3], double uv[2]) {
     if (!cam || !img || !X || !uv) return VSI_ERR_INVALID_ARGUMENT;
     const double *R = img->R;
     double xc[3];
-    for (int a = 0; a < 3; a++) xc[a] = R[3 * a] * X[0] + R[3 * a + 1] * X[1] + R[3 * a + 2] * X[2] + img->t[a];
+    for (int a = 0; a < 3; a++)
+        xc[a] = R[3 * a] * X[0] + R[3 * a + 1] * X[1] + R[3 * a + 2] * X[2] + img->t[a];
     if (!(xc[2] > 0)) return VSI_ERR_INVALID_ARGUMENT;
     double xd, yd, J[4], fx, fy, cx, cy;
     distort(cam, xc[0] / xc[2], xc[1] / xc[2], &xd, &yd, J);
@@ -181,9 +183,8 @@ vsi_status vsi_colmap_project(const vsi_colmap_camera *cam, const vsi_colmap_ima
 }
 
 vsi_status vsi_colmap_backproject(const vsi_colmap_camera *cam, const vsi_colmap_image *img,
-                                  double u, double v, double origin[3], double dir[3],
-                                  char *err, size_t errlen)
-{
+                                  double u, double v, double origin[3], double dir[3], char *err,
+                                  size_t errlen) {
     if (!cam || !img || !origin || !dir || !isfinite(u) || !isfinite(v)) {
         set_err(err, errlen, "backproject: bad argument");
         return VSI_ERR_INVALID_ARGUMENT;
@@ -214,16 +215,17 @@ vsi_status vsi_colmap_backproject(const vsi_colmap_camera *cam, const vsi_colmap
             if (!isfinite(x) || !isfinite(y) || fabs(x) > 1e6 || fabs(y) > 1e6) break;
         }
         if (ok <= 0) {
-            set_err(err, errlen,
-                    "pixel (%.9g, %.9g) of image %s: %s", u, v, img->name,
+            set_err(err, errlen, "pixel (%.9g, %.9g) of image %s: %s", u, v, img->name,
                     ok < 0 ? "lies beyond the fold of the camera's distortion (no unique ray)"
-                           : "undistortion does not converge in 100 Newton steps (distortion too strong there)");
+                           : "undistortion does not converge in 100 Newton steps (distortion too "
+                             "strong there)");
             return VSI_ERR_NUMERICAL;
         }
     }
     if (!isfinite(x) || !isfinite(y)) {
-        set_err(err, errlen, "pixel (%.9g, %.9g) of image %s maps to no finite ray (focal length %g)",
-                u, v, img->name, fx < fy ? fx : fy);
+        set_err(err, errlen,
+                "pixel (%.9g, %.9g) of image %s maps to no finite ray (focal length %g)", u, v,
+                img->name, fx < fy ? fx : fy);
         return VSI_ERR_NUMERICAL;
     }
     /* (x, y, 1) scaled to at most 1 first, so that its length cannot overflow */
@@ -255,8 +257,7 @@ typedef struct tokens {
     size_t bufcap;
 } tokens;
 
-static void tokens_free(tokens *t)
-{
+static void tokens_free(tokens *t) {
     free(t->tok);
     free(t->tlen);
     free(t->buf);
@@ -267,8 +268,7 @@ enum { NEXT_EOF = 0, NEXT_LINE = 1, NEXT_ERROR = -1, NEXT_OOM = -2 };
 
 /* The next line of in, split into tokens (a comment line gives n = 0 and
  * *comment = 1). */
-static int next_line(text_in *in, tokens *t, int *comment, char *err, size_t errlen)
-{
+static int next_line(text_in *in, tokens *t, int *comment, char *err, size_t errlen) {
     if (in->pos >= in->len) return NEXT_EOF;
     in->line++;
     const char *s = in->data + in->pos;
@@ -281,8 +281,8 @@ static int next_line(text_in *in, tokens *t, int *comment, char *err, size_t err
     for (size_t k = 0; k < n; k++) {
         unsigned char c = (unsigned char)s[k];
         if ((c < 0x20 && c != '\t') || c == 0x7f) {
-            set_err(err, errlen, "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", in->name,
-                    in->line, (unsigned)c, k + 1);
+            set_err(err, errlen, "%s:%zu: binary data (byte 0x%02x in column %zu is not text)",
+                    in->name, in->line, (unsigned)c, k + 1);
             return NEXT_ERROR;
         }
     }
@@ -322,8 +322,7 @@ static int next_line(text_in *in, tokens *t, int *comment, char *err, size_t err
 
 /* A decimal number field (1-based field index i, named what). */
 static int num_field(const text_in *in, const char *tok, int i, const char *what, double *out,
-                     char *err, size_t errlen)
-{
+                     char *err, size_t errlen) {
     const char *why = NULL;
     switch (vsi_parse_number(tok, out)) {
     case VSI_NUMBER_OK: return 1;
@@ -340,22 +339,25 @@ static int num_field(const text_in *in, const char *tok, int i, const char *what
 
 /* An unsigned decimal integer field at most max (COLMAP's ids and counts). */
 static int uint_field(const text_in *in, const char *tok, int i, const char *what, uint64_t max,
-                      uint64_t *out, char *err, size_t errlen)
-{
+                      uint64_t *out, char *err, size_t errlen) {
     uint64_t v = 0;
     const char *s = tok;
     int ok = *s != '\0';
     for (; *s && ok; s++) {
-        if (*s < '0' || *s > '9') ok = 0;
-        else if (v > (max - (uint64_t)(*s - '0')) / 10) ok = -1;
-        else v = v * 10 + (uint64_t)(*s - '0');
+        if (*s < '0' || *s > '9')
+            ok = 0;
+        else if (v > (max - (uint64_t)(*s - '0')) / 10)
+            ok = -1;
+        else
+            v = v * 10 + (uint64_t)(*s - '0');
         if (ok < 0) break;
     }
     if (ok != 1) {
         char b[48];
         if (ok < 0)
-            set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is out of range (at most %llu)", in->name,
-                    in->line, i, what, shown(tok, strlen(tok), b), (unsigned long long)max);
+            set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is out of range (at most %llu)",
+                    in->name, in->line, i, what, shown(tok, strlen(tok), b),
+                    (unsigned long long)max);
         else
             set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is not an unsigned integer", in->name,
                     in->line, i, what, shown(tok, strlen(tok), b));
@@ -373,30 +375,26 @@ typedef struct bin_in {
     size_t len, pos;
 } bin_in;
 
-static int bin_need(bin_in *b, size_t n, const char *what, char *err, size_t errlen)
-{
+static int bin_need(bin_in *b, size_t n, const char *what, char *err, size_t errlen) {
     if (b->len - b->pos >= n) return 1;
     set_err(err, errlen, "%s: truncated at byte %zu (reading %s)", b->name, b->len, what);
     return 0;
 }
 
-static uint64_t le(const unsigned char *p, int n)
-{
+static uint64_t le(const unsigned char *p, int n) {
     uint64_t v = 0;
     for (int i = n - 1; i >= 0; i--) v = (v << 8) | p[i];
     return v;
 }
 
-static int rd_u32(bin_in *b, uint32_t *out, const char *what, char *err, size_t errlen)
-{
+static int rd_u32(bin_in *b, uint32_t *out, const char *what, char *err, size_t errlen) {
     if (!bin_need(b, 4, what, err, errlen)) return 0;
     *out = (uint32_t)le(b->data + b->pos, 4);
     b->pos += 4;
     return 1;
 }
 
-static int rd_u64(bin_in *b, uint64_t *out, const char *what, char *err, size_t errlen)
-{
+static int rd_u64(bin_in *b, uint64_t *out, const char *what, char *err, size_t errlen) {
     if (!bin_need(b, 8, what, err, errlen)) return 0;
     *out = le(b->data + b->pos, 8);
     b->pos += 8;
@@ -404,8 +402,7 @@ static int rd_u64(bin_in *b, uint64_t *out, const char *what, char *err, size_t 
 }
 
 /* n doubles, each finite and |x| <= 1e15. */
-static int rd_doubles(bin_in *b, double *out, int n, const char *what, char *err, size_t errlen)
-{
+static int rd_doubles(bin_in *b, double *out, int n, const char *what, char *err, size_t errlen) {
     if (!bin_need(b, (size_t)n * 8, what, err, errlen)) return 0;
     for (int i = 0; i < n; i++) {
         uint64_t bits = le(b->data + b->pos + 8 * (size_t)i, 8);
@@ -422,8 +419,7 @@ static int rd_doubles(bin_in *b, double *out, int n, const char *what, char *err
 
 /* A count of items of at least min_size bytes each must fit in what is left. */
 static int check_count(bin_in *b, uint64_t count, size_t min_size, const char *items, char *err,
-                       size_t errlen)
-{
+                       size_t errlen) {
     uint64_t left = b->len - b->pos;
     if (count <= left / min_size) return 1;
     set_err(err, errlen,
@@ -433,8 +429,7 @@ static int check_count(bin_in *b, uint64_t count, size_t min_size, const char *i
     return 0;
 }
 
-static int bin_end(const bin_in *b, char *err, size_t errlen)
-{
+static int bin_end(const bin_in *b, char *err, size_t errlen) {
     if (b->pos == b->len) return 1;
     set_err(err, errlen, "%s: %zu bytes after the last record (from byte %zu)", b->name,
             b->len - b->pos, b->pos);
@@ -451,29 +446,25 @@ typedef struct reading {
     size_t cam_cap, img_cap, pt_cap;
 } reading;
 
-static int cmp_camera(const void *a, const void *b)
-{
+static int cmp_camera(const void *a, const void *b) {
     const vsi_colmap_camera *x = a, *y = b;
     if (x->id != y->id) return x->id < y->id ? -1 : 1;
     return x->source < y->source ? -1 : x->source > y->source;
 }
 
-static int cmp_image(const void *a, const void *b)
-{
+static int cmp_image(const void *a, const void *b) {
     const vsi_colmap_image *x = a, *y = b;
     if (x->id != y->id) return x->id < y->id ? -1 : 1;
     return x->source < y->source ? -1 : x->source > y->source;
 }
 
-static int cmp_point(const void *a, const void *b)
-{
+static int cmp_point(const void *a, const void *b) {
     const vsi_colmap_point *x = a, *y = b;
     if (x->id != y->id) return x->id < y->id ? -1 : 1;
     return x->source < y->source ? -1 : x->source > y->source;
 }
 
-static int cmp_image_name(const void *a, const void *b)
-{
+static int cmp_image_name(const void *a, const void *b) {
     const vsi_colmap_image *x = *(const vsi_colmap_image *const *)a,
                            *y = *(const vsi_colmap_image *const *)b;
     int c = strcmp(x->name, y->name);
@@ -484,8 +475,7 @@ static int cmp_image_name(const void *a, const void *b)
 /* "line N" or "byte N" of a source position. */
 static const char *src_word(const vsi_colmap *m) { return m->binary ? "byte" : "line"; }
 
-static int grow(void **arr, size_t *cap, size_t need, size_t size)
-{
+static int grow(void **arr, size_t *cap, size_t need, size_t size) {
     if (need <= *cap) return 1;
     size_t nc = *cap ? *cap * 2 : 16;
     while (nc < need) nc *= 2;
@@ -496,14 +486,12 @@ static int grow(void **arr, size_t *cap, size_t need, size_t size)
     return 1;
 }
 
-static vsi_status oom(reading *r)
-{
+static vsi_status oom(reading *r) {
     set_err(r->err, r->errlen, "out of memory reading the COLMAP model");
     return VSI_ERR_OUT_OF_MEMORY;
 }
 
-static vsi_status finish_cameras(reading *r)
-{
+static vsi_status finish_cameras(reading *r) {
     vsi_colmap *m = r->m;
     if (m->ncameras == 0) {
         set_err(r->err, r->errlen, "%s: no cameras", r->names[0]);
@@ -512,37 +500,39 @@ static vsi_status finish_cameras(reading *r)
     qsort(m->cameras, m->ncameras, sizeof *m->cameras, cmp_camera);
     for (size_t i = 1; i < m->ncameras; i++)
         if (m->cameras[i].id == m->cameras[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: camera %u is defined twice (%s %zu and %zu)", r->names[0],
-                    m->cameras[i].id, src_word(m), m->cameras[i - 1].source, m->cameras[i].source);
+            set_err(r->err, r->errlen, "%s: camera %u is defined twice (%s %zu and %zu)",
+                    r->names[0], m->cameras[i].id, src_word(m), m->cameras[i - 1].source,
+                    m->cameras[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     return VSI_OK;
 }
 
-static size_t find_camera_index(const vsi_colmap *m, uint32_t id)
-{
+static size_t find_camera_index(const vsi_colmap *m, uint32_t id) {
     size_t lo = 0, hi = m->ncameras;
     while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
-        if (m->cameras[mid].id < id) lo = mid + 1;
-        else hi = mid;
+        if (m->cameras[mid].id < id)
+            lo = mid + 1;
+        else
+            hi = mid;
     }
     return lo < m->ncameras && m->cameras[lo].id == id ? lo : (size_t)-1;
 }
 
-static const vsi_colmap_image *find_image_id(const vsi_colmap *m, uint32_t id)
-{
+static const vsi_colmap_image *find_image_id(const vsi_colmap *m, uint32_t id) {
     size_t lo = 0, hi = m->nimages;
     while (lo < hi) {
         size_t mid = lo + (hi - lo) / 2;
-        if (m->images[mid].id < id) lo = mid + 1;
-        else hi = mid;
+        if (m->images[mid].id < id)
+            lo = mid + 1;
+        else
+            hi = mid;
     }
     return lo < m->nimages && m->images[lo].id == id ? &m->images[lo] : NULL;
 }
 
-static vsi_status finish_images(reading *r)
-{
+static vsi_status finish_images(reading *r) {
     vsi_colmap *m = r->m;
     if (m->nimages == 0) {
         set_err(r->err, r->errlen, "%s: no images", r->names[1]);
@@ -551,8 +541,9 @@ static vsi_status finish_images(reading *r)
     qsort(m->images, m->nimages, sizeof *m->images, cmp_image);
     for (size_t i = 1; i < m->nimages; i++)
         if (m->images[i].id == m->images[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: image %u is defined twice (%s %zu and %zu)", r->names[1],
-                    m->images[i].id, src_word(m), m->images[i - 1].source, m->images[i].source);
+            set_err(r->err, r->errlen, "%s: image %u is defined twice (%s %zu and %zu)",
+                    r->names[1], m->images[i].id, src_word(m), m->images[i - 1].source,
+                    m->images[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     const vsi_colmap_image **idx = malloc(m->nimages * sizeof *idx);
@@ -564,9 +555,10 @@ static vsi_status finish_images(reading *r)
         const vsi_colmap_image *a = idx[i - 1], *b = idx[i];
         if (strcmp(a->name, b->name) == 0) {
             char sb[48];
-            set_err(r->err, r->errlen, "%s: images %u and %u have the same name '%s' (%s %zu and %zu)",
-                    r->names[1], a->id, b->id, shown(a->name, strlen(a->name), sb), src_word(m),
-                    a->source, b->source);
+            set_err(r->err, r->errlen,
+                    "%s: images %u and %u have the same name '%s' (%s %zu and %zu)", r->names[1],
+                    a->id, b->id, shown(a->name, strlen(a->name), sb), src_word(m), a->source,
+                    b->source);
             st = VSI_ERR_INVALID_ARGUMENT;
         }
     }
@@ -574,23 +566,21 @@ static vsi_status finish_images(reading *r)
     return st;
 }
 
-static vsi_status finish_points(reading *r)
-{
+static vsi_status finish_points(reading *r) {
     vsi_colmap *m = r->m;
     if (m->npoints > 1) qsort(m->points, m->npoints, sizeof *m->points, cmp_point);
     for (size_t i = 1; i < m->npoints; i++)
         if (m->points[i].id == m->points[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: point %llu is defined twice (%s %zu and %zu)", r->names[2],
-                    (unsigned long long)m->points[i].id, src_word(m), m->points[i - 1].source,
-                    m->points[i].source);
+            set_err(r->err, r->errlen, "%s: point %llu is defined twice (%s %zu and %zu)",
+                    r->names[2], (unsigned long long)m->points[i].id, src_word(m),
+                    m->points[i - 1].source, m->points[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     return VSI_OK;
 }
 
 /* A camera model named in cameras.txt. */
-static int model_by_name(const text_in *in, const char *tok, int *model, char *err, size_t errlen)
-{
+static int model_by_name(const text_in *in, const char *tok, int *model, char *err, size_t errlen) {
     for (int i = 0; i < (int)N_MODEL_NAMES; i++)
         if (strcmp(tok, MODEL_NAMES[i]) == 0) {
             if (i >= N_SUPPORTED) {
@@ -607,8 +597,7 @@ static int model_by_name(const text_in *in, const char *tok, int *model, char *e
     return 0;
 }
 
-static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t)
-{
+static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t) {
     vsi_colmap *m = r->m;
     char where[512];
     int comment, rc;
@@ -639,7 +628,8 @@ static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t)
         }
         c.nparams = ms->nparams;
         for (int i = 0; i < ms->nparams; i++)
-            if (!num_field(in, t->tok[4 + i], 5 + i, ms->params[i], &c.params[i], r->err, r->errlen))
+            if (!num_field(in, t->tok[4 + i], 5 + i, ms->params[i], &c.params[i], r->err,
+                           r->errlen))
                 return VSI_ERR_INVALID_ARGUMENT;
         c.source = in->line;
         snprintf(where, sizeof where, "%s:%zu", in->name, in->line);
@@ -652,9 +642,9 @@ static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t)
     return finish_cameras(r);
 }
 
-static vsi_status read_images_text(reading *r, text_in *in, tokens *t)
-{
-    static const char *const F[] = {"IMAGE_ID", "QW", "QX", "QY", "QZ", "TX", "TY", "TZ", "CAMERA_ID", "NAME"};
+static vsi_status read_images_text(reading *r, text_in *in, tokens *t) {
+    static const char *const F[] = {"IMAGE_ID", "QW", "QX", "QY",        "QZ",
+                                    "TX",       "TY", "TZ", "CAMERA_ID", "NAME"};
     vsi_colmap *m = r->m;
     char where[512];
     int comment, rc;
@@ -662,7 +652,8 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t)
         if (comment || t->n == 0) continue;
         if (t->n != 10) {
             set_err(r->err, r->errlen,
-                    "%s:%zu: an image needs IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME (10 fields), got %zu",
+                    "%s:%zu: an image needs IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME (10 "
+                    "fields), got %zu",
                     in->name, in->line, t->n);
             return VSI_ERR_INVALID_ARGUMENT;
         }
@@ -685,8 +676,8 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t)
         snprintf(where, sizeof where, "%s:%zu", in->name, in->line);
         im.camera = find_camera_index(m, im.camera_id);
         if (im.camera == (size_t)-1) {
-            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define", where,
-                    im.id, im.camera_id, r->names[0]);
+            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define",
+                    where, im.id, im.camera_id, r->names[0]);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (!set_pose(&im, where, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
@@ -702,14 +693,16 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t)
         if (rc == NEXT_ERROR) return VSI_ERR_INVALID_ARGUMENT;
         if (rc == NEXT_EOF) {
             set_err(r->err, r->errlen,
-                    "%s:%zu: image %u has no POINTS2D line (each image takes two lines; the second may be empty)",
+                    "%s:%zu: image %u has no POINTS2D line (each image takes two lines; the second "
+                    "may be empty)",
                     in->name, image_line, im.id);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (comment || t->n % 3 != 0) {
-            set_err(r->err, r->errlen,
-                    "%s:%zu: image %u's POINTS2D line needs X Y POINT3D_ID triples, got %zu fields%s",
-                    in->name, in->line, im.id, t->n, comment ? " (a comment)" : "");
+            set_err(
+                r->err, r->errlen,
+                "%s:%zu: image %u's POINTS2D line needs X Y POINT3D_ID triples, got %zu fields%s",
+                in->name, in->line, im.id, t->n, comment ? " (a comment)" : "");
             return VSI_ERR_INVALID_ARGUMENT;
         }
         for (size_t k = 0; k < t->n; k += 3) {
@@ -730,8 +723,7 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t)
     return finish_images(r);
 }
 
-static vsi_status read_points_text(reading *r, text_in *in, tokens *t)
-{
+static vsi_status read_points_text(reading *r, text_in *in, tokens *t) {
     static const char *const F[] = {"POINT3D_ID", "X", "Y", "Z", "R", "G", "B", "ERROR"};
     vsi_colmap *m = r->m;
     int comment, rc;
@@ -739,7 +731,8 @@ static vsi_status read_points_text(reading *r, text_in *in, tokens *t)
         if (comment || t->n == 0) continue;
         if (t->n < 8 || (t->n - 8) % 2 != 0) {
             set_err(r->err, r->errlen,
-                    "%s:%zu: a point needs POINT3D_ID X Y Z R G B ERROR and (IMAGE_ID POINT2D_IDX) pairs, got %zu fields",
+                    "%s:%zu: a point needs POINT3D_ID X Y Z R G B ERROR and (IMAGE_ID POINT2D_IDX) "
+                    "pairs, got %zu fields",
                     in->name, in->line, t->n);
             return VSI_ERR_INVALID_ARGUMENT;
         }
@@ -760,12 +753,14 @@ static vsi_status read_points_text(reading *r, text_in *in, tokens *t)
             return VSI_ERR_INVALID_ARGUMENT;
         for (size_t k = 8; k < t->n; k += 2) {
             uint64_t iid, idx;
-            if (!uint_field(in, t->tok[k], (int)k + 1, "IMAGE_ID", UINT32_MAX, &iid, r->err, r->errlen) ||
+            if (!uint_field(in, t->tok[k], (int)k + 1, "IMAGE_ID", UINT32_MAX, &iid, r->err,
+                            r->errlen) ||
                 !uint_field(in, t->tok[k + 1], (int)k + 2, "POINT2D_IDX", UINT32_MAX, &idx, r->err,
                             r->errlen))
                 return VSI_ERR_INVALID_ARGUMENT;
             if (!find_image_id(m, (uint32_t)iid)) {
-                set_err(r->err, r->errlen, "%s:%zu: point %llu's track names image %llu, which %s does not define",
+                set_err(r->err, r->errlen,
+                        "%s:%zu: point %llu's track names image %llu, which %s does not define",
                         in->name, in->line, (unsigned long long)p.id, (unsigned long long)iid,
                         r->names[1]);
                 return VSI_ERR_INVALID_ARGUMENT;
@@ -781,8 +776,7 @@ static vsi_status read_points_text(reading *r, text_in *in, tokens *t)
     return finish_points(r);
 }
 
-static vsi_status read_cameras_bin(reading *r, bin_in *b)
-{
+static vsi_status read_cameras_bin(reading *r, bin_in *b) {
     vsi_colmap *m = r->m;
     uint64_t n;
     char what[96], where[512];
@@ -794,25 +788,32 @@ static vsi_status read_cameras_bin(reading *r, bin_in *b)
         memset(&c, 0, sizeof c);
         c.source = b->pos;
         uint32_t id, model;
-        snprintf(what, sizeof what, "camera %llu of %llu", (unsigned long long)i + 1, (unsigned long long)n);
-        if (!rd_u32(b, &id, what, r->err, r->errlen) || !rd_u32(b, &model, what, r->err, r->errlen) ||
-            !rd_u64(b, &c.width, what, r->err, r->errlen) || !rd_u64(b, &c.height, what, r->err, r->errlen))
+        snprintf(what, sizeof what, "camera %llu of %llu", (unsigned long long)i + 1,
+                 (unsigned long long)n);
+        if (!rd_u32(b, &id, what, r->err, r->errlen) ||
+            !rd_u32(b, &model, what, r->err, r->errlen) ||
+            !rd_u64(b, &c.width, what, r->err, r->errlen) ||
+            !rd_u64(b, &c.height, what, r->err, r->errlen))
             return VSI_ERR_INVALID_ARGUMENT;
         c.id = id;
         if (model >= N_SUPPORTED) {
             const char *nm = vsi_colmap_model_name((int)model);
             if (nm)
-                set_err(r->err, r->errlen, "%s: byte %zu: camera %u: camera model %s (id %u) is not supported (vsi reads %s)",
+                set_err(r->err, r->errlen,
+                        "%s: byte %zu: camera %u: camera model %s (id %u) is not supported (vsi "
+                        "reads %s)",
                         b->name, c.source, id, nm, model, SUPPORTED);
             else
-                set_err(r->err, r->errlen, "%s: byte %zu: camera %u: unknown camera model id %d (vsi reads %s)",
+                set_err(r->err, r->errlen,
+                        "%s: byte %zu: camera %u: unknown camera model id %d (vsi reads %s)",
                         b->name, c.source, id, (int32_t)model, SUPPORTED);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         c.model = (vsi_colmap_camera_model)model;
         c.nparams = MODELS[model].nparams;
         snprintf(what, sizeof what, "camera %u's %d parameters", id, c.nparams);
-        if (!rd_doubles(b, c.params, c.nparams, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
+        if (!rd_doubles(b, c.params, c.nparams, what, r->err, r->errlen))
+            return VSI_ERR_INVALID_ARGUMENT;
         snprintf(where, sizeof where, "%s: byte %zu", b->name, c.source);
         if (!check_camera(&c, where, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
         m->cameras[m->ncameras++] = c;
@@ -821,20 +822,21 @@ static vsi_status read_cameras_bin(reading *r, bin_in *b)
     return finish_cameras(r);
 }
 
-static vsi_status read_images_bin(reading *r, bin_in *b)
-{
+static vsi_status read_images_bin(reading *r, bin_in *b) {
     vsi_colmap *m = r->m;
     uint64_t n;
     char what[96], where[512];
     if (!rd_u64(b, &n, "the number of images", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
-    if (!check_count(b, n, 4 + 56 + 4 + 1 + 8, "images", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
+    if (!check_count(b, n, 4 + 56 + 4 + 1 + 8, "images", r->err, r->errlen))
+        return VSI_ERR_INVALID_ARGUMENT;
     if (n && !(m->images = calloc((size_t)n, sizeof *m->images))) return oom(r);
     for (uint64_t i = 0; i < n; i++) {
         vsi_colmap_image im;
         memset(&im, 0, sizeof im);
         im.source = b->pos;
         uint32_t id;
-        snprintf(what, sizeof what, "image %llu of %llu", (unsigned long long)i + 1, (unsigned long long)n);
+        snprintf(what, sizeof what, "image %llu of %llu", (unsigned long long)i + 1,
+                 (unsigned long long)n);
         if (!rd_u32(b, &id, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
         im.id = id;
         snprintf(what, sizeof what, "image %u's pose", id);
@@ -861,19 +863,20 @@ static vsi_status read_images_bin(reading *r, bin_in *b)
         }
         for (size_t k = 0; k < nl; k++)
             if (s[k] < 0x20 || s[k] == 0x7f) {
-                set_err(r->err, r->errlen, "%s: image %u's name holds the control byte 0x%02x", where,
-                        id, (unsigned)s[k]);
+                set_err(r->err, r->errlen, "%s: image %u's name holds the control byte 0x%02x",
+                        where, id, (unsigned)s[k]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
         b->pos += nl + 1;
         snprintf(what, sizeof what, "image %u's number of 2D points", id);
         if (!rd_u64(b, &im.num_points2d, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
-        if (!check_count(b, im.num_points2d, 24, "2D points", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
+        if (!check_count(b, im.num_points2d, 24, "2D points", r->err, r->errlen))
+            return VSI_ERR_INVALID_ARGUMENT;
         b->pos += (size_t)im.num_points2d * 24; /* x, y, point3D_id: not needed */
         im.camera = find_camera_index(m, im.camera_id);
         if (im.camera == (size_t)-1) {
-            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define", where,
-                    im.id, im.camera_id, r->names[0]);
+            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define",
+                    where, im.id, im.camera_id, r->names[0]);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (!set_pose(&im, where, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
@@ -885,19 +888,20 @@ static vsi_status read_images_bin(reading *r, bin_in *b)
     return finish_images(r);
 }
 
-static vsi_status read_points_bin(reading *r, bin_in *b)
-{
+static vsi_status read_points_bin(reading *r, bin_in *b) {
     vsi_colmap *m = r->m;
     uint64_t n;
     char what[96];
     if (!rd_u64(b, &n, "the number of points", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
-    if (!check_count(b, n, 8 + 24 + 3 + 8 + 8, "points", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
+    if (!check_count(b, n, 8 + 24 + 3 + 8 + 8, "points", r->err, r->errlen))
+        return VSI_ERR_INVALID_ARGUMENT;
     if (n && !(m->points = calloc((size_t)n, sizeof *m->points))) return oom(r);
     for (uint64_t i = 0; i < n; i++) {
         vsi_colmap_point p;
         memset(&p, 0, sizeof p);
         p.source = b->pos;
-        snprintf(what, sizeof what, "point %llu of %llu", (unsigned long long)i + 1, (unsigned long long)n);
+        snprintf(what, sizeof what, "point %llu of %llu", (unsigned long long)i + 1,
+                 (unsigned long long)n);
         if (!rd_u64(b, &p.id, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
         snprintf(what, sizeof what, "point %llu's position", (unsigned long long)p.id);
         if (!rd_doubles(b, p.xyz, 3, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
@@ -909,11 +913,13 @@ static vsi_status read_points_bin(reading *r, bin_in *b)
         if (!rd_doubles(b, &p.error, 1, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
         snprintf(what, sizeof what, "point %llu's track length", (unsigned long long)p.id);
         if (!rd_u64(b, &p.track_length, what, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
-        if (!check_count(b, p.track_length, 8, "track elements", r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
+        if (!check_count(b, p.track_length, 8, "track elements", r->err, r->errlen))
+            return VSI_ERR_INVALID_ARGUMENT;
         for (uint64_t k = 0; k < p.track_length; k++) {
             uint32_t iid = (uint32_t)le(b->data + b->pos, 4);
             if (!find_image_id(m, iid)) {
-                set_err(r->err, r->errlen, "%s: byte %zu: point %llu's track names image %u, which %s does not define",
+                set_err(r->err, r->errlen,
+                        "%s: byte %zu: point %llu's track names image %u, which %s does not define",
                         b->name, b->pos, (unsigned long long)p.id, iid, r->names[1]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
@@ -925,8 +931,7 @@ static vsi_status read_points_bin(reading *r, bin_in *b)
     return finish_points(r);
 }
 
-void vsi_colmap_free(vsi_colmap *m)
-{
+void vsi_colmap_free(vsi_colmap *m) {
     if (!m) return;
     for (size_t i = 0; i < m->nimages; i++) free(m->images[i].name);
     free(m->cameras);
@@ -935,10 +940,8 @@ void vsi_colmap_free(vsi_colmap *m)
     free(m);
 }
 
-vsi_status vsi_colmap_read_memory(int binary, const char *const names[3],
-                                  const void *const data[3], const size_t len[3],
-                                  vsi_colmap **out, char *err, size_t errlen)
-{
+vsi_status vsi_colmap_read_memory(int binary, const char *const names[3], const void *const data[3],
+                                  const size_t len[3], vsi_colmap **out, char *err, size_t errlen) {
     if (err && errlen) err[0] = '\0';
     if (!out || !data || !len) {
         set_err(err, errlen, "vsi_colmap_read_memory: NULL argument");
@@ -959,14 +962,16 @@ vsi_status vsi_colmap_read_memory(int binary, const char *const names[3],
     if (binary) {
         for (int k = 0; k < 3 && st == VSI_OK; k++) {
             bin_in b = {r.names[k], data[k], data[k] ? len[k] : 0, 0};
-            st = k == 0 ? read_cameras_bin(&r, &b) : k == 1 ? read_images_bin(&r, &b) : read_points_bin(&r, &b);
+            st = k == 0   ? read_cameras_bin(&r, &b)
+                 : k == 1 ? read_images_bin(&r, &b)
+                          : read_points_bin(&r, &b);
         }
     } else {
         tokens t;
         memset(&t, 0, sizeof t);
         for (int k = 0; k < 3 && st == VSI_OK; k++) {
             text_in in = {r.names[k], data[k], data[k] ? len[k] : 0, 0, 0};
-            st = k == 0 ? read_cameras_text(&r, &in, &t)
+            st = k == 0   ? read_cameras_text(&r, &in, &t)
                  : k == 1 ? read_images_text(&r, &in, &t)
                           : read_points_text(&r, &in, &t);
         }
@@ -982,8 +987,7 @@ vsi_status vsi_colmap_read_memory(int binary, const char *const names[3],
 
 /* Reads a whole file; 0 with a message on failure (*st set). */
 static int read_whole(const char *path, char **data, size_t *len, vsi_status *st, char *err,
-                      size_t errlen)
-{
+                      size_t errlen) {
     *data = NULL;
     *len = 0;
     FILE *fp = fopen(path, "rb");
@@ -1037,14 +1041,12 @@ static int read_whole(const char *path, char **data, size_t *len, vsi_status *st
     return 1;
 }
 
-static int file_exists(const char *path)
-{
+static int file_exists(const char *path) {
     struct stat sb;
     return stat(path, &sb) == 0;
 }
 
-vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, size_t errlen)
-{
+vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, size_t errlen) {
     static const char *const BASE[3] = {"cameras", "images", "points3D"};
     if (out) *out = NULL;
     if (!dir || !*dir || !out) {
@@ -1057,7 +1059,10 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
         return VSI_ERR_IO;
     }
     if (!S_ISDIR(sb.st_mode)) {
-        set_err(err, errlen, "%s: not a directory (a COLMAP model is a directory with cameras, images and points3D)", dir);
+        set_err(
+            err, errlen,
+            "%s: not a directory (a COLMAP model is a directory with cameras, images and points3D)",
+            dir);
         return VSI_ERR_IO;
     }
     char paths[2][3][4200];
@@ -1068,22 +1073,27 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
             have[f] += file_exists(paths[f][k]);
         }
     int binary;
-    if (have[0] == 3) binary = 1;
-    else if (have[1] == 3) binary = 0;
+    if (have[0] == 3)
+        binary = 1;
+    else if (have[1] == 3)
+        binary = 0;
     else {
         int f = have[0] >= have[1] ? 0 : 1;
         if (have[f] == 0) {
             char sub[4200];
             snprintf(sub, sizeof sub, "%s/0", dir);
-            set_err(err, errlen,
-                    "%s: no COLMAP model here (cameras, images and points3D as .bin or .txt)%s", dir,
-                    file_exists(sub) ? "; COLMAP writes models into numbered subdirectories: try DIR/0" : "");
+            set_err(
+                err, errlen,
+                "%s: no COLMAP model here (cameras, images and points3D as .bin or .txt)%s", dir,
+                file_exists(sub) ? "; COLMAP writes models into numbered subdirectories: try DIR/0"
+                                 : "");
         } else {
             int present = 0;
             while (!file_exists(paths[f][present])) present++;
             for (int k = 0; k < 3; k++)
                 if (!file_exists(paths[f][k])) {
-                    set_err(err, errlen, "%s: missing (the model has %s)", paths[f][k], paths[f][present]);
+                    set_err(err, errlen, "%s: missing (the model has %s)", paths[f][k],
+                            paths[f][present]);
                     break;
                 }
         }
@@ -1104,15 +1114,13 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
     return st;
 }
 
-const vsi_colmap_camera *vsi_colmap_find_camera(const vsi_colmap *m, uint32_t id)
-{
+const vsi_colmap_camera *vsi_colmap_find_camera(const vsi_colmap *m, uint32_t id) {
     if (!m) return NULL;
     size_t i = find_camera_index(m, id);
     return i == (size_t)-1 ? NULL : &m->cameras[i];
 }
 
-const vsi_colmap_image *vsi_colmap_find_image(const vsi_colmap *m, const char *name)
-{
+const vsi_colmap_image *vsi_colmap_find_image(const vsi_colmap *m, const char *name) {
     if (!m || !name) return NULL;
     for (size_t i = 0; i < m->nimages; i++)
         if (strcmp(m->images[i].name, name) == 0) return &m->images[i];
@@ -1121,8 +1129,7 @@ const vsi_colmap_image *vsi_colmap_find_image(const vsi_colmap *m, const char *n
 
 /* ---- import -------------------------------------------------------------- */
 
-void vsi_colmap_import_options_default(vsi_colmap_import_options *o)
-{
+void vsi_colmap_import_options_default(vsi_colmap_import_options *o) {
     if (!o) return;
     memset(o, 0, sizeof *o);
     o->min_track_length = 3;
@@ -1131,8 +1138,7 @@ void vsi_colmap_import_options_default(vsi_colmap_import_options *o)
     o->margin = 0.25;
 }
 
-int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, size_t errlen)
-{
+int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, size_t errlen) {
     static const char USAGE[] = "expected flash, sun:X,Y,Z or point:X,Y,Z";
     char b[48];
     memset(out, 0, sizeof *out);
@@ -1142,8 +1148,10 @@ int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, s
         return 0;
     }
     const char *rest;
-    if (strncmp(text, "sun:", 4) == 0) out->kind = VSI_COLMAP_LIGHT_SUN, rest = text + 4;
-    else if (strncmp(text, "point:", 6) == 0) out->kind = VSI_COLMAP_LIGHT_POINT, rest = text + 6;
+    if (strncmp(text, "sun:", 4) == 0)
+        out->kind = VSI_COLMAP_LIGHT_SUN, rest = text + 4;
+    else if (strncmp(text, "point:", 6) == 0)
+        out->kind = VSI_COLMAP_LIGHT_POINT, rest = text + 6;
     else {
         set_err(err, errlen, "light '%s': %s", shown(text, strlen(text), b), USAGE);
         return -1;
@@ -1160,25 +1168,29 @@ int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, s
         part[n] = '\0';
         if (vsi_parse_number(part, &out->v[a]) != VSI_NUMBER_OK) {
             char b2[48];
-            set_err(err, errlen, "light '%s': '%s' is not a finite decimal number", shown(text, strlen(text), b),
-                    shown(part, n, b2));
+            set_err(err, errlen, "light '%s': '%s' is not a finite decimal number",
+                    shown(text, strlen(text), b), shown(part, n, b2));
             return -1;
         }
         rest = c + 1;
     }
     if (out->kind == VSI_COLMAP_LIGHT_SUN && out->v[0] == 0 && out->v[1] == 0 && out->v[2] == 0) {
-        set_err(err, errlen, "light '%s': the sun's direction has zero length", shown(text, strlen(text), b));
+        set_err(err, errlen, "light '%s': the sun's direction has zero length",
+                shown(text, strlen(text), b));
         return -1;
     }
     return 0;
 }
 
-static void light_text(const vsi_colmap_light *l, char *buf, size_t n)
-{
+static void light_text(const vsi_colmap_light *l, char *buf, size_t n) {
     switch (l->kind) {
     case VSI_COLMAP_LIGHT_FLASH: snprintf(buf, n, "flash"); break;
-    case VSI_COLMAP_LIGHT_SUN: snprintf(buf, n, "sun:%.17g,%.17g,%.17g", l->v[0], l->v[1], l->v[2]); break;
-    case VSI_COLMAP_LIGHT_POINT: snprintf(buf, n, "point:%.17g,%.17g,%.17g", l->v[0], l->v[1], l->v[2]); break;
+    case VSI_COLMAP_LIGHT_SUN:
+        snprintf(buf, n, "sun:%.17g,%.17g,%.17g", l->v[0], l->v[1], l->v[2]);
+        break;
+    case VSI_COLMAP_LIGHT_POINT:
+        snprintf(buf, n, "point:%.17g,%.17g,%.17g", l->v[0], l->v[1], l->v[2]);
+        break;
     default: snprintf(buf, n, "none"); break;
     }
 }
@@ -1188,7 +1200,7 @@ enum { R_POINT = 0, R_SPECULAR = 1 };
 typedef struct record {
     int kind;
     double v[9];
-    size_t line;      /* highlights line, 0 for points */
+    size_t line; /* highlights line, 0 for points */
     uint64_t point_id;
     uint32_t image_id;
     double uv[2];
@@ -1199,15 +1211,13 @@ typedef struct recs {
     size_t n, cap;
 } recs;
 
-static int recs_push(recs *rs, const record *r)
-{
+static int recs_push(recs *rs, const record *r) {
     if (!grow((void **)&rs->r, &rs->cap, rs->n + 1, sizeof *r)) return 0;
     rs->r[rs->n++] = *r;
     return 1;
 }
 
-static int cmp_record(const void *a, const void *b)
-{
+static int cmp_record(const void *a, const void *b) {
     const record *x = a, *y = b;
     if (x->kind != y->kind) return x->kind - y->kind;
     int nv = x->kind == R_POINT ? 3 : 9;
@@ -1219,14 +1229,12 @@ static int cmp_record(const void *a, const void *b)
     return x->point_id < y->point_id ? -1 : x->point_id > y->point_id;
 }
 
-static int cmp_record_id(const void *a, const void *b)
-{
+static int cmp_record_id(const void *a, const void *b) {
     const record *x = a, *y = b;
     return x->point_id < y->point_id ? -1 : x->point_id > y->point_id;
 }
 
-static int same_values(const record *x, const record *y)
-{
+static int same_values(const record *x, const record *y) {
     if (x->kind != y->kind) return 0;
     int nv = x->kind == R_POINT ? 3 : 9;
     for (int i = 0; i < nv; i++)
@@ -1238,8 +1246,7 @@ static int same_values(const record *x, const record *y)
 static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_options *o,
                                   const char *name, const char *data, size_t len,
                                   const double centroid[3], int have_centroid, recs *out,
-                                  vsi_problem *scratch, char *err, size_t errlen)
-{
+                                  vsi_problem *scratch, char *err, size_t errlen) {
     text_in in = {name, data, len, 0, 0};
     tokens t;
     memset(&t, 0, sizeof t);
@@ -1279,8 +1286,11 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
-        if (!(uv[0] >= 0 && uv[0] <= (double)cam->width && uv[1] >= 0 && uv[1] <= (double)cam->height)) {
-            set_err(err, errlen, "%s:%zu: pixel (%.17g, %.17g) is outside image %s (%llu x %llu; pixel centres at k + 0.5)",
+        if (!(uv[0] >= 0 && uv[0] <= (double)cam->width && uv[1] >= 0 &&
+              uv[1] <= (double)cam->height)) {
+            set_err(err, errlen,
+                    "%s:%zu: pixel (%.17g, %.17g) is outside image %s (%llu x %llu; pixel centres "
+                    "at k + 0.5)",
                     name, in.line, uv[0], uv[1], im->name, (unsigned long long)cam->width,
                     (unsigned long long)cam->height);
             st = VSI_ERR_INVALID_ARGUMENT;
@@ -1293,7 +1303,9 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
             break;
         }
         if (light.kind == VSI_COLMAP_LIGHT_NONE) {
-            set_err(err, errlen, "%s:%zu: no light for this highlight (give --light, or flash, sun:X,Y,Z or point:X,Y,Z on the line)",
+            set_err(err, errlen,
+                    "%s:%zu: no light for this highlight (give --light, or flash, sun:X,Y,Z or "
+                    "point:X,Y,Z on the line)",
                     name, in.line);
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
@@ -1321,7 +1333,9 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
             if (have_centroid)
                 for (int a = 0; a < 3; a++) d += (centroid[a] - O[a]) * D[a];
             if (!have_centroid || !(d > 0)) {
-                set_err(err, errlen, "%s:%zu: a point light needs the kept points' centroid in front of camera %s to place the highlight",
+                set_err(err, errlen,
+                        "%s:%zu: a point light needs the kept points' centroid in front of camera "
+                        "%s to place the highlight",
                         name, in.line, im->name);
                 st = VSI_ERR_INVALID_ARGUMENT;
                 break;
@@ -1349,14 +1363,16 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
 
 /* text as it may appear in a comment of the constraint file, which must be
  * UTF-8 without control bytes: any other byte becomes '?'. */
-static const char *comment_safe(const char *text, char *buf, size_t n)
-{
+static const char *comment_safe(const char *text, char *buf, size_t n) {
     const unsigned char *s = (const unsigned char *)text;
     size_t w = 0, i = 0, len = strlen(text);
     while (i < len && w + 5 < n) {
         unsigned c = s[i];
-        size_t k = c < 0x80 ? 1 : c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3
-                                 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+        size_t k = c < 0x80                 ? 1
+                   : c >= 0xC2 && c <= 0xDF ? 2
+                   : c >= 0xE0 && c <= 0xEF ? 3
+                   : c >= 0xF0 && c <= 0xF4 ? 4
+                                            : 0;
         int ok = k > 0 && i + k <= len && !(c < 0x20 || c == 0x7f);
         unsigned cp = k == 1 ? c : k == 2 ? (c & 0x1F) : k == 3 ? (c & 0x0F) : (c & 0x07);
         for (size_t j = 1; ok && j < k; j++) {
@@ -1380,10 +1396,9 @@ static const char *comment_safe(const char *text, char *buf, size_t n)
 }
 
 /* Writes the constraint file to a temporary beside path, then renames it. */
-static vsi_status write_file(const char *path, const char *header, const char *hl_name, const recs *rs,
-                             const vsi_colmap_import_info *info, const vsi_colmap *m, char *err,
-                             size_t errlen)
-{
+static vsi_status write_file(const char *path, const char *header, const char *hl_name,
+                             const recs *rs, const vsi_colmap_import_info *info,
+                             const vsi_colmap *m, char *err, size_t errlen) {
     size_t pl = strlen(path);
     char *tmp = malloc(pl + 64);
     if (!tmp) {
@@ -1410,9 +1425,12 @@ static vsi_status write_file(const char *path, const char *header, const char *h
         } else {
             const vsi_colmap_image *im = find_image_id(m, r->image_id);
             char nb[600], hb[600];
-            fprintf(fp, "specular %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.17g %.17g, %s:%zu\n",
-                    v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], comment_safe(im ? im->name : "?", nb, sizeof nb),
-                    r->uv[0], r->uv[1], comment_safe(hl_name, hb, sizeof hb), r->line);
+            fprintf(fp,
+                    "specular %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.17g "
+                    "%.17g, %s:%zu\n",
+                    v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8],
+                    comment_safe(im ? im->name : "?", nb, sizeof nb), r->uv[0], r->uv[1],
+                    comment_safe(hl_name, hb, sizeof hb), r->line);
         }
     }
     int bad = ferror(fp);
@@ -1429,23 +1447,24 @@ static vsi_status write_file(const char *path, const char *header, const char *h
 
 static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_options *o,
                                 const char *hl_name, const char *hl_data, size_t hl_len,
-                                vsi_problem *p, const char *out_path, vsi_colmap_import_info *info_out,
-                                char *err, size_t errlen)
-{
+                                vsi_problem *p, const char *out_path,
+                                vsi_colmap_import_info *info_out, char *err, size_t errlen) {
     if (err && errlen) err[0] = '\0';
     if (info_out) memset(info_out, 0, sizeof *info_out);
     if (!m || !o) {
         set_err(err, errlen, "vsi_colmap_import: no model or no options (NULL)");
         return VSI_ERR_INVALID_ARGUMENT;
     }
-    if (!(o->max_error >= 0) || !isfinite(o->max_error) || !(o->margin >= 0) || !(o->margin <= 100)) {
+    if (!(o->max_error >= 0) || !isfinite(o->max_error) || !(o->margin >= 0) ||
+        !(o->margin <= 100)) {
         set_err(err, errlen, "import options: max_error must be >= 0 and margin within [0, 100]");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (o->crop)
         for (int a = 0; a < 3; a++)
             if (!(o->crop_min[a] < o->crop_max[a])) {
-                set_err(err, errlen, "crop box: min must be below max on every axis (axis %c)", "xyz"[a]);
+                set_err(err, errlen, "crop box: min must be below max on every axis (axis %c)",
+                        "xyz"[a]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
     const char *model = o->model_name ? o->model_name : "<model>";
@@ -1495,19 +1514,22 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         qsort(rs.r, rs.n, sizeof *rs.r, cmp_record);
         size_t w = 1;
         for (size_t i = 1; i < rs.n; i++) {
-            if (same_values(&rs.r[i], &rs.r[w - 1])) info.dropped_duplicate++;
-            else rs.r[w++] = rs.r[i];
+            if (same_values(&rs.r[i], &rs.r[w - 1]))
+                info.dropped_duplicate++;
+            else
+                rs.r[w++] = rs.r[i];
         }
         rs.n = w;
         qsort(rs.r, rs.n, sizeof *rs.r, cmp_record_id);
     }
     info.points_kept = rs.n;
     if (st == VSI_OK && rs.n == 0) {
-        set_err(err, errlen,
-                "%s: no point passes the filters (%zu read: %zu with a track shorter than %llu images, "
-                "%zu with an error above %g px, %zu outside the crop box)",
-                model, info.points_read, info.dropped_track, (unsigned long long)o->min_track_length,
-                info.dropped_error, o->max_error, info.dropped_crop);
+        set_err(
+            err, errlen,
+            "%s: no point passes the filters (%zu read: %zu with a track shorter than %llu images, "
+            "%zu with an error above %g px, %zu outside the crop box)",
+            model, info.points_read, info.dropped_track, (unsigned long long)o->min_track_length,
+            info.dropped_error, o->max_error, info.dropped_crop);
         st = VSI_ERR_INVALID_ARGUMENT;
     }
     for (size_t i = 0; i < rs.n && st == VSI_OK; i++) {
@@ -1532,7 +1554,8 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         }
         if (!(ext > 0) || vsi_set_domain(scratch, info.domain_min, info.domain_max) != VSI_OK) {
             set_err(err, errlen,
-                    "%s: the %zu kept points span no box (%s); import without a domain record and let vsi choose one",
+                    "%s: the %zu kept points span no box (%s); import without a domain record and "
+                    "let vsi choose one",
                     model, rs.n, ext > 0 ? vsi_last_error() : "all at one place");
             st = VSI_ERR_INVALID_ARGUMENT;
         }
@@ -1564,7 +1587,8 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
                         worst = copy[i].line, first = copy[i - 1].line;
                 free(copy);
                 if (worst) {
-                    set_err(err, errlen, "%s:%zu: the same highlight as on line %zu (same ray and light)",
+                    set_err(err, errlen,
+                            "%s:%zu: the same highlight as on line %zu (same ray and light)",
                             hl_name ? hl_name : "<highlights>", worst, first);
                     st = VSI_ERR_INVALID_ARGUMENT;
                 }
@@ -1575,33 +1599,39 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         char hdr[4096], lt[128], crop[512] = "", mb[1200], hb[1200];
         light_text(&o->light, lt, sizeof lt);
         if (o->crop)
-            snprintf(crop, sizeof crop, " --crop %.17g,%.17g,%.17g,%.17g,%.17g,%.17g", o->crop_min[0],
-                     o->crop_min[1], o->crop_min[2], o->crop_max[0], o->crop_max[1], o->crop_max[2]);
+            snprintf(crop, sizeof crop, " --crop %.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
+                     o->crop_min[0], o->crop_min[1], o->crop_min[2], o->crop_max[0], o->crop_max[1],
+                     o->crop_max[2]);
         char dom[64];
-        if (o->domain) snprintf(dom, sizeof dom, " --margin %.17g", o->margin);
-        else snprintf(dom, sizeof dom, " --no-domain");
+        if (o->domain)
+            snprintf(dom, sizeof dom, " --margin %.17g", o->margin);
+        else
+            snprintf(dom, sizeof dom, " --no-domain");
         char hl[1200] = "";
         if (hl_data)
             snprintf(hl, sizeof hl, " --highlights %s --light %s",
                      comment_safe(hl_name ? hl_name : "<highlights>", hb, sizeof hb), lt);
-        snprintf(hdr, sizeof hdr,
-                 "# vsi import colmap: model %s (%s), %zu cameras, %zu images, %zu points3D\n"
-                 "# options: --min-track %llu --max-error %.17g%s%s%s\n"
-                 "# kept %zu points (%zu with a shorter track, %zu with a larger error, %zu outside the "
-                 "crop box, %zu repeated positions dropped), %zu speculars\n",
-                 comment_safe(model, mb, sizeof mb), m->binary ? "binary" : "text", m->ncameras, m->nimages, m->npoints,
-                 (unsigned long long)o->min_track_length, o->max_error, crop, hl, dom,
-                 info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
-                 info.dropped_duplicate, info.speculars);
-        st = write_file(out_path, hdr, hl_name ? hl_name : "<highlights>", &rs, &info, m, err, errlen);
+        snprintf(
+            hdr, sizeof hdr,
+            "# vsi import colmap: model %s (%s), %zu cameras, %zu images, %zu points3D\n"
+            "# options: --min-track %llu --max-error %.17g%s%s%s\n"
+            "# kept %zu points (%zu with a shorter track, %zu with a larger error, %zu outside the "
+            "crop box, %zu repeated positions dropped), %zu speculars\n",
+            comment_safe(model, mb, sizeof mb), m->binary ? "binary" : "text", m->ncameras,
+            m->nimages, m->npoints, (unsigned long long)o->min_track_length, o->max_error, crop, hl,
+            dom, info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
+            info.dropped_duplicate, info.speculars);
+        st = write_file(out_path, hdr, hl_name ? hl_name : "<highlights>", &rs, &info, m, err,
+                        errlen);
     }
     vsi_problem_free(scratch);
     if (st == VSI_OK && p) {
         /* Already validated: only memory can fail here. */
         if (info.has_domain) st = vsi_set_domain(p, info.domain_min, info.domain_max);
         for (size_t i = 0; i < rs.n && st == VSI_OK; i++)
-            st = rs.r[i].kind == R_POINT ? vsi_add_point(p, rs.r[i].v, NULL)
-                                         : vsi_add_specular(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL);
+            st = rs.r[i].kind == R_POINT
+                     ? vsi_add_point(p, rs.r[i].v, NULL)
+                     : vsi_add_specular(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL);
         if (st != VSI_OK) set_err(err, errlen, "adding the constraints: %s", vsi_last_error());
     }
     free(rs.r);
@@ -1612,16 +1642,14 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
 vsi_status vsi_colmap_import_buffer(const vsi_colmap *m, const vsi_colmap_import_options *o,
                                     const char *hl_name, const char *hl_data, size_t hl_len,
                                     vsi_problem *p, const char *out_path,
-                                    vsi_colmap_import_info *info, char *err, size_t errlen)
-{
+                                    vsi_colmap_import_info *info, char *err, size_t errlen) {
     return import_common(m, o, hl_name, hl_data, hl_data ? hl_len : 0, p, out_path, info, err,
                          errlen);
 }
 
 vsi_status vsi_colmap_import(const vsi_colmap *m, const vsi_colmap_import_options *o,
-                             vsi_problem *p, const char *out_path,
-                             vsi_colmap_import_info *info, char *err, size_t errlen)
-{
+                             vsi_problem *p, const char *out_path, vsi_colmap_import_info *info,
+                             char *err, size_t errlen) {
     if (!o || !o->highlights)
         return import_common(m, o, NULL, NULL, 0, p, out_path, info, err, errlen);
     char *data;

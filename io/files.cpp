@@ -16,11 +16,11 @@
 namespace vsi {
 
 vsi_status writeThroughTemp(const std::string &path,
-                            const std::function<std::string(const std::string &tmp)> &write)
-{
+                            const std::function<std::string(const std::string &tmp)> &write) {
     if (path.empty()) return setError(VSI_ERR_INVALID_ARGUMENT, "the output path is empty");
     const size_t slash = path.find_last_of('/');
-    const std::string dir = (slash == std::string::npos) ? std::string() : path.substr(0, slash + 1);
+    const std::string dir =
+        (slash == std::string::npos) ? std::string() : path.substr(0, slash + 1);
     const std::string base = (slash == std::string::npos) ? path : path.substr(slash + 1);
     if (base.empty() || base == "." || base == "..")
         return setError(VSI_ERR_INVALID_ARGUMENT, "'" + path + "' names a directory, not a file");
@@ -50,8 +50,10 @@ vsi_status writeThroughTemp(const std::string &path,
     }
     if (err.empty()) {
         struct stat st;
-        if (::stat(tmp.c_str(), &st) != 0) err = std::strerror(errno);
-        else if (::rename(tmp.c_str(), path.c_str()) != 0) err = std::strerror(errno);
+        if (::stat(tmp.c_str(), &st) != 0)
+            err = std::strerror(errno);
+        else if (::rename(tmp.c_str(), path.c_str()) != 0)
+            err = std::strerror(errno);
     }
     if (!err.empty()) {
         ::unlink(tmp.c_str());
@@ -60,8 +62,7 @@ vsi_status writeThroughTemp(const std::string &path,
     return VSI_OK;
 }
 
-std::string fileExtension(const std::string &path)
-{
+std::string fileExtension(const std::string &path) {
     const size_t slash = path.find_last_of('/');
     const size_t dot = path.find_last_of('.');
     if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";

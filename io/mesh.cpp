@@ -42,8 +42,8 @@ struct Mesh {
 };
 
 // grad phi (index space, per voxel) by central differences.
-openvdb::Vec3d voxelGradient(const openvdb::FloatGrid::ConstAccessor &acc, const openvdb::Coord &c)
-{
+openvdb::Vec3d voxelGradient(const openvdb::FloatGrid::ConstAccessor &acc,
+                             const openvdb::Coord &c) {
     using openvdb::Coord;
     return openvdb::Vec3d(
         0.5 * (double(acc.getValue(c.offsetBy(1, 0, 0))) - acc.getValue(c.offsetBy(-1, 0, 0))),
@@ -53,24 +53,22 @@ openvdb::Vec3d voxelGradient(const openvdb::FloatGrid::ConstAccessor &acc, const
 
 // The voxel gradients trilinearly interpolated to index-space point p.
 openvdb::Vec3d interpolatedGradient(const openvdb::FloatGrid::ConstAccessor &acc,
-                                    const openvdb::Vec3d &p)
-{
+                                    const openvdb::Vec3d &p) {
     const openvdb::Coord b(int(std::floor(p.x())), int(std::floor(p.y())), int(std::floor(p.z())));
     const openvdb::Vec3d f = p - b.asVec3d();
     openvdb::Vec3d g(0.0);
     for (int dz = 0; dz < 2; ++dz)
         for (int dy = 0; dy < 2; ++dy)
             for (int dx = 0; dx < 2; ++dx) {
-                const double w = (dx ? f.x() : 1 - f.x()) * (dy ? f.y() : 1 - f.y()) *
-                                 (dz ? f.z() : 1 - f.z());
+                const double w =
+                    (dx ? f.x() : 1 - f.x()) * (dy ? f.y() : 1 - f.y()) * (dz ? f.z() : 1 - f.z());
                 if (w != 0.0) g += w * voxelGradient(acc, b.offsetBy(dx, dy, dz));
             }
     return g;
 }
 
 // The constraint positions the hull is built from: points and ray hits.
-std::vector<Vec3> constraintPositions(const vsi_result_s &r)
-{
+std::vector<Vec3> constraintPositions(const vsi_result_s &r) {
     std::vector<Vec3> pos;
     for (size_t i = 0; i < r.constraints.size(); ++i) {
         const Constraint &c = r.constraints[i];
@@ -87,8 +85,7 @@ std::vector<Vec3> constraintPositions(const vsi_result_s &r)
 
 // How many distinct positions (up to 3: all the clip needs to know), two
 // positions being the same within tol.
-size_t countDistinct(const std::vector<Vec3> &pos, double tol)
-{
+size_t countDistinct(const std::vector<Vec3> &pos, double tol) {
     std::vector<Vec3> seen;
     for (const Vec3 &p : pos) {
         bool fresh = true;
@@ -99,31 +96,29 @@ size_t countDistinct(const std::vector<Vec3> &pos, double tol)
     return seen.size();
 }
 
-void putLE32(std::vector<unsigned char> &b, uint32_t v)
-{
+void putLE32(std::vector<unsigned char> &b, uint32_t v) {
     b.push_back(static_cast<unsigned char>(v));
     b.push_back(static_cast<unsigned char>(v >> 8));
     b.push_back(static_cast<unsigned char>(v >> 16));
     b.push_back(static_cast<unsigned char>(v >> 24));
 }
-void putFloat(std::vector<unsigned char> &b, float f)
-{
+void putFloat(std::vector<unsigned char> &b, float f) {
     uint32_t u;
     std::memcpy(&u, &f, 4);
     putLE32(b, u);
 }
 
-std::string writePly(const std::string &tmp, const Mesh &m, bool clipped)
-{
+std::string writePly(const std::string &tmp, const Mesh &m, bool clipped) {
     std::FILE *f = std::fopen(tmp.c_str(), "wb");
     if (!f) return std::strerror(errno);
-    std::string header = "ply\nformat binary_little_endian 1.0\ncomment written by vsi " VSI_VERSION_STRING
-                         "\n";
+    std::string header =
+        "ply\nformat binary_little_endian 1.0\ncomment written by vsi " VSI_VERSION_STRING "\n";
     if (clipped) header += "comment clipped to the convex hull of the constraints\n";
     header += "element vertex " + std::to_string(m.points.size()) +
               "\nproperty float x\nproperty float y\nproperty float z\n"
               "property float nx\nproperty float ny\nproperty float nz\n"
-              "element face " + std::to_string(m.tris.size()) +
+              "element face " +
+              std::to_string(m.tris.size()) +
               "\nproperty list uchar int vertex_indices\nend_header\n";
     std::fwrite(header.data(), 1, header.size(), f);
     std::vector<unsigned char> buf;
@@ -152,13 +147,12 @@ std::string writePly(const std::string &tmp, const Mesh &m, bool clipped)
     return "";
 }
 
-std::string writeObj(const std::string &tmp, const Mesh &m, bool clipped)
-{
+std::string writeObj(const std::string &tmp, const Mesh &m, bool clipped) {
     std::FILE *f = std::fopen(tmp.c_str(), "w");
     if (!f) return std::strerror(errno);
     std::fprintf(f, "# written by vsi %s%s\n# %zu vertices, %zu triangles\n", VSI_VERSION_STRING,
-                 clipped ? ", clipped to the convex hull of the constraints" : "",
-                 m.points.size(), m.tris.size());
+                 clipped ? ", clipped to the convex hull of the constraints" : "", m.points.size(),
+                 m.tris.size());
     for (const openvdb::Vec3s &p : m.points)
         std::fprintf(f, "v %.9g %.9g %.9g\n", double(p.x()), double(p.y()), double(p.z()));
     for (const openvdb::Vec3s &n : m.normals)
@@ -177,13 +171,13 @@ std::string writeObj(const std::string &tmp, const Mesh &m, bool clipped)
 
 using namespace vsi;
 
-extern "C" vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip)
-{
+extern "C" vsi_status vsi_result_write_mesh(const vsi_result *r, const char *path, vsi_clip clip) {
     return guarded("vsi_result_write_mesh", [&]() -> vsi_status {
         if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_mesh: result is NULL");
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_mesh: path is NULL");
         if (!r->grid)
-            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_mesh: the result has no grid");
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "vsi_result_write_mesh: the result has no grid");
         const std::string ext = fileExtension(path);
         if (ext != ".ply" && ext != ".obj")
             return setError(VSI_ERR_INVALID_ARGUMENT,
@@ -195,8 +189,8 @@ extern "C" vsi_status vsi_result_write_mesh(const vsi_result *r, const char *pat
         int mode;
         std::memcpy(&mode, &clip, sizeof mode);
         if (mode != VSI_CLIP_NONE && mode != VSI_CLIP_HULL)
-            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_mesh: unknown clip mode " +
-                                                          std::to_string(mode));
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "vsi_result_write_mesh: unknown clip mode " + std::to_string(mode));
         const bool clipped = mode == VSI_CLIP_HULL;
         const openvdb::FloatGrid &grid = *r->grid;
         const double h = grid.voxelSize()[0];
@@ -275,14 +269,17 @@ extern "C" vsi_status vsi_result_write_mesh(const vsi_result *r, const char *pat
         const openvdb::math::Transform &xf = grid.transform();
         tbb::parallel_for(tbb::blocked_range<size_t>(0, m.points.size(), 1024),
                           [&](const tbb::blocked_range<size_t> &range) {
-            openvdb::FloatGrid::ConstAccessor acc = grid.getConstAccessor();
-            for (size_t i = range.begin(); i != range.end(); ++i) {
-                openvdb::Vec3d g = interpolatedGradient(acc, xf.worldToIndex(openvdb::Vec3d(m.points[i])));
-                const double len = g.length();
-                if (len > 1e-12 && std::isfinite(len)) m.normals[i] = openvdb::Vec3s(g / len);
-                else bad[i] = 1;
-            }
-        });
+                              openvdb::FloatGrid::ConstAccessor acc = grid.getConstAccessor();
+                              for (size_t i = range.begin(); i != range.end(); ++i) {
+                                  openvdb::Vec3d g = interpolatedGradient(
+                                      acc, xf.worldToIndex(openvdb::Vec3d(m.points[i])));
+                                  const double len = g.length();
+                                  if (len > 1e-12 && std::isfinite(len))
+                                      m.normals[i] = openvdb::Vec3s(g / len);
+                                  else
+                                      bad[i] = 1;
+                              }
+                          });
         std::vector<openvdb::Vec3d> faceSum;
         for (const Tri &t : m.tris) {
             if (!bad[t[0]] && !bad[t[1]] && !bad[t[2]]) continue;
@@ -294,7 +291,8 @@ extern "C" vsi_status vsi_result_write_mesh(const vsi_result *r, const char *pat
         for (size_t i = 0; i < m.points.size(); ++i) {
             if (!bad[i]) continue;
             const double len = faceSum.empty() ? 0.0 : faceSum[i].length();
-            m.normals[i] = len > 0 ? openvdb::Vec3s(faceSum[i] / len) : openvdb::Vec3s(0.0f, 0.0f, 1.0f);
+            m.normals[i] =
+                len > 0 ? openvdb::Vec3s(faceSum[i] / len) : openvdb::Vec3s(0.0f, 0.0f, 1.0f);
         }
 
         return writeThroughTemp(path, [&](const std::string &tmp) {

@@ -23,8 +23,7 @@
 
 /* ---- messages ------------------------------------------------------------ */
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
+static void set_err(char *err, size_t errlen, const char *fmt, ...) {
     if (!err || errlen == 0) return;
     va_list ap;
     va_start(ap, fmt);
@@ -34,8 +33,7 @@ static void set_err(char *err, size_t errlen, const char *fmt, ...)
 
 /* A token as shown in a message: at most 40 bytes, cut on a UTF-8 character
  * boundary, "..." appended when cut. Tokens are validated text already. */
-static const char *shown(const char *tok, char *buf, size_t buflen)
-{
+static const char *shown(const char *tok, char *buf, size_t buflen) {
     size_t n = strlen(tok), lim = 40;
     if (buflen < lim + 4) lim = buflen > 4 ? buflen - 4 : 0;
     if (n <= lim) {
@@ -51,8 +49,7 @@ static const char *shown(const char *tok, char *buf, size_t buflen)
 
 /* ---- numbers ------------------------------------------------------------- */
 
-static int lower_eq(const char *s, const char *word)
-{
+static int lower_eq(const char *s, const char *word) {
     for (; *word; s++, word++)
         if ((*s | 0x20) != *word) return 0;
     return *s == '\0';
@@ -61,8 +58,7 @@ static int lower_eq(const char *s, const char *word)
 static int is_digit(char c) { return c >= '0' && c <= '9'; }
 
 /* [+-]? (D+ ('.' D*)? | '.' D+) ([eE] [+-]? D+)? — the decimal subset of strtod. */
-static int decimal_syntax(const char *s)
-{
+static int decimal_syntax(const char *s) {
     if (*s == '+' || *s == '-') s++;
     int digits = 0;
     while (is_digit(*s)) s++, digits++;
@@ -80,8 +76,7 @@ static int decimal_syntax(const char *s)
     return *s == '\0';
 }
 
-vsi_number_status vsi_parse_number(const char *token, double *out)
-{
+vsi_number_status vsi_parse_number(const char *token, double *out) {
     if (!token) return VSI_NUMBER_SYNTAX;
     const char *s = token;
     if (*s == '+' || *s == '-') s++;
@@ -131,14 +126,13 @@ enum { CHUNK = 65536 };
 typedef struct reader {
     const unsigned char *data; /* memory input */
     size_t len, pos;
-    FILE *fp;                  /* file input */
+    FILE *fp; /* file input */
     unsigned char *chunk;
     size_t clen, cpos;
     int eof, err_no;
 } reader;
 
-static int rd_peek(reader *r)
-{
+static int rd_peek(reader *r) {
     if (!r->fp) return r->pos < r->len ? r->data[r->pos] : -1;
     if (r->cpos < r->clen) return r->chunk[r->cpos];
     if (r->eof) return -1;
@@ -152,8 +146,7 @@ static int rd_peek(reader *r)
     return r->chunk[0];
 }
 
-static void rd_skip(reader *r)
-{
+static void rd_skip(reader *r) {
     if (r->fp)
         r->cpos++;
     else
@@ -164,8 +157,7 @@ enum line_result { LR_EOF, LR_LINE, LR_TOO_LONG, LR_BINARY, LR_STRAY_CR, LR_READ
 
 /* Reads one line (without its LF / CRLF) into line[0..*n), NUL-terminated.
  * On LR_BINARY / LR_STRAY_CR, *bad and *col name the byte and its column. */
-static enum line_result read_line(reader *r, char *line, size_t *n, int *bad, size_t *col)
-{
+static enum line_result read_line(reader *r, char *line, size_t *n, int *bad, size_t *col) {
     size_t k = 0;
     int c = rd_peek(r);
     if (c < 0) return r->err_no ? LR_READ_ERROR : LR_EOF;
@@ -204,8 +196,7 @@ static enum line_result read_line(reader *r, char *line, size_t *n, int *bad, si
 /* Index of the first byte of s[0..n) that is not part of valid UTF-8
  * (overlong forms, surrogates and code points above U+10FFFF included),
  * or n if all is valid. */
-static size_t utf8_invalid_at(const unsigned char *s, size_t n)
-{
+static size_t utf8_invalid_at(const unsigned char *s, size_t n) {
     size_t i = 0;
     while (i < n) {
         unsigned c = s[i];
@@ -269,8 +260,7 @@ typedef struct seen_set {
     size_t cap, count;
 } seen_set;
 
-static uint64_t rec_hash(int kind, const double *v, int n)
-{
+static uint64_t rec_hash(int kind, const double *v, int n) {
     uint64_t h = 1469598103934665603ull ^ (uint64_t)kind;
     for (int i = 0; i < n; i++) {
         double d = v[i] == 0.0 ? 0.0 : v[i];
@@ -284,16 +274,14 @@ static uint64_t rec_hash(int kind, const double *v, int n)
     return h ^ (h >> 29);
 }
 
-static int rec_equal(const seen_rec *r, int kind, const double *v, int n)
-{
+static int rec_equal(const seen_rec *r, int kind, const double *v, int n) {
     if (r->kind != kind) return 0;
     for (int i = 0; i < n; i++)
         if (r->v[i] != v[i]) return 0;
     return 1;
 }
 
-static int seen_grow(seen_set *s)
-{
+static int seen_grow(seen_set *s) {
     size_t ncap = s->cap ? s->cap * 2 : 256;
     seen_rec *ns = malloc(ncap * sizeof *ns);
     if (!ns) return 0;
@@ -313,8 +301,7 @@ static int seen_grow(seen_set *s)
 
 /* Looks the record up; returns the line of an equal earlier record, else
  * inserts it and returns 0. -1 if out of memory. */
-static long long seen_check(seen_set *s, int kind, const double *v, size_t line)
-{
+static long long seen_check(seen_set *s, int kind, const double *v, size_t line) {
     int n = KINDS[kind].numbers;
     if ((s->count + 1) * 2 > s->cap && !seen_grow(s)) return -1;
     size_t j = (size_t)rec_hash(kind, v, n) & (s->cap - 1);
@@ -344,8 +331,7 @@ typedef struct parser {
     double dmin[3], dmax[3];
 } parser;
 
-static int push_line(parser *ps, size_t line)
-{
+static int push_line(parser *ps, size_t line) {
     if (ps->info.count == ps->nlines_cap) {
         size_t ncap = ps->nlines_cap ? ps->nlines_cap * 2 : 64;
         size_t *nl = realloc(ps->lines, ncap * sizeof *nl);
@@ -357,14 +343,12 @@ static int push_line(parser *ps, size_t line)
     return 1;
 }
 
-static vsi_status oom(parser *ps)
-{
+static vsi_status oom(parser *ps) {
     set_err(ps->err, ps->errlen, "%s:%zu: out of memory", ps->name, ps->line);
     return VSI_ERR_OUT_OF_MEMORY;
 }
 
-static vsi_status core_error(parser *ps, vsi_status st)
-{
+static vsi_status core_error(parser *ps, vsi_status st) {
     const char *msg = vsi_last_error();
     set_err(ps->err, ps->errlen, "%s:%zu: %s", ps->name, ps->line,
             msg && *msg ? msg : vsi_status_string(st));
@@ -372,8 +356,7 @@ static vsi_status core_error(parser *ps, vsi_status st)
 }
 
 /* One line (comment already cut): tokens, numbers, the record. */
-static vsi_status parse_record(parser *ps, char *text)
-{
+static vsi_status parse_record(parser *ps, char *text) {
     enum { MAXTOK = 16 };
     char *tok[MAXTOK];
     int ntok = 0;
@@ -426,8 +409,9 @@ static vsi_status parse_record(parser *ps, char *text)
     vsi_status st;
     if (kind == K_DOMAIN) {
         if (ps->info.domain_line) {
-            set_err(ps->err, ps->errlen, "%s:%zu: second 'domain' record (the first is on line %zu)",
-                    ps->name, ps->line, ps->info.domain_line);
+            set_err(ps->err, ps->errlen,
+                    "%s:%zu: second 'domain' record (the first is on line %zu)", ps->name, ps->line,
+                    ps->info.domain_line);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         st = vsi_set_domain(ps->p, v, v + 3);
@@ -463,8 +447,7 @@ static vsi_status parse_record(parser *ps, char *text)
 }
 
 /* After the last line: the whole-file checks. */
-static vsi_status finish(parser *ps, unsigned flags)
-{
+static vsi_status finish(parser *ps, unsigned flags) {
     if (ps->info.count == 0) {
         set_err(ps->err, ps->errlen, "%s: no constraints", ps->name);
         return VSI_ERR_INVALID_ARGUMENT;
@@ -481,10 +464,11 @@ static vsi_status finish(parser *ps, unsigned flags)
             for (int a = 0; a < 3; a++)
                 if (!(ci.position[a] >= ps->dmin[a] && ci.position[a] <= ps->dmax[a])) inside = 0;
             if (!inside) {
-                set_err(ps->err, ps->errlen,
-                        "%s:%zu: the point (%.17g, %.17g, %.17g) lies outside the domain on line %zu",
-                        ps->name, ps->lines[k], ci.position[0], ci.position[1], ci.position[2],
-                        ps->info.domain_line);
+                set_err(
+                    ps->err, ps->errlen,
+                    "%s:%zu: the point (%.17g, %.17g, %.17g) lies outside the domain on line %zu",
+                    ps->name, ps->lines[k], ci.position[0], ci.position[1], ci.position[2],
+                    ps->info.domain_line);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
         }
@@ -494,8 +478,7 @@ static vsi_status finish(parser *ps, unsigned flags)
     return VSI_OK;
 }
 
-static vsi_status run(parser *ps, reader *rd, unsigned flags)
-{
+static vsi_status run(parser *ps, reader *rd, unsigned flags) {
     static const char *const CR_MSG =
         "%s:%zu: carriage return inside the line (column %zu); lines end in LF or CRLF";
     char line[VSI_PARSE_MAX_LINE + 1];
@@ -522,8 +505,9 @@ static vsi_status run(parser *ps, reader *rd, unsigned flags)
                     VSI_PARSE_MAX_LINE);
             return VSI_ERR_INVALID_ARGUMENT;
         case LR_BINARY:
-            set_err(ps->err, ps->errlen, "%s:%zu: binary data (byte 0x%02x in column %zu is not text)",
-                    ps->name, ps->line, (unsigned)bad, col);
+            set_err(ps->err, ps->errlen,
+                    "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
+                    ps->line, (unsigned)bad, col);
             return VSI_ERR_INVALID_ARGUMENT;
         case LR_STRAY_CR:
             set_err(ps->err, ps->errlen, CR_MSG, ps->name, ps->line, col);
@@ -542,8 +526,9 @@ static vsi_status run(parser *ps, reader *rd, unsigned flags)
         }
         size_t badat = utf8_invalid_at((const unsigned char *)text, n);
         if (badat < n) {
-            set_err(ps->err, ps->errlen, "%s:%zu: binary data (byte 0x%02x in column %zu is not text)",
-                    ps->name, ps->line, (unsigned)(unsigned char)text[badat],
+            set_err(ps->err, ps->errlen,
+                    "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
+                    ps->line, (unsigned)(unsigned char)text[badat],
                     badat + 1 + (size_t)(text - line));
             return VSI_ERR_INVALID_ARGUMENT;
         }
@@ -557,8 +542,7 @@ static vsi_status run(parser *ps, reader *rd, unsigned flags)
 }
 
 static vsi_status parse_common(const char *name, reader *rd, unsigned flags, vsi_problem *p,
-                               vsi_parse_info *info, char *err, size_t errlen)
-{
+                               vsi_parse_info *info, char *err, size_t errlen) {
     if (info) memset(info, 0, sizeof *info);
     if (err && errlen) err[0] = '\0';
     parser ps;
@@ -584,8 +568,7 @@ static vsi_status parse_common(const char *name, reader *rd, unsigned flags, vsi
 }
 
 vsi_status vsi_parse_buffer_ex(const char *name, const char *data, size_t len, unsigned flags,
-                               vsi_problem *p, vsi_parse_info *info, char *err, size_t errlen)
-{
+                               vsi_problem *p, vsi_parse_info *info, char *err, size_t errlen) {
     reader rd;
     memset(&rd, 0, sizeof rd);
     rd.data = (const unsigned char *)data;
@@ -593,9 +576,8 @@ vsi_status vsi_parse_buffer_ex(const char *name, const char *data, size_t len, u
     return parse_common(name, &rd, flags, p, info, err, errlen);
 }
 
-vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p,
-                             vsi_parse_info *info, char *err, size_t errlen)
-{
+vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p, vsi_parse_info *info,
+                             char *err, size_t errlen) {
     if (info) memset(info, 0, sizeof *info);
     if (!path || !*path) {
         set_err(err, errlen, "no constraint file given");
@@ -631,20 +613,17 @@ vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p,
     return st;
 }
 
-vsi_status vsi_parse_file(const char *path, vsi_problem *p, char *err, size_t errlen)
-{
+vsi_status vsi_parse_file(const char *path, vsi_problem *p, char *err, size_t errlen) {
     return vsi_parse_file_ex(path, 0, p, NULL, err, errlen);
 }
 
 vsi_status vsi_parse_buffer(const char *name, const char *data, size_t len, vsi_problem *p,
-                            char *err, size_t errlen)
-{
+                            char *err, size_t errlen) {
     return vsi_parse_buffer_ex(name, data, len, 0, p, NULL, err, errlen);
 }
 
 vsi_status vsi_parse_require_points(const char *name, const vsi_problem *p, char *err,
-                                    size_t errlen)
-{
+                                    size_t errlen) {
     size_t n = p ? vsi_constraint_count(p) : 0;
     for (size_t i = 0; i < n; i++) {
         vsi_constraint_info ci;
@@ -657,8 +636,7 @@ vsi_status vsi_parse_require_points(const char *name, const vsi_problem *p, char
     return VSI_ERR_INVALID_ARGUMENT;
 }
 
-void vsi_parse_info_free(vsi_parse_info *info)
-{
+void vsi_parse_info_free(vsi_parse_info *info) {
     if (!info) return;
     free(info->lines);
     memset(info, 0, sizeof *info);

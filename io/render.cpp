@@ -23,7 +23,6 @@
 #include "io_internal.hpp"
 #include "narrowband/narrowband.hpp"
 
-
 #include <ImfRgbaFile.h>
 #include <png.h>
 #include <tbb/blocked_range.h>
@@ -54,8 +53,7 @@ struct Camera {
     int width, height;
     // Unit world direction through continuous pixel position (px, py), pixel
     // (i, j) covering [i, i+1) x [j, j+1), row 0 at the top.
-    V3 ray(double px, double py) const
-    {
+    V3 ray(double px, double py) const {
         const double sx = (2.0 * px / width - 1.0) * tanH;
         const double sy = (1.0 - 2.0 * py / height) * tanV;
         V3 d = fwd + right * sx + up * sy;
@@ -63,8 +61,7 @@ struct Camera {
         return d;
     }
     // Camera-space depth along fwd, and pixel position; false behind the eye.
-    bool project(const V3 &p, double near, double &px, double &py) const
-    {
+    bool project(const V3 &p, double near, double &px, double &py) const {
         const V3 q = p - eye;
         const double z = q.dot(fwd);
         if (!(z > near)) return false;
@@ -84,8 +81,7 @@ struct Scene {
     V3 keyLight;
 };
 
-RGB background(const Scene &s, double py)
-{
+RGB background(const Scene &s, double py) {
     const double t = std::min(1.0, std::max(0.0, py / s.cam.height));
     const RGB top{0.30, 0.33, 0.38}, bottom{0.07, 0.075, 0.085};
     return top * (1 - t) + bottom * t;
@@ -96,8 +92,7 @@ RGB background(const Scene &s, double py)
 // grid's frame (index coordinates times h: the world for vsi's grids, a rigid
 // motion of it for any other linear transform with cubic voxels), so that a
 // picture shows the hits the residuals count.
-bool trace(const Scene &s, const V3 &o, const V3 &d, double &tHit, V3 &normal)
-{
+bool trace(const Scene &s, const V3 &o, const V3 &d, double &tHit, V3 &normal) {
     if (!s.hasBox) return false;
     const bool world = s.xf->mapType() == openvdb::math::UniformScaleMap::mapType();
     const V3 og = world ? o : s.xf->worldToIndex(o) * s.h;
@@ -115,8 +110,7 @@ bool trace(const Scene &s, const V3 &o, const V3 &d, double &tHit, V3 &normal)
     return true;
 }
 
-RGB shade(const Scene &s, const V3 &d, V3 n)
-{
+RGB shade(const Scene &s, const V3 &d, V3 n) {
     const V3 v = -d;
     RGB albedo{0.72, 0.74, 0.80};
     if (n.dot(v) < 0) { // the inside of an open surface
@@ -141,8 +135,7 @@ struct Image {
 };
 
 // One sample: its colour, and whether/where it hit.
-RGB sample(const Scene &s, double px, double py, bool &hit, double &depth)
-{
+RGB sample(const Scene &s, double px, double py, bool &hit, double &depth) {
     const V3 d = s.cam.ray(px, py);
     V3 n;
     double t;
@@ -151,8 +144,7 @@ RGB sample(const Scene &s, double px, double py, bool &hit, double &depth)
     return hit ? shade(s, d, n) : background(s, py);
 }
 
-void renderSurface(const Scene &s, Image &img)
-{
+void renderSurface(const Scene &s, Image &img) {
     const int W = img.w, H = img.h;
     img.c.assign(size_t(W) * H, RGB{0, 0, 0});
     img.depth.assign(size_t(W) * H, std::numeric_limits<double>::infinity());
@@ -205,22 +197,20 @@ struct Painter {
     const Camera &cam;
     double near, tol;
 
-    void blend(int x, int y, const RGB &c, double a)
-    {
+    void blend(int x, int y, const RGB &c, double a) {
         if (x < 0 || y < 0 || x >= img.w || y >= img.h || !(a > 0)) return;
         RGB &p = img.c[size_t(y) * img.w + x];
         a = std::min(1.0, a);
         p = p * (1 - a) + c * a;
     }
-    double zbuf(double px, double py) const
-    {
+    double zbuf(double px, double py) const {
         const int x = int(std::floor(px)), y = int(std::floor(py));
-        if (x < 0 || y < 0 || x >= img.w || y >= img.h) return std::numeric_limits<double>::infinity();
+        if (x < 0 || y < 0 || x >= img.w || y >= img.h)
+            return std::numeric_limits<double>::infinity();
         return img.depth[size_t(y) * img.w + x];
     }
     // A filled disc at world point p, visible or dimmed as a whole.
-    void disc(const V3 &p, double radius, const RGB &c, const RGB &rim)
-    {
+    void disc(const V3 &p, double radius, const RGB &c, const RGB &rim) {
         double px, py;
         if (!cam.project(p, near, px, py)) return;
         const double depth = (p - cam.eye).length();
@@ -236,8 +226,7 @@ struct Painter {
             }
     }
     // An anti-aliased segment p0-p1 (world), depth-tested per pixel.
-    void segment(V3 p0, V3 p1, double width, const RGB &c, double alpha)
-    {
+    void segment(V3 p0, V3 p1, double width, const RGB &c, double alpha) {
         // Clip to the near plane.
         const double z0 = (p0 - cam.eye).dot(cam.fwd), z1 = (p1 - cam.eye).dot(cam.fwd);
         const double zn = 2 * near;
@@ -256,7 +245,8 @@ struct Painter {
         for (int y = ya; y <= yb; ++y)
             for (int x = xa; x <= xb; ++x) {
                 const double qx = x + 0.5 - x0, qy = y + 0.5 - y0;
-                const double s = len2 > 0 ? std::min(1.0, std::max(0.0, (qx * dx + qy * dy) / len2)) : 0.0;
+                const double s =
+                    len2 > 0 ? std::min(1.0, std::max(0.0, (qx * dx + qy * dy) / len2)) : 0.0;
                 const double dist = std::hypot(qx - s * dx, qy - s * dy);
                 const double cov = std::min(1.0, std::max(0.0, 0.5 * width + 0.5 - dist));
                 if (cov <= 0) continue;
@@ -270,14 +260,13 @@ struct Painter {
 };
 
 // Where a missing ray's cross goes: its closest approach to `centre`.
-V3 missMarker(const Constraint &c, const V3 &centre)
-{
+V3 missMarker(const Constraint &c, const V3 &centre) {
     const double t = std::max(0.0, (centre - c.position).dot(c.direction));
     return c.position + c.direction * t;
 }
 
-void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double radius, Image &img)
-{
+void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double radius,
+                 Image &img) {
     const double k = std::max(1.0, img.h / 480.0);
     Painter paint{img, s.cam, 1e-6 * (centre - s.cam.eye).length(), 2.0 * s.h + 1e-4 * radius};
     const RGB red{0.90, 0.04, 0.03}, green{0.10, 0.80, 0.15}, orange{1.0, 0.42, 0.0},
@@ -320,14 +309,12 @@ void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double
 
 // ---- files ---------------------------------------------------------------------
 
-double toSRGB(double v)
-{
+double toSRGB(double v) {
     v = std::min(1.0, std::max(0.0, v));
     return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
 }
 
-std::string writeExr(const std::string &tmp, const Image &img)
-{
+std::string writeExr(const std::string &tmp, const Image &img) {
     std::vector<Imf::Rgba> px(size_t(img.w) * img.h);
     for (size_t i = 0; i < px.size(); ++i)
         px[i] = Imf::Rgba(half(float(img.c[i].r)), half(float(img.c[i].g)), half(float(img.c[i].b)),
@@ -341,8 +328,7 @@ std::string writeExr(const std::string &tmp, const Image &img)
 struct PngError {
     char msg[200];
 };
-void pngErrorFn(png_structp png, png_const_charp m)
-{
+void pngErrorFn(png_structp png, png_const_charp m) {
     PngError *e = static_cast<PngError *>(png_get_error_ptr(png));
     std::snprintf(e->msg, sizeof(e->msg), "%s", m ? m : "libpng error");
     png_longjmp(png, 1);
@@ -350,8 +336,7 @@ void pngErrorFn(png_structp png, png_const_charp m)
 void pngWarningFn(png_structp, png_const_charp) {}
 
 // The libpng calls, under setjmp: only trivially destructible locals here.
-bool pngEncode(std::FILE *f, int w, int h, png_bytep *rows, PngError *err)
-{
+bool pngEncode(std::FILE *f, int w, int h, png_bytep *rows, PngError *err) {
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, pngErrorFn, pngWarningFn);
     if (!png) {
         std::snprintf(err->msg, sizeof(err->msg), "libpng: out of memory");
@@ -378,8 +363,7 @@ bool pngEncode(std::FILE *f, int w, int h, png_bytep *rows, PngError *err)
     return true;
 }
 
-std::string writePng(const std::string &tmp, const Image &img)
-{
+std::string writePng(const std::string &tmp, const Image &img) {
     std::vector<unsigned char> data(size_t(img.w) * img.h * 4);
     for (size_t i = 0; i < size_t(img.w) * img.h; ++i) {
         data[4 * i + 0] = static_cast<unsigned char>(std::lround(255.0 * toSRGB(img.c[i].r)));
@@ -402,8 +386,7 @@ std::string writePng(const std::string &tmp, const Image &img)
     return "";
 }
 
-bool finite3(const double v[3])
-{
+bool finite3(const double v[3]) {
     return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
 
@@ -414,8 +397,7 @@ using namespace vsi;
 
 extern "C" {
 
-void vsi_render_options_default(vsi_render_options *o)
-{
+void vsi_render_options_default(vsi_render_options *o) {
     if (!o) return;
     std::memset(o, 0, sizeof(*o));
     o->width = 640;
@@ -426,12 +408,13 @@ void vsi_render_options_default(vsi_render_options *o)
     o->fov_deg = 35.0;
 }
 
-vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_render_options *opts)
-{
+vsi_status vsi_result_render(const vsi_result *r, const char *path,
+                             const vsi_render_options *opts) {
     return guarded("vsi_result_render", [&]() -> vsi_status {
         if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: result is NULL");
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: path is NULL");
-        if (!r->grid) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: the result has no grid");
+        if (!r->grid)
+            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: the result has no grid");
         const std::string ext = fileExtension(path);
         if (ext != ".exr" && ext != ".png")
             return setError(VSI_ERR_INVALID_ARGUMENT,
@@ -452,7 +435,8 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
 
         const openvdb::FloatGrid &grid = *r->grid;
         if (!grid.hasUniformVoxels())
-            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: the grid's voxels are not cubic");
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "vsi_result_render: the grid's voxels are not cubic");
         Scene s;
         s.grid = &grid;
         s.xf = &grid.transform();
@@ -461,7 +445,8 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
         // Ray-marching box, and the box to frame (surface + constraints).
         const openvdb::CoordBBox ib = grid.evalActiveVoxelBoundingBox();
         s.hasBox = !ib.empty();
-        V3 fmin(std::numeric_limits<double>::infinity()), fmax(-std::numeric_limits<double>::infinity());
+        V3 fmin(std::numeric_limits<double>::infinity()),
+            fmax(-std::numeric_limits<double>::infinity());
         auto grow = [&](const V3 &p) {
             for (int k = 0; k < 3; ++k) {
                 fmin[k] = std::min(fmin[k], p[k]);
@@ -484,8 +469,10 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
         const bool hasSurface = fmin.x() <= fmax.x();
         V3 surfMin = fmin, surfMax = fmax;
         for (size_t i = 0; i < r->constraints.size(); ++i) {
-            if (r->constraints[i].kind == VSI_POINT) grow(r->constraints[i].position);
-            else if (i < r->residuals.size() && r->residuals[i].hit && finite3(r->residuals[i].hit_position))
+            if (r->constraints[i].kind == VSI_POINT)
+                grow(r->constraints[i].position);
+            else if (i < r->residuals.size() && r->residuals[i].hit &&
+                     finite3(r->residuals[i].hit_position))
                 grow(V3(r->residuals[i].hit_position[0], r->residuals[i].hit_position[1],
                         r->residuals[i].hit_position[2]));
         }
@@ -514,7 +501,8 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
         V3 eye, target, up;
         if (o.has_camera) {
             if (!finite3(o.eye) || !finite3(o.target) || !finite3(o.up))
-                return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: the camera has a non-finite value");
+                return setError(VSI_ERR_INVALID_ARGUMENT,
+                                "vsi_result_render: the camera has a non-finite value");
             eye = V3(o.eye[0], o.eye[1], o.eye[2]);
             target = V3(o.target[0], o.target[1], o.target[2]);
             up = V3(o.up[0], o.up[1], o.up[2]);
@@ -530,12 +518,14 @@ vsi_status vsi_result_render(const vsi_result *r, const char *path, const vsi_re
         cam.eye = eye;
         cam.fwd = target - eye;
         if (!(cam.fwd.length() > 0))
-            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_render: the camera's eye and target coincide");
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "vsi_result_render: the camera's eye and target coincide");
         cam.fwd.normalize();
         cam.right = cam.fwd.cross(up);
         if (!(cam.right.length() > 1e-9 * up.length()) || !(up.length() > 0))
-            return setError(VSI_ERR_INVALID_ARGUMENT,
-                            "vsi_result_render: the camera's up vector is zero or along the view direction");
+            return setError(
+                VSI_ERR_INVALID_ARGUMENT,
+                "vsi_result_render: the camera's up vector is zero or along the view direction");
         cam.right.normalize();
         cam.up = cam.right.cross(cam.fwd);
         s.keyLight = cam.right * -0.5 + cam.up * 0.8 + (-cam.fwd) * 0.6;

@@ -28,32 +28,46 @@ public:
     void endObject() { close('}'); }
     void beginArray(bool inlined = false) { open('[', inlined); }
     void endArray() { close(']'); }
-    void key(const char *k)
-    {
+    void key(const char *k) {
         separate();
         string(k);
         out += ": ";
         afterKey_ = true;
     }
-    void value(const std::string &s) { separate(); string(s); }
-    void value(const char *s) { separate(); string(s ? s : ""); }
-    void value(double v)
-    {
+    void value(const std::string &s) {
+        separate();
+        string(s);
+    }
+    void value(const char *s) {
+        separate();
+        string(s ? s : "");
+    }
+    void value(double v) {
         separate();
         number(v);
     }
-    void integer(long long v) { separate(); out += std::to_string(v); }
-    void boolean(bool b) { separate(); out += b ? "true" : "false"; }
-    void null() { separate(); out += "null"; }
-    void raw(const std::string &json) { separate(); out += json; }
-    void vec3(const double v[3])
-    {
+    void integer(long long v) {
+        separate();
+        out += std::to_string(v);
+    }
+    void boolean(bool b) {
+        separate();
+        out += b ? "true" : "false";
+    }
+    void null() {
+        separate();
+        out += "null";
+    }
+    void raw(const std::string &json) {
+        separate();
+        out += json;
+    }
+    void vec3(const double v[3]) {
         beginArray(true);
         for (int k = 0; k < 3; ++k) value(v[k]);
         endArray();
     }
-    void vec3(const Vec3 &v)
-    {
+    void vec3(const Vec3 &v) {
         const double a[3] = {v.x(), v.y(), v.z()};
         vec3(a);
     }
@@ -66,13 +80,11 @@ private:
     bool afterKey_ = false;
 
     bool inlined() const { return !stack_.empty() && stack_.back().inlined; }
-    void newline()
-    {
+    void newline() {
         out += '\n';
         out.append(2 * stack_.size(), ' ');
     }
-    void separate()
-    {
+    void separate() {
         if (afterKey_) {
             afterKey_ = false;
             return;
@@ -82,21 +94,18 @@ private:
         if (!inlined()) newline();
         stack_.back().first = false;
     }
-    void open(char c, bool in)
-    {
+    void open(char c, bool in) {
         separate();
         out += c;
         stack_.push_back(Level{true, in || inlined()});
     }
-    void close(char c)
-    {
+    void close(char c) {
         const Level l = stack_.back();
         stack_.pop_back();
         if (!l.first && !l.inlined) newline();
         out += c;
     }
-    void number(double v)
-    {
+    void number(double v) {
         if (!std::isfinite(v)) {
             out += "null";
             return;
@@ -109,17 +118,26 @@ private:
         out += buf;
     }
     // Length of the valid UTF-8 sequence at s[i], 0 if invalid.
-    static size_t utf8Length(const std::string &s, size_t i)
-    {
+    static size_t utf8Length(const std::string &s, size_t i) {
         const unsigned char c = static_cast<unsigned char>(s[i]);
         size_t n;
         unsigned min;
         unsigned cp;
         if (c < 0x80) return 1;
-        if ((c & 0xE0) == 0xC0) { n = 2; cp = c & 0x1F; min = 0x80; }
-        else if ((c & 0xF0) == 0xE0) { n = 3; cp = c & 0x0F; min = 0x800; }
-        else if ((c & 0xF8) == 0xF0) { n = 4; cp = c & 0x07; min = 0x10000; }
-        else return 0;
+        if ((c & 0xE0) == 0xC0) {
+            n = 2;
+            cp = c & 0x1F;
+            min = 0x80;
+        } else if ((c & 0xF0) == 0xE0) {
+            n = 3;
+            cp = c & 0x0F;
+            min = 0x800;
+        } else if ((c & 0xF8) == 0xF0) {
+            n = 4;
+            cp = c & 0x07;
+            min = 0x10000;
+        } else
+            return 0;
         if (i + n > s.size()) return 0;
         for (size_t k = 1; k < n; ++k) {
             const unsigned char d = static_cast<unsigned char>(s[i + k]);
@@ -129,19 +147,39 @@ private:
         if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
         return n;
     }
-    void string(const std::string &s)
-    {
+    void string(const std::string &s) {
         out += '"';
         for (size_t i = 0; i < s.size();) {
             const unsigned char c = static_cast<unsigned char>(s[i]);
             switch (c) {
-            case '"': out += "\\\""; ++i; continue;
-            case '\\': out += "\\\\"; ++i; continue;
-            case '\b': out += "\\b"; ++i; continue;
-            case '\f': out += "\\f"; ++i; continue;
-            case '\n': out += "\\n"; ++i; continue;
-            case '\r': out += "\\r"; ++i; continue;
-            case '\t': out += "\\t"; ++i; continue;
+            case '"':
+                out += "\\\"";
+                ++i;
+                continue;
+            case '\\':
+                out += "\\\\";
+                ++i;
+                continue;
+            case '\b':
+                out += "\\b";
+                ++i;
+                continue;
+            case '\f':
+                out += "\\f";
+                ++i;
+                continue;
+            case '\n':
+                out += "\\n";
+                ++i;
+                continue;
+            case '\r':
+                out += "\\r";
+                ++i;
+                continue;
+            case '\t':
+                out += "\\t";
+                ++i;
+                continue;
             default: break;
             }
             if (c < 0x20) {
@@ -169,8 +207,7 @@ class JsonChecker {
 public:
     explicit JsonChecker(const std::string &s) : s_(s) {}
     // True if s is exactly one JSON object (surrounding whitespace allowed).
-    bool object(std::string &err)
-    {
+    bool object(std::string &err) {
         ws();
         if (peek() != '{') return fail(err, "it does not start with '{'");
         if (!value(0)) return fail(err, what_);
@@ -185,39 +222,37 @@ private:
     size_t i_ = 0;
     std::string what_;
 
-    bool fail(std::string &err, const std::string &m)
-    {
+    bool fail(std::string &err, const std::string &m) {
         err = m + " (at offset " + std::to_string(i_) + ")";
         return false;
     }
-    bool bad(const char *m)
-    {
+    bool bad(const char *m) {
         what_ = m;
         return false;
     }
     char peek() const { return i_ < s_.size() ? s_[i_] : '\0'; }
-    void ws()
-    {
-        while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\n' || s_[i_] == '\r')) ++i_;
+    void ws() {
+        while (i_ < s_.size() &&
+               (s_[i_] == ' ' || s_[i_] == '\t' || s_[i_] == '\n' || s_[i_] == '\r'))
+            ++i_;
     }
-    bool literal(const char *w)
-    {
+    bool literal(const char *w) {
         const size_t n = std::strlen(w);
         if (s_.compare(i_, n, w) != 0) return bad("invalid literal");
         i_ += n;
         return true;
     }
-    bool digits()
-    {
+    bool digits() {
         if (!std::isdigit(static_cast<unsigned char>(peek()))) return bad("a digit expected");
         while (std::isdigit(static_cast<unsigned char>(peek()))) ++i_;
         return true;
     }
-    bool number()
-    {
+    bool number() {
         if (peek() == '-') ++i_;
-        if (peek() == '0') ++i_;
-        else if (!digits()) return false;
+        if (peek() == '0')
+            ++i_;
+        else if (!digits())
+            return false;
         if (peek() == '.') {
             ++i_;
             if (!digits()) return false;
@@ -229,8 +264,7 @@ private:
         }
         return true;
     }
-    bool string()
-    {
+    bool string() {
         ++i_; // opening quote
         while (i_ < s_.size()) {
             const unsigned char c = static_cast<unsigned char>(s_[i_]);
@@ -256,15 +290,17 @@ private:
         }
         return bad("an unterminated string");
     }
-    bool value(int depth)
-    {
+    bool value(int depth) {
         if (depth > 256) return bad("nesting deeper than 256");
         ws();
         const char c = peek();
         if (c == '{') {
             ++i_;
             ws();
-            if (peek() == '}') { ++i_; return true; }
+            if (peek() == '}') {
+                ++i_;
+                return true;
+            }
             for (;;) {
                 ws();
                 if (peek() != '"') return bad("a member name (string) expected");
@@ -274,20 +310,35 @@ private:
                 ++i_;
                 if (!value(depth + 1)) return false;
                 ws();
-                if (peek() == ',') { ++i_; continue; }
-                if (peek() == '}') { ++i_; return true; }
+                if (peek() == ',') {
+                    ++i_;
+                    continue;
+                }
+                if (peek() == '}') {
+                    ++i_;
+                    return true;
+                }
                 return bad("',' or '}' expected");
             }
         }
         if (c == '[') {
             ++i_;
             ws();
-            if (peek() == ']') { ++i_; return true; }
+            if (peek() == ']') {
+                ++i_;
+                return true;
+            }
             for (;;) {
                 if (!value(depth + 1)) return false;
                 ws();
-                if (peek() == ',') { ++i_; continue; }
-                if (peek() == ']') { ++i_; return true; }
+                if (peek() == ',') {
+                    ++i_;
+                    continue;
+                }
+                if (peek() == ']') {
+                    ++i_;
+                    return true;
+                }
                 return bad("',' or ']' expected");
             }
         }
@@ -300,8 +351,7 @@ private:
     }
 };
 
-std::string trim(const std::string &s)
-{
+std::string trim(const std::string &s) {
     const char *ws = " \t\n\r";
     const size_t a = s.find_first_not_of(ws);
     if (a == std::string::npos) return "";
@@ -311,8 +361,7 @@ std::string trim(const std::string &s)
 
 // The thread count changes how the solve runs, not its result (the grid is
 // the same bit for bit): it is written only with VSI_WRITE_TIMINGS.
-void writeParameters(JsonWriter &j, const Params &p, bool timings)
-{
+void writeParameters(JsonWriter &j, const Params &p, bool timings) {
     j.key("parameters");
     j.beginObject();
     for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
@@ -320,14 +369,15 @@ void writeParameters(JsonWriter &j, const Params &p, bool timings)
         const ParamSpec &spec = paramSpec(vsi_param(k));
         const double v = p[vsi_param(k)];
         j.key(spec.name);
-        if (spec.integer && std::isfinite(v) && std::fabs(v) < 9e15) j.integer(std::llround(v));
-        else j.value(v);
+        if (spec.integer && std::isfinite(v) && std::fabs(v) < 9e15)
+            j.integer(std::llround(v));
+        else
+            j.value(v);
     }
     j.endObject();
 }
 
-void writeConstraints(JsonWriter &j, const std::vector<Constraint> &cs)
-{
+void writeConstraints(JsonWriter &j, const std::vector<Constraint> &cs) {
     j.key("inputs");
     j.beginObject();
     j.key("constraints");
@@ -363,8 +413,7 @@ void writeConstraints(JsonWriter &j, const std::vector<Constraint> &cs)
     j.endObject();
 }
 
-void writeGrid(JsonWriter &j, const vsi_result_s &r)
-{
+void writeGrid(JsonWriter &j, const vsi_result_s &r) {
     const vsi_summary &s = r.summary;
     j.key("grid");
     j.beginObject();
@@ -381,92 +430,150 @@ void writeGrid(JsonWriter &j, const vsi_result_s &r)
     if (r.grid) {
         const openvdb::CoordBBox b = r.grid->evalActiveVoxelBoundingBox();
         j.key("index_min");
-        if (b.empty()) j.null();
-        else { const double v[3] = {double(b.min().x()), double(b.min().y()), double(b.min().z())}; j.vec3(v); }
+        if (b.empty())
+            j.null();
+        else {
+            const double v[3] = {double(b.min().x()), double(b.min().y()), double(b.min().z())};
+            j.vec3(v);
+        }
         j.key("index_max");
-        if (b.empty()) j.null();
-        else { const double v[3] = {double(b.max().x()), double(b.max().y()), double(b.max().z())}; j.vec3(v); }
+        if (b.empty())
+            j.null();
+        else {
+            const double v[3] = {double(b.max().x()), double(b.max().y()), double(b.max().z())};
+            j.vec3(v);
+        }
         j.key("background");
         j.value(double(r.grid->background()));
     }
     j.endObject();
 }
 
-void writeSummary(JsonWriter &j, const vsi_summary &s, bool timings)
-{
+void writeSummary(JsonWriter &j, const vsi_summary &s, bool timings) {
     j.key("summary");
     j.beginObject();
-    j.key("stop_reason"); j.value(vsi_stop_reason_string(s.stop_reason));
-    j.key("converged"); j.boolean(s.converged != 0);
-    j.key("iterations"); j.integer(s.iterations);
-    j.key("init_iterations"); j.integer(s.init_iterations);
-    j.key("coarse_levels"); j.integer(s.coarse_levels);
-    j.key("coarse_iterations"); j.integer(s.coarse_iterations);
-    j.key("init_used"); j.value(nameOrUnknown(vsi_init_name(s.init_used)));
-    j.key("smoothing_used"); j.value(nameOrUnknown(vsi_smoothing_name(s.smoothing_used)));
-    j.key("e_total"); j.value(s.e_total);
-    j.key("e_normal"); j.value(s.e_normal);
-    j.key("e_point"); j.value(s.e_point);
-    j.key("area"); j.value(s.area);
-    j.key("volume"); j.value(s.volume);
-    j.key("max_point_residual_voxels"); j.value(s.max_point_residual_voxels);
-    j.key("mean_angle_deg"); j.value(s.mean_angle_deg);
-    j.key("max_angle_deg"); j.value(s.max_angle_deg);
-    j.key("rays_hit"); j.integer(s.rays_hit);
-    j.key("rays_total"); j.integer(s.rays_total);
+    j.key("stop_reason");
+    j.value(vsi_stop_reason_string(s.stop_reason));
+    j.key("converged");
+    j.boolean(s.converged != 0);
+    j.key("iterations");
+    j.integer(s.iterations);
+    j.key("init_iterations");
+    j.integer(s.init_iterations);
+    j.key("coarse_levels");
+    j.integer(s.coarse_levels);
+    j.key("coarse_iterations");
+    j.integer(s.coarse_iterations);
+    j.key("init_used");
+    j.value(nameOrUnknown(vsi_init_name(s.init_used)));
+    j.key("smoothing_used");
+    j.value(nameOrUnknown(vsi_smoothing_name(s.smoothing_used)));
+    j.key("e_total");
+    j.value(s.e_total);
+    j.key("e_normal");
+    j.value(s.e_normal);
+    j.key("e_point");
+    j.value(s.e_point);
+    j.key("area");
+    j.value(s.area);
+    j.key("volume");
+    j.value(s.volume);
+    j.key("max_point_residual_voxels");
+    j.value(s.max_point_residual_voxels);
+    j.key("mean_angle_deg");
+    j.value(s.mean_angle_deg);
+    j.key("max_angle_deg");
+    j.value(s.max_angle_deg);
+    j.key("rays_hit");
+    j.integer(s.rays_hit);
+    j.key("rays_total");
+    j.integer(s.rays_total);
     if (timings) { // wall-clock: they differ from run to run
-        j.key("seconds_init"); j.value(s.seconds_init);
-        j.key("seconds_flow"); j.value(s.seconds_flow);
+        j.key("seconds_init");
+        j.value(s.seconds_init);
+        j.key("seconds_flow");
+        j.value(s.seconds_flow);
     }
     j.key("fault");
     const size_t n = strnlen(s.fault, sizeof(s.fault));
-    if (n) j.value(std::string(s.fault, n));
-    else j.null();
-    if (s.fault_code != VSI_FAULT_NONE) { // only after a fault: the reports of good runs stay as they were
+    if (n)
+        j.value(std::string(s.fault, n));
+    else
+        j.null();
+    if (s.fault_code !=
+        VSI_FAULT_NONE) { // only after a fault: the reports of good runs stay as they were
         j.key("fault_code");
         j.value(vsi_fault_name(s.fault_code));
     }
     j.endObject();
 }
 
-void writeEnergies(JsonWriter &j, const std::vector<vsi_energy_record> &es)
-{
+void writeEnergies(JsonWriter &j, const std::vector<vsi_energy_record> &es) {
     j.key("energies");
     j.beginArray();
     for (const vsi_energy_record &e : es) {
         j.beginObject(true);
-        j.key("iteration"); j.integer(e.iteration);
-        j.key("time"); j.value(e.time);
-        j.key("e_total"); j.value(e.e_total);
-        j.key("e_normal"); j.value(e.e_normal);
-        j.key("e_point"); j.value(e.e_point);
-        j.key("area"); j.value(e.area);
-        j.key("volume"); j.value(e.volume);
-        j.key("max_speed"); j.value(e.max_speed);
-        j.key("mean_speed"); j.value(e.mean_speed);
-        j.key("rays_hit"); j.integer(e.rays_hit);
+        j.key("iteration");
+        j.integer(e.iteration);
+        j.key("time");
+        j.value(e.time);
+        j.key("e_total");
+        j.value(e.e_total);
+        j.key("e_normal");
+        j.value(e.e_normal);
+        j.key("e_point");
+        j.value(e.e_point);
+        j.key("area");
+        j.value(e.area);
+        j.key("volume");
+        j.value(e.volume);
+        j.key("max_speed");
+        j.value(e.max_speed);
+        j.key("mean_speed");
+        j.value(e.mean_speed);
+        j.key("rays_hit");
+        j.integer(e.rays_hit);
         j.endObject();
     }
     j.endArray();
 }
 
-void writeResiduals(JsonWriter &j, const std::vector<vsi_residual> &rs)
-{
+void writeResiduals(JsonWriter &j, const std::vector<vsi_residual> &rs) {
     j.key("residuals");
     j.beginArray();
     for (size_t i = 0; i < rs.size(); ++i) {
         const vsi_residual &r = rs[i];
         j.beginObject(true);
-        j.key("index"); j.integer((long long)i);
-        j.key("kind"); j.value(nameOrUnknown(vsi_constraint_kind_name(r.kind)));
+        j.key("index");
+        j.integer((long long)i);
+        j.key("kind");
+        j.value(nameOrUnknown(vsi_constraint_kind_name(r.kind)));
         if (r.kind == VSI_POINT) {
-            j.key("phi_voxels"); j.value(r.phi_voxels);
+            j.key("phi_voxels");
+            j.value(r.phi_voxels);
         } else {
-            j.key("hit"); j.boolean(r.hit != 0);
-            j.key("hit_position"); if (r.hit) j.vec3(r.hit_position); else j.null();
-            j.key("depth"); if (r.hit) j.value(r.depth); else j.null();
-            j.key("angle_deg"); if (r.hit) j.value(r.angle_deg); else j.null();
-            j.key("surface_normal"); if (r.hit) j.vec3(r.surface_normal); else j.null();
+            j.key("hit");
+            j.boolean(r.hit != 0);
+            j.key("hit_position");
+            if (r.hit)
+                j.vec3(r.hit_position);
+            else
+                j.null();
+            j.key("depth");
+            if (r.hit)
+                j.value(r.depth);
+            else
+                j.null();
+            j.key("angle_deg");
+            if (r.hit)
+                j.value(r.angle_deg);
+            else
+                j.null();
+            j.key("surface_normal");
+            if (r.hit)
+                j.vec3(r.surface_normal);
+            else
+                j.null();
         }
         j.endObject();
     }
@@ -479,18 +586,18 @@ void writeResiduals(JsonWriter &j, const std::vector<vsi_residual> &rs)
 using namespace vsi;
 
 extern "C" vsi_status vsi_result_write_report(const vsi_result *r, const char *path,
-                                              const char *extra_json)
-{
+                                              const char *extra_json) {
     return vsi_result_write_report_ex(r, path, extra_json, VSI_WRITE_TIMINGS);
 }
 
 extern "C" vsi_status vsi_result_write_report_ex(const vsi_result *r, const char *path,
-                                                 const char *extra_json, unsigned flags)
-{
+                                                 const char *extra_json, unsigned flags) {
     const bool timings = (flags & VSI_WRITE_TIMINGS) != 0;
     return guarded("vsi_result_write_report", [&]() -> vsi_status {
-        if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: result is NULL");
-        if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: path is NULL");
+        if (!r)
+            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: result is NULL");
+        if (!path)
+            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_report: path is NULL");
         std::string run;
         if (extra_json) {
             run = trim(extra_json);
@@ -502,9 +609,12 @@ extern "C" vsi_status vsi_result_write_report_ex(const vsi_result *r, const char
         }
         JsonWriter j;
         j.beginObject();
-        j.key("vsi_version"); j.value(VSI_VERSION_STRING);
-        j.key("openvdb_version"); j.value(OPENVDB_LIBRARY_VERSION_STRING);
-        j.key("openvdb_file_version"); j.integer(openvdb::OPENVDB_FILE_VERSION);
+        j.key("vsi_version");
+        j.value(VSI_VERSION_STRING);
+        j.key("openvdb_version");
+        j.value(OPENVDB_LIBRARY_VERSION_STRING);
+        j.key("openvdb_file_version");
+        j.integer(openvdb::OPENVDB_FILE_VERSION);
         writeParameters(j, r->params, timings);
         writeConstraints(j, r->constraints);
         writeGrid(j, *r);

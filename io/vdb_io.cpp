@@ -70,8 +70,7 @@ struct VdbContents {
 // read: io::File silently returns partial grids from a truncated file, and
 // its delayed loading would defer (or crash on) the missing bytes. Sets the
 // error ("cannot read 'p': ...") and returns VSI_ERR_IO on any failure.
-vsi_status readVdbFile(const char *path, VdbContents &out)
-{
+vsi_status readVdbFile(const char *path, VdbContents &out) {
     struct stat st;
     if (::stat(path, &st) != 0) {
         const int e = errno;
@@ -105,8 +104,7 @@ vsi_status readVdbFile(const char *path, VdbContents &out)
 
 // Reads the level set of `path`: the grid named "surface" if it is a float
 // level set, else the first float level set; it must have cubic voxels.
-vsi_status readLevelSet(const char *path, openvdb::FloatGrid::Ptr &out)
-{
+vsi_status readLevelSet(const char *path, openvdb::FloatGrid::Ptr &out) {
     VdbContents vdb;
     if (vsi_status st = readVdbFile(path, vdb)) return st;
     const openvdb::GridPtrVec &grids = *vdb.grids;
@@ -122,18 +120,17 @@ vsi_status readLevelSet(const char *path, openvdb::FloatGrid::Ptr &out)
     }
     if (!grid) {
         const std::string list = seen.str();
-        return setError(VSI_ERR_IO, "cannot read " + quoted(path) +
-                                        ": the file holds no float level-set grid" +
-                                        (list.empty() ? std::string(" (no grids)")
-                                                      : " (grids: " + list + ")"));
+        return setError(VSI_ERR_IO,
+                        "cannot read " + quoted(path) + ": the file holds no float level-set grid" +
+                            (list.empty() ? std::string(" (no grids)") : " (grids: " + list + ")"));
     }
     const std::string name = grid->getName();
     if (!grid->transform().isLinear() || !grid->hasUniformVoxels()) {
         const openvdb::Vec3d vs = grid->voxelSize();
         std::ostringstream m;
         m << "cannot read " << quoted(path) << ": grid '" << name
-          << "' has a non-uniform or non-linear transform (voxel size " << vs.x() << " x "
-          << vs.y() << " x " << vs.z() << ", map " << grid->transform().mapType()
+          << "' has a non-uniform or non-linear transform (voxel size " << vs.x() << " x " << vs.y()
+          << " x " << vs.z() << ", map " << grid->transform().mapType()
           << "); vsi needs cubic voxels";
         return setError(VSI_ERR_IO, m.str());
     }
@@ -146,19 +143,35 @@ vsi_status readLevelSet(const char *path, openvdb::FloatGrid::Ptr &out)
 }
 
 // A numeric metadata value as a double (int32/int64/float/double/bool).
-bool metaNumber(const openvdb::MetaMap &m, const std::string &key, double &v)
-{
-    if (auto d = m.getMetadata<openvdb::DoubleMetadata>(key)) { v = d->value(); return true; }
-    if (auto f = m.getMetadata<openvdb::FloatMetadata>(key)) { v = f->value(); return true; }
-    if (auto i = m.getMetadata<openvdb::Int32Metadata>(key)) { v = i->value(); return true; }
-    if (auto l = m.getMetadata<openvdb::Int64Metadata>(key)) { v = double(l->value()); return true; }
-    if (auto b = m.getMetadata<openvdb::BoolMetadata>(key)) { v = b->value() ? 1 : 0; return true; }
+bool metaNumber(const openvdb::MetaMap &m, const std::string &key, double &v) {
+    if (auto d = m.getMetadata<openvdb::DoubleMetadata>(key)) {
+        v = d->value();
+        return true;
+    }
+    if (auto f = m.getMetadata<openvdb::FloatMetadata>(key)) {
+        v = f->value();
+        return true;
+    }
+    if (auto i = m.getMetadata<openvdb::Int32Metadata>(key)) {
+        v = i->value();
+        return true;
+    }
+    if (auto l = m.getMetadata<openvdb::Int64Metadata>(key)) {
+        v = double(l->value());
+        return true;
+    }
+    if (auto b = m.getMetadata<openvdb::BoolMetadata>(key)) {
+        v = b->value() ? 1 : 0;
+        return true;
+    }
     return false;
 }
 
-bool metaString(const openvdb::MetaMap &m, const std::string &key, std::string &s)
-{
-    if (auto p = m.getMetadata<openvdb::StringMetadata>(key)) { s = p->value(); return true; }
+bool metaString(const openvdb::MetaMap &m, const std::string &key, std::string &s) {
+    if (auto p = m.getMetadata<openvdb::StringMetadata>(key)) {
+        s = p->value();
+        return true;
+    }
     return false;
 }
 
@@ -166,8 +179,7 @@ bool metaString(const openvdb::MetaMap &m, const std::string &key, std::string &
 // (voxel size, bounds, active voxels, bytes, area, volume) or marked unknown:
 // NaN energies, 0 iterations, not converged (VSI_STOP_MAX_ITERATIONS),
 // init VSI_INIT_USER (the surface came from a file), smoothing AUTO.
-void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
-{
+void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     s = vsi_summary{};
     s.stop_reason = VSI_STOP_MAX_ITERATIONS;
@@ -182,7 +194,8 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
     double v;
     if (metaString(m, "vsi_stop_reason", str))
         for (int i = 0; i <= VSI_STOP_SETTLED; ++i)
-            if (str == vsi_stop_reason_string(vsi_stop_reason(i))) s.stop_reason = vsi_stop_reason(i);
+            if (str == vsi_stop_reason_string(vsi_stop_reason(i)))
+                s.stop_reason = vsi_stop_reason(i);
     if (metaString(m, "vsi_init_used", str))
         for (int i = 0; i < VSI_INIT_COUNT_; ++i)
             if (str == vsi_init_name(vsi_init(i))) s.init_used = vsi_init(i);
@@ -196,21 +209,28 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
     if (metaString(m, "vsi_fault_code", str))
         for (int i = 0; i < VSI_FAULT_COUNT_; ++i)
             if (str == vsi_fault_name(vsi_fault(i))) s.fault_code = vsi_fault(i);
-    s.converged = metaNumber(m, "vsi_converged", v) ? (v != 0)
-                                                     : (s.stop_reason == VSI_STOP_CONVERGED ||
-                                                        s.stop_reason == VSI_STOP_SETTLED);
+    s.converged = metaNumber(m, "vsi_converged", v)
+                      ? (v != 0)
+                      : (s.stop_reason == VSI_STOP_CONVERGED || s.stop_reason == VSI_STOP_SETTLED);
     if (metaNumber(m, "vsi_iterations", v)) s.iterations = int(v);
     if (metaNumber(m, "vsi_init_iterations", v)) s.init_iterations = int(v);
     if (metaNumber(m, "vsi_coarse_levels", v)) s.coarse_levels = int(v);
     if (metaNumber(m, "vsi_coarse_iterations", v)) s.coarse_iterations = int(v);
     if (metaNumber(m, "vsi_rays_hit", v)) s.rays_hit = int(v);
     if (metaNumber(m, "vsi_rays_total", v)) s.rays_total = int(v);
-    struct { const char *key; double *dst; } dbl[] = {
-        {"vsi_e_total", &s.e_total}, {"vsi_e_normal", &s.e_normal}, {"vsi_e_point", &s.e_point},
-        {"vsi_area", &s.area}, {"vsi_volume", &s.volume},
-        {"vsi_max_point_residual_voxels", &s.max_point_residual_voxels},
-        {"vsi_mean_angle_deg", &s.mean_angle_deg}, {"vsi_max_angle_deg", &s.max_angle_deg},
-        {"vsi_seconds_init", &s.seconds_init}, {"vsi_seconds_flow", &s.seconds_flow}};
+    struct {
+        const char *key;
+        double *dst;
+    } dbl[] = {{"vsi_e_total", &s.e_total},
+               {"vsi_e_normal", &s.e_normal},
+               {"vsi_e_point", &s.e_point},
+               {"vsi_area", &s.area},
+               {"vsi_volume", &s.volume},
+               {"vsi_max_point_residual_voxels", &s.max_point_residual_voxels},
+               {"vsi_mean_angle_deg", &s.mean_angle_deg},
+               {"vsi_max_angle_deg", &s.max_angle_deg},
+               {"vsi_seconds_init", &s.seconds_init},
+               {"vsi_seconds_flow", &s.seconds_flow}};
     for (auto &e : dbl)
         if (metaNumber(m, e.key, v)) *e.dst = v;
 
@@ -240,15 +260,15 @@ void summaryFromGrid(const openvdb::FloatGrid &g, vsi_summary &s)
         try {
             if (std::isnan(s.area)) s.area = openvdb::tools::levelSetArea(g, true);
             if (std::isnan(s.volume))
-                s.volume = enclosedVolume(g, domainIndexBox(s.domain_min, s.domain_max, g.voxelSize()[0]));
+                s.volume =
+                    enclosedVolume(g, domainIndexBox(s.domain_min, s.domain_max, g.voxelSize()[0]));
         } catch (const openvdb::Exception &) {
             // an empty or odd level set: leave them unknown
         }
     }
 }
 
-void setParamsFromGrid(const openvdb::FloatGrid &g, Params &p)
-{
+void setParamsFromGrid(const openvdb::FloatGrid &g, Params &p) {
     const openvdb::MetaMap &m = g;
     for (int k = 0; k < VSI_PARAM_COUNT_; ++k) {
         const ParamSpec &spec = paramSpec(vsi_param(k));
@@ -272,11 +292,10 @@ void setParamsFromGrid(const openvdb::FloatGrid &g, Params &p)
 // then the UUID as 36 ASCII characters, 8-4-4-4-12 hex digits. A header that
 // does not look like that is left as written. Returns "" or what went wrong.
 constexpr size_t kUuidOffset = 8 + 4 + 4 + 4 + 1, kUuidLength = 36;
-const boost::uuids::uuid kVdbUuidNamespace = {{0xe0, 0x0c, 0x5d, 0x43, 0x29, 0x50, 0x46, 0x6a,
-                                               0x87, 0xe3, 0x3f, 0xad, 0x74, 0x64, 0x64, 0x06}};
+const boost::uuids::uuid kVdbUuidNamespace = {{0xe0, 0x0c, 0x5d, 0x43, 0x29, 0x50, 0x46, 0x6a, 0x87,
+                                               0xe3, 0x3f, 0xad, 0x74, 0x64, 0x64, 0x06}};
 
-bool looksLikeUuid(const char *u)
-{
+bool looksLikeUuid(const char *u) {
     for (size_t i = 0; i < kUuidLength; ++i) {
         const bool dash = i == 8 || i == 13 || i == 18 || i == 23;
         if (dash ? u[i] != '-' : !std::isxdigit(static_cast<unsigned char>(u[i]))) return false;
@@ -284,8 +303,7 @@ bool looksLikeUuid(const char *u)
     return true;
 }
 
-std::string setContentUuid(const std::string &path)
-{
+std::string setContentUuid(const std::string &path) {
     const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
     if (fd < 0) return std::strerror(errno);
     struct stat st;
@@ -332,18 +350,17 @@ using namespace vsi;
 
 extern "C" {
 
-vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path)
-{
+vsi_status vsi_result_write_vdb(const vsi_result *r, const char *path) {
     return vsi_result_write_vdb_ex(r, path, VSI_WRITE_TIMINGS);
 }
 
-vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags)
-{
+vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsigned flags) {
     return guarded("vsi_result_write_vdb", [&]() -> vsi_status {
         if (!r) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: result is NULL");
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: path is NULL");
         if (!r->grid)
-            return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_write_vdb: the result has no grid");
+            return setError(VSI_ERR_INVALID_ARGUMENT,
+                            "vsi_result_write_vdb: the result has no grid");
         if (fileExtension(path) != ".vdb")
             return setError(VSI_ERR_INVALID_ARGUMENT, "cannot write '" + std::string(path) +
                                                           "': a level set is written as .vdb");
@@ -364,7 +381,8 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
             g->insertMeta(k, openvdb::StringMetadata(v));
         };
         auto i32 = [&](const char *k, long long v) {
-            if (v >= std::numeric_limits<int32_t>::min() && v <= std::numeric_limits<int32_t>::max())
+            if (v >= std::numeric_limits<int32_t>::min() &&
+                v <= std::numeric_limits<int32_t>::max())
                 g->insertMeta(k, openvdb::Int32Metadata(int32_t(v)));
             else
                 g->insertMeta(k, openvdb::DoubleMetadata(double(v)));
@@ -434,8 +452,10 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
             uint32_t comp = openvdb::io::COMPRESS_ACTIVE_MASK;
             // OpenVDB never zips level sets (Archive::setGridCompression drops
             // ZIP for them): Blosc, as Houdini writes them, when available.
-            if (openvdb::io::Archive::hasBloscCompression()) comp |= openvdb::io::COMPRESS_BLOSC;
-            else if (openvdb::io::Archive::hasZLibCompression()) comp |= openvdb::io::COMPRESS_ZIP;
+            if (openvdb::io::Archive::hasBloscCompression())
+                comp |= openvdb::io::COMPRESS_BLOSC;
+            else if (openvdb::io::Archive::hasZLibCompression())
+                comp |= openvdb::io::COMPRESS_ZIP;
             file.setCompression(comp);
             file.write(grids, fileMeta);
             file.close();
@@ -447,8 +467,7 @@ vsi_status vsi_result_write_vdb_ex(const vsi_result *r, const char *path, unsign
     });
 }
 
-vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem, vsi_result **out)
-{
+vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem, vsi_result **out) {
     return guarded("vsi_result_read_vdb", [&]() -> vsi_status {
         if (out) *out = nullptr;
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_result_read_vdb: path is NULL");
@@ -471,8 +490,7 @@ vsi_status vsi_result_read_vdb(const char *path, const vsi_problem *problem, vsi
     });
 }
 
-vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path)
-{
+vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path) {
     return guarded("vsi_set_init_vdb", [&]() -> vsi_status {
         if (!p) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_set_init_vdb: problem is NULL");
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_set_init_vdb: path is NULL");
@@ -483,8 +501,7 @@ vsi_status vsi_set_init_vdb(vsi_problem *p, const char *path)
     });
 }
 
-vsi_status vsi_vdb_describe(const char *path, char **text)
-{
+vsi_status vsi_vdb_describe(const char *path, char **text) {
     return guarded("vsi_vdb_describe", [&]() -> vsi_status {
         if (text) *text = nullptr;
         if (!path) return setError(VSI_ERR_INVALID_ARGUMENT, "vsi_vdb_describe: path is NULL");
@@ -515,8 +532,10 @@ vsi_status vsi_vdb_describe(const char *path, char **text)
                   << openvdb::GridBase::gridClassToString(g.getGridClass()) << "\n";
                 const openvdb::Vec3d vs = g.voxelSize();
                 o << "  voxel size: ";
-                if (g.hasUniformVoxels()) o << vs.x() << " (uniform)";
-                else o << vs.x() << " x " << vs.y() << " x " << vs.z() << " (non-uniform)";
+                if (g.hasUniformVoxels())
+                    o << vs.x() << " (uniform)";
+                else
+                    o << vs.x() << " x " << vs.y() << " x " << vs.z() << " (non-uniform)";
                 o << ", transform " << g.transform().mapType() << "\n";
                 if (auto fg = openvdb::gridConstPtrCast<openvdb::FloatGrid>((*grids)[i]))
                     o << "  background: " << fg->background() << "\n";

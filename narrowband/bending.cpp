@@ -27,7 +27,10 @@ struct Row {
     double b = 0, w = 0;
     void add(int i, double c) {
         for (size_t k = 0; k < idx.size(); ++k)
-            if (idx[k] == i) { a[k] += c; return; }
+            if (idx[k] == i) {
+                a[k] += c;
+                return;
+            }
         idx.push_back(i);
         a.push_back(c);
     }
@@ -47,12 +50,12 @@ constexpr double kEikonal = 4;
 
 struct System {
     size_t n = 0;
-    std::vector<double> phi0;  // phi^k at the unknowns
-    std::vector<int32_t> nb;   // 6 neighbours an unknown (clamped to the interior), -1: none
-    std::vector<uint8_t> inS;  // the Laplacian's stencil is in the band
-    std::vector<float> n3;     // unit grad phi^k (3 an unknown, in S)
-    std::vector<double> diag;  // Jacobi
-    std::vector<Row> rows;     // points and normals
+    std::vector<double> phi0; // phi^k at the unknowns
+    std::vector<int32_t> nb;  // 6 neighbours an unknown (clamped to the interior), -1: none
+    std::vector<uint8_t> inS; // the Laplacian's stencil is in the band
+    std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
+    std::vector<double> diag; // Jacobi
+    std::vector<Row> rows;    // points and normals
     size_t nPointRows = 0;
     double cB = 0, cMu = 0, cE = 0, h = 0;
     int raysHit = 0;
@@ -108,8 +111,10 @@ void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
         if (w == 0) continue;
         auto put = [&](const Coord &v, double coef) {
             const int i = ia.getValue(v);
-            if (i >= 0) row.add(i, coef);
-            else row.b -= coef * pa.getValue(v);
+            if (i >= 0)
+                row.add(i, coef);
+            else
+                row.b -= coef * pa.getValue(v);
         };
         if (!gradAxis) {
             put(q, w);
@@ -140,28 +145,30 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         // Neighbour table, in parallel by leaf (each writes its own range).
         std::vector<const FloatGrid::TreeType::LeafNodeType *> leaves;
         for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()), [&](const tbb::blocked_range<size_t> &r) {
-            IdxAccessor ia(idx);
-            for (size_t l = r.begin(); l != r.end(); ++l) {
-                for (auto v = leaves[l]->cbeginValueOn(); v; ++v) {
-                    const Coord c = v.getCoord();
-                    const int i = ia.getValue(c);
-                    if (i < 0) continue;
-                    bool all = true;
-                    for (int d = 0; d < 6; ++d) {
-                        Coord q = c;
-                        q[d >> 1] += (d & 1) ? 1 : -1;
-                        // Zero flux at the domain's faces: the ghost is the voxel itself.
-                        for (int a = 0; a < 3; ++a)
-                            q[a] = std::max(P.interior.min()[a], std::min(q[a], P.interior.max()[a]));
-                        const int j = ia.getValue(q);
-                        s.nb[6 * size_t(i) + d] = j;
-                        all = all && j >= 0;
-                    }
-                    s.inS[i] = all;
-                }
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, leaves.size()),
+                          [&](const tbb::blocked_range<size_t> &r) {
+                              IdxAccessor ia(idx);
+                              for (size_t l = r.begin(); l != r.end(); ++l) {
+                                  for (auto v = leaves[l]->cbeginValueOn(); v; ++v) {
+                                      const Coord c = v.getCoord();
+                                      const int i = ia.getValue(c);
+                                      if (i < 0) continue;
+                                      bool all = true;
+                                      for (int d = 0; d < 6; ++d) {
+                                          Coord q = c;
+                                          q[d >> 1] += (d & 1) ? 1 : -1;
+                                          // Zero flux at the domain's faces: the ghost is the voxel itself.
+                                          for (int a = 0; a < 3; ++a)
+                                              q[a] = std::max(P.interior.min()[a],
+                                                              std::min(q[a], P.interior.max()[a]));
+                                          const int j = ia.getValue(q);
+                                          s.nb[6 * size_t(i) + d] = j;
+                                          all = all && j >= 0;
+                                      }
+                                      s.inS[i] = all;
+                                  }
+                              }
+                          });
     }
     // Weights (docs/method.md): the band sums are divided by the band's
     // thickness T so that they are surface integrals.
@@ -178,7 +185,8 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         for (size_t i = lo; i < hi; ++i) {
             if (!s.inS[i]) continue;
             const int32_t *q = &s.nb[6 * i];
-            Vec3 g(s.phi0[q[1]] - s.phi0[q[0]], s.phi0[q[3]] - s.phi0[q[2]], s.phi0[q[5]] - s.phi0[q[4]]);
+            Vec3 g(s.phi0[q[1]] - s.phi0[q[0]], s.phi0[q[3]] - s.phi0[q[2]],
+                   s.phi0[q[5]] - s.phi0[q[4]]);
             const double l = g.length();
             if (l > 0) g /= l;
             for (int a = 0; a < 3; ++a) s.n3[3 * i + a] = float(g[a]);
@@ -236,7 +244,10 @@ void laplacianS(const System &s, const std::vector<double> &x, std::vector<doubl
     const double ih2 = 1.0 / (s.h * s.h);
     forBlocks(s.n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
-            if (!s.inS[i]) { t[i] = 0; continue; }
+            if (!s.inS[i]) {
+                t[i] = 0;
+                continue;
+            }
             const int32_t *q = &s.nb[6 * i];
             t[i] = (x[q[0]] + x[q[1]] + x[q[2]] + x[q[3]] + x[q[4]] + x[q[5]] - 6 * x[i]) * ih2;
         }
@@ -251,16 +262,22 @@ void normalDerivative(const System &s, const std::vector<double> &x, std::vector
     const double i2h = 0.5 / s.h;
     forBlocks(s.n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
-            if (!s.inS[i]) { u[i] = 0; continue; }
+            if (!s.inS[i]) {
+                u[i] = 0;
+                continue;
+            }
             const int32_t *q = &s.nb[6 * i];
             const float *m = &s.n3[3 * i];
-            u[i] = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) + m[2] * (x[q[5]] - x[q[4]])) * i2h;
+            u[i] = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
+                    m[2] * (x[q[5]] - x[q[4]])) *
+                   i2h;
         }
     });
 }
 
 /// y += c G^T u (u zero outside S; the Neumann self-loops handled).
-void addNormalDerivativeT(const System &s, const std::vector<double> &u, double c, std::vector<double> &y) {
+void addNormalDerivativeT(const System &s, const std::vector<double> &u, double c,
+                          std::vector<double> &y) {
     const double i2h = 0.5 / s.h;
     forBlocks(s.n, [&](size_t lo, size_t hi) {
         for (size_t j = lo; j < hi; ++j) {
@@ -269,10 +286,14 @@ void addNormalDerivativeT(const System &s, const std::vector<double> &u, double 
             for (int a = 0; a < 3; ++a) {
                 const int im = q[2 * a], ip = q[2 * a + 1]; // j - e_a, j + e_a
                 // rows i whose +a neighbour is j: i = j - e_a (or j itself at the face)
-                if (im == int(j)) sum -= s.n3[3 * j + a] * u[j];
-                else if (im >= 0) sum += s.n3[3 * size_t(im) + a] * u[im];
-                if (ip == int(j)) sum += s.n3[3 * j + a] * u[j];
-                else if (ip >= 0) sum -= s.n3[3 * size_t(ip) + a] * u[ip];
+                if (im == int(j))
+                    sum -= s.n3[3 * j + a] * u[j];
+                else if (im >= 0)
+                    sum += s.n3[3 * size_t(im) + a] * u[im];
+                if (ip == int(j))
+                    sum += s.n3[3 * j + a] * u[j];
+                else if (ip >= 0)
+                    sum -= s.n3[3 * size_t(ip) + a] * u[ip];
             }
             y[j] += c * sum * i2h;
         }
@@ -392,8 +413,12 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         double mMax = 0;
         bool finite = true;
         for (size_t i = 0; i < n; ++i) {
-            if (!std::isfinite(x[i])) { finite = false; break; }
-            if (std::fabs(s.phi0[i]) < P.h) mMax = std::max(mMax, std::fabs(x[i] - s.phi0[i]) / P.h);
+            if (!std::isfinite(x[i])) {
+                finite = false;
+                break;
+            }
+            if (std::fabs(s.phi0[i]) < P.h)
+                mMax = std::max(mMax, std::fabs(x[i] - s.phi0[i]) / P.h);
         }
         if (!finite) {
             st.fault = "NaN or infinity in the bending solve at iteration " + std::to_string(it);
@@ -455,8 +480,10 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         }
         // Step length: longer while the zero set moves little, shorter when
         // the motion nears the band's half-width.
-        if (pr.motionMax < 0.5) rho = std::min(rhoMax, rho * 2);
-        else if (pr.motionMax > 1.0) rho = std::max(rhoMin, rho / 2);
+        if (pr.motionMax < 0.5)
+            rho = std::min(rhoMax, rho * 2);
+        else if (pr.motionMax > 1.0)
+            rho = std::max(rhoMin, rho / 2);
     }
     return st;
 }

@@ -19,25 +19,25 @@ struct BendingRay {
 };
 
 struct BendingParams {
-    double h = 0;           // voxel size
-    double L = 1;           // the domain's longest side (unit invariance)
-    RebuildOptions rebuild; // the band rebuild between solves
-    CoordBBox interior;     // the domain without its Neumann ghost layer
+    double h = 0;            // voxel size
+    double L = 1;            // the domain's longest side (unit invariance)
+    RebuildOptions rebuild;  // the band rebuild between solves
+    CoordBBox interior;      // the domain without its Neumann ghost layer
     openvdb::BBoxd worldBox; // where rays are marched
-    double lambdaB = 0.1;   // bending weight (alpha)
-    double lambdaP = 1;     // point weight (weight_point)
-    double lambdaN = 1;     // normal weight (weight_normal)
+    double lambdaB = 0.1;    // bending weight (alpha)
+    double lambdaP = 1;      // point weight (weight_point)
+    double lambdaN = 1;      // normal weight (weight_normal)
     double tolVoxels = 0.02; // stop: displacement left under this (voxels)
     int maxIterations = 500; // outer iterations (band rebuilds)
     int cgMaxIterations = 1000;
-    double cgTol = 1e-4;    // preconditioned residual of a solve, relative to the warm start's
+    double cgTol = 1e-4; // preconditioned residual of a solve, relative to the warm start's
 };
 
 struct BendingProgress {
     int iteration = 0;
     double motionMean = 0, motionMax = 0; // zero set's motion in the step (voxels)
-    double left = 0;        // estimated displacement left (voxels)
-    double rho = 0;         // step length (proximal weight lambda_B/(rho h^4))
+    double left = 0;                      // estimated displacement left (voxels)
+    double rho = 0;                       // step length (proximal weight lambda_B/(rho h^4))
     int cgIterations = 0;
     int raysHit = 0;
     double eBend = 0, ePoint = 0, eNormal = 0;
@@ -46,10 +46,10 @@ struct BendingProgress {
 enum class BendingFault { None, Vanished, NotFinite };
 
 struct BendingStats {
-    int iterations = 0;     // outer iterations done
-    long cgIterations = 0;  // over all solves
+    int iterations = 0;    // outer iterations done
+    long cgIterations = 0; // over all solves
     bool converged = false, cancelled = false;
-    std::string fault;      // non-empty: a numerical fault (phi is the last good state)
+    std::string fault; // non-empty: a numerical fault (phi is the last good state)
     BendingFault faultKind = BendingFault::None;
     BendingProgress last;
 };

@@ -37,8 +37,7 @@ inline double smearedDelta(double phi, double w) {
 }
 
 // Central-difference gradient (world units) through an accessor.
-template <typename Acc>
-inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
+template <typename Acc> inline Vec3 centralGrad(const Acc &acc, const Coord &p, double h) {
     return Vec3(acc.getValue(p.offsetBy(1, 0, 0)) - acc.getValue(p.offsetBy(-1, 0, 0)),
                 acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0)),
                 acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1))) /
@@ -73,11 +72,11 @@ const Coord kFace6[6] = {Coord(1, 0, 0),  Coord(-1, 0, 0), Coord(0, 1, 0),
 // array passes (serial: the balls hold a few thousand voxels; fixed order,
 // so the sums are deterministic).
 struct BallStencil {
-    std::vector<Coord> ijk;         // every voxel read: halo first, then its neighbours
+    std::vector<Coord> ijk;             // every voxel read: halo first, then its neighbours
     std::vector<std::array<int, 6>> nb; // face neighbours (indices into ijk), halo voxels only
-    size_t nHalo = 0;               // ijk[0, nHalo): voxels that move (active)
-    std::vector<int> owned;         // indices of the ball voxels (subset of the halo)
-    std::vector<int> ball;          // their ball
+    size_t nHalo = 0;                   // ijk[0, nHalo): voxels that move (active)
+    std::vector<int> owned;             // indices of the ball voxels (subset of the halo)
+    std::vector<int> ball;              // their ball
 };
 
 BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
@@ -95,8 +94,10 @@ BallStencil ballStencil(const FloatGrid &phi, const std::vector<Ball> &balls,
     for (size_t b = 0; b < balls.size(); ++b) {
         const Vec3 c = balls[b].center / h;
         const double r = balls[b].radius / h;
-        const Coord lo(int(std::floor(c.x() - r)), int(std::floor(c.y() - r)), int(std::floor(c.z() - r)));
-        const Coord hi(int(std::ceil(c.x() + r)), int(std::ceil(c.y() + r)), int(std::ceil(c.z() + r)));
+        const Coord lo(int(std::floor(c.x() - r)), int(std::floor(c.y() - r)),
+                       int(std::floor(c.z() - r)));
+        const Coord hi(int(std::ceil(c.x() + r)), int(std::ceil(c.y() + r)),
+                       int(std::ceil(c.z() + r)));
         for (int i = lo.x(); i <= hi.x(); ++i)
             for (int j = lo.y(); j <= hi.y(); ++j)
                 for (int k = lo.z(); k <= hi.z(); ++k) {
@@ -191,8 +192,7 @@ double writeBack(FloatGrid &phi, const BallStencil &S, const std::vector<float> 
     auto acc = phi.getAccessor();
     double maxMove = 0;
     for (size_t i = 0; i < S.nHalo; ++i) {
-        if (std::fabs(f0[i]) < h)
-            maxMove = std::max(maxMove, std::fabs(double(f[i]) - f0[i]) / h);
+        if (std::fabs(f0[i]) < h) maxMove = std::max(maxMove, std::fabs(double(f[i]) - f0[i]) / h);
         if (write) acc.setValueOnly(S.ijk[i], f[i]);
     }
     return maxMove;
@@ -257,7 +257,7 @@ inline BulkSpeed bulkSpeed(const V &v, const StepParams &p, double h, const Dist
     if (g2 > 1e-20 * h * h) {
         const double num = Dx * Dx * (Dyy + Dzz) + Dy * Dy * (Dxx + Dzz) + Dz * Dz * (Dxx + Dyy) -
                            2 * (Dx * Dy * Dxy + Dx * Dz * Dxz + Dy * Dz * Dyz);
-        kGrad = num / g2 * invH2; // kappa |grad phi|, world units
+        kGrad = num / g2 * invH2;   // kappa |grad phi|, world units
         r.grad = std::sqrt(g2) / h; // |grad phi|
         r.kappa = kGrad / r.grad;
     }
@@ -312,7 +312,8 @@ PointKernel pointKernel(const Vec3 &y, double sigma, double h) {
     k.y = y;
     const Vec3 c = y / h;
     const double s = sigma / h, R = 3.0 * s;
-    const Coord lo(int(std::floor(c.x() - R)), int(std::floor(c.y() - R)), int(std::floor(c.z() - R)));
+    const Coord lo(int(std::floor(c.x() - R)), int(std::floor(c.y() - R)),
+                   int(std::floor(c.z() - R)));
     const Coord hi(int(std::ceil(c.x() + R)), int(std::ceil(c.y() + R)), int(std::ceil(c.z() + R)));
     double sum = 0;
     for (int i = lo.x(); i <= hi.x(); ++i)
@@ -354,7 +355,7 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
     using ILeafT = openvdb::Int32Tree::LeafNodeType;
     openvdb::tree::LeafManager<openvdb::Int32Tree> lm(df.nearest->tree());
     std::vector<double> maxD(lm.leafCount(), 0.0);
-    lm.foreach([&](ILeafT &leaf, size_t n) {
+    lm.foreach ([&](ILeafT &leaf, size_t n) {
         ConstAccessor pacc(phi.tree());
         for (auto it = leaf.beginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
@@ -363,7 +364,10 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
             int bi = 0;
             for (size_t i = 0; i < points.size(); ++i) {
                 const double d2 = (x - points[i]).lengthSqr();
-                if (d2 < best) { best = d2; bi = int(i); }
+                if (d2 < best) {
+                    best = d2;
+                    bi = int(i);
+                }
             }
             it.setValue(bi);
             if (std::fabs(pacc.getValue(p)) < h) maxD[n] = std::max(maxD[n], std::sqrt(best));
@@ -420,9 +424,9 @@ namespace {
 struct NormalPart {
     bool on = false, split = false;
     BallStencil bs;
-    int mHalf = 1, mAll = 2;           // sub-steps of each half, of the step
-    double firstMove = 0;              // split: the first half's largest interface move
-    std::vector<float> f, speed;       // unsplit: stencil values and speed of the current stage
+    int mHalf = 1, mAll = 2;     // sub-steps of each half, of the step
+    double firstMove = 0;        // split: the first half's largest interface move
+    std::vector<float> f, speed; // unsplit: stencil values and speed of the current stage
     std::vector<openvdb::Vec3s> V;
 };
 
@@ -471,11 +475,13 @@ Mobility mobility(const StepParams &p, double h, const NormalPart &N, bool point
         M.ballMask = voxelMask(std::vector<Coord>(bs.ijk.begin(), bs.ijk.begin() + long(bs.nHalo)));
         M.normal.resize(bs.nHalo);
         for (size_t i = 0; i < bs.nHalo; ++i)
-            M.normal[i] = float(M.mob[1 + (pointsInStages && maskHas(pointMask, bs.ijk[i]) ? 2 : 0)]);
+            M.normal[i] =
+                float(M.mob[1 + (pointsInStages && maskHas(pointMask, bs.ijk[i]) ? 2 : 0)]);
     }
     if (pointsInStages)
         for (const PointKernel &k : points)
-            for (const Coord &c : k.ijk) M.point.push_back(float(M.mob[2 + (maskHas(M.ballMask, c) ? 1 : 0)]));
+            for (const Coord &c : k.ijk)
+                M.point.push_back(float(M.mob[2 + (maskHas(M.ballMask, c) ? 1 : 0)]));
     return M;
 }
 
@@ -484,7 +490,8 @@ Mobility mobility(const StepParams &p, double h, const NormalPart &N, bool point
 struct LeafSums {
     std::vector<double> area, karea, zE, move;
     std::vector<char> finite;
-    explicit LeafSums(size_t n) : area(n, 0.0), karea(n, 0.0), zE(n, 0.0), move(n, 0.0), finite(n, 1) {}
+    explicit LeafSums(size_t n)
+        : area(n, 0.0), karea(n, 0.0), zE(n, 0.0), move(n, 0.0), finite(n, 1) {}
 };
 
 // One stage of the bulk step on one leaf (a LeafManager op): reads Y(j-1)
@@ -495,11 +502,11 @@ template <typename Smoothing> struct BulkStage {
     const FloatGrid &phi;
     const StepParams &p;
     const DistanceField *dist;
-    const PointMask *supp;       // point supports, left out of maxKernelMove
+    const PointMask *supp; // point supports, left out of maxKernelMove
     const Mobility &M;
-    const PointMask *ballMask;   // non-null: mobility on the balls
-    const PointMask *pointMask;  // non-null: mobility on the point supports
-    float *second;               // the second buffer (nullptr: dt = 0)
+    const PointMask *ballMask;  // non-null: mobility on the balls
+    const PointMask *pointMask; // non-null: mobility on the point supports
+    float *second;              // the second buffer (nullptr: dt = 0)
     LeafSums &sums;
     bool first;
     double mu, nu, dtj, h;
@@ -544,7 +551,8 @@ template <typename Smoothing> struct BulkStage {
             const double del = smearedDelta(c, w) * grad * h3;
             sArea += del;
             sK += kappa * del;
-            if (std::fabs(c) < h && !maskBit(sLeaf, off)) sMove = std::max(sMove, std::fabs(dt * speed) / h);
+            if (std::fabs(c) < h && !maskBit(sLeaf, off))
+                sMove = std::max(sMove, std::fabs(dt * speed) / h);
         }
         if (first) {
             sums.area[n] = sArea;
@@ -563,20 +571,21 @@ void addNormalStage(FloatGrid &phi, const StepParams &p, const NormalPart &N, co
     const BallStencil &bs = N.bs;
     for (size_t i = 0; i < bs.nHalo; ++i)
         if (p.interior.empty() || p.interior.isInside(bs.ijk[i]))
-            acc.setValueOnly(bs.ijk[i], float(acc.getValue(bs.ijk[i]) +
-                                              dtj * p.wNormal * N.speed[i] * (M.on ? M.normal[i] : 1.0f)));
+            acc.setValueOnly(bs.ijk[i],
+                             float(acc.getValue(bs.ijk[i]) +
+                                   dtj * p.wNormal * N.speed[i] * (M.on ? M.normal[i] : 1.0f)));
 }
 
 // The point term's part of a stage, from Y(j-1)'s speeds sPoint.
-void addPointStage(FloatGrid &phi, const std::vector<PointKernel> &points, const std::vector<float> &sPoint,
-                   const Mobility &M, double dtj) {
+void addPointStage(FloatGrid &phi, const std::vector<PointKernel> &points,
+                   const std::vector<float> &sPoint, const Mobility &M, double dtj) {
     auto acc = phi.getAccessor();
     size_t q = 0;
     for (const PointKernel &k : points)
         for (size_t i = 0; i < k.ijk.size(); ++i, ++q)
             if (sPoint[q] != 0.0f && acc.isValueOn(k.ijk[i]))
-                acc.setValueOnly(k.ijk[i],
-                                 float(acc.getValue(k.ijk[i]) + dtj * sPoint[q] * (M.on ? M.point[q] : 1.0f)));
+                acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) +
+                                                 dtj * sPoint[q] * (M.on ? M.point[q] : 1.0f)));
 }
 
 // How far the zero set moved in the step (StepStats maxChange,
@@ -678,7 +687,8 @@ StepStats explicitStep(FloatGrid &phi, const StepParams &p, const std::vector<Ba
         ws.pointMask = pointMask(points);
         ws.pointMaskMade = true;
     }
-    const PointMask *supp = (!points.empty() && p.wPoint > 0 && Term::kSupport) ? &ws.pointMask : nullptr;
+    const PointMask *supp =
+        (!points.empty() && p.wPoint > 0 && Term::kSupport) ? &ws.pointMask : nullptr;
     if (!ws.lm) ws.lm.reset(new openvdb::tree::LeafManager<TreeT>(phi.tree()));
     openvdb::tree::LeafManager<TreeT> &lm = *ws.lm;
     const size_t nLeaves = lm.leafCount();
@@ -706,8 +716,9 @@ StepStats explicitStep(FloatGrid &phi, const StepParams &p, const std::vector<Ba
         if (pointsInStages) pointSpeeds<Term>(phi, points, p, sPoint); // from Y(j-1)
         const double mu = first ? 1.0 : (2.0 * j - 1.0) / j, nu = first ? 0.0 : (1.0 - j) / j;
         const double dtj = mu * w1 * dt;
-        lm.foreach(BulkStage<Smoothing>{phi, p, dist, supp, M, ballMob, pointMob,
-                                        write ? ws.old.data() : nullptr, sums, first, mu, nu, dtj, h});
+        lm.foreach (BulkStage<Smoothing>{phi, p, dist, supp, M, ballMob, pointMob,
+                                         write ? ws.old.data() : nullptr, sums, first, mu, nu, dtj,
+                                         h});
         if (write) ws.swapOld();
         for (size_t n = 0; n < nLeaves; ++n) {
             if (first) {
@@ -753,7 +764,7 @@ StepStats explicitStep(FloatGrid &phi, const StepParams &p, const std::vector<Ba
     if (p.measureChange && write) {
         std::vector<double> mx(nLeaves, 0.0), sum(nLeaves, 0.0);
         std::vector<size_t> cnt(nLeaves, 0);
-        lm.foreach(ZeroSetMotion{p, ws.old.data(), y0, M, ballMob, pointMob, h, mx, sum, cnt});
+        lm.foreach (ZeroSetMotion{p, ws.old.data(), y0, M, ballMob, pointMob, h, mx, sum, cnt});
         double s1 = 0;
         size_t c1 = 0;
         for (size_t n = 0; n < nLeaves; ++n) {
@@ -826,7 +837,7 @@ template class PageArray<uint64_t>;
 
 void Workspace::swapOld() {
     float *o = old.data();
-    lm->foreach([o](LeafT &leaf, size_t n) {
+    lm->foreach ([o](LeafT &leaf, size_t n) {
         float *v = leaf.buffer().data();
         std::swap_ranges(v, v + LeafT::SIZE, o + n * LeafT::SIZE);
     });
@@ -850,7 +861,7 @@ void snapshotFront(const FloatGrid &phi, FrontSnapshot &f, double reach, double 
     f.start.resize(f.leaves + 1);
     uint64_t *mask = f.mask.data();
     uint32_t *start = f.start.data();
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    lm.foreach ([&](const LeafT &leaf, size_t n) {
         uint64_t *m = mask + n * 8;
         std::fill(m, m + 8, uint64_t(0));
         for (auto it = leaf.cbeginValueOn(); it; ++it)
@@ -863,7 +874,7 @@ void snapshotFront(const FloatGrid &phi, FrontSnapshot &f, double reach, double 
     for (size_t n = 0; n < f.leaves; ++n) start[n + 1] += start[n];
     f.q.resize(start[f.leaves]);
     int16_t *q = f.q.data();
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    lm.foreach ([&](const LeafT &leaf, size_t n) {
         const uint64_t *m = mask + n * 8;
         const float *v = leaf.buffer().data();
         uint32_t k = start[n];
@@ -891,7 +902,7 @@ double maxInterfaceChange(const FloatGrid &now, const FrontSnapshot &f, const Po
     const uint32_t *start = f.start.data();
     const int16_t *q = f.q.data();
     std::vector<double> m(lm.leafCount(), 0.0);
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    lm.foreach ([&](const LeafT &leaf, size_t n) {
         const uint64_t *mk = mask + n * 8;
         const uint64_t *sk = skip ? skip->find(leaf.origin()) : nullptr;
         double mm = 0;

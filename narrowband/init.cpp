@@ -48,19 +48,23 @@ void convect(FloatGrid &phi, const DistanceField &df, double c) {
     using TreeT = FloatGrid::TreeType;
     using LeafT = TreeT::LeafNodeType;
     openvdb::tree::LeafManager<TreeT> lm(phi.tree(), 1);
-    lm.foreach([&](LeafT &leaf, size_t n) {
+    lm.foreach ([&](LeafT &leaf, size_t n) {
         ConstAccessor acc(phi.tree());
         auto dacc = df.nearest->getConstAccessor();
         float *dst = lm.getBuffer(n, 1).data();
         std::copy(leaf.buffer().data(), leaf.buffer().data() + LeafT::SIZE, dst);
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
-            const double gx = acc.getValue(p.offsetBy(1, 0, 0)) - acc.getValue(p.offsetBy(-1, 0, 0));
-            const double gy = acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0));
-            const double gz = acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1));
+            const double gx =
+                acc.getValue(p.offsetBy(1, 0, 0)) - acc.getValue(p.offsetBy(-1, 0, 0));
+            const double gy =
+                acc.getValue(p.offsetBy(0, 1, 0)) - acc.getValue(p.offsetBy(0, -1, 0));
+            const double gz =
+                acc.getValue(p.offsetBy(0, 0, 1)) - acc.getValue(p.offsetBy(0, 0, -1));
             const double g = std::sqrt(gx * gx + gy * gy + gz * gz) / (2 * h);
             const int i = dacc.getValue(p);
-            const double d = i >= 0 ? (Vec3(p.x(), p.y(), p.z()) * h - df.points[size_t(i)]).length() : 0.0;
+            const double d =
+                i >= 0 ? (Vec3(p.x(), p.y(), p.z()) * h - df.points[size_t(i)]).length() : 0.0;
             dst[it.pos()] = float(*it + c * d * g);
         }
     });

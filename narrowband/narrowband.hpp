@@ -60,25 +60,24 @@ Vec3 gradient(const FloatGrid &phi, const Vec3 &world);
 
 struct RayHit {
     bool hit = false;
-    double t = 0;      // distance from the origin (unit direction)
+    double t = 0; // distance from the origin (unit direction)
     Vec3 position{0.0};
-    Vec3 normal{0.0};  // unit surface normal grad phi/|grad phi| at the hit
+    Vec3 normal{0.0}; // unit surface normal grad phi/|grad phi| at the hit
 };
 /// First zero crossing of phi along o + t r (r unit, t > 0) inside the world
 /// box `box` (the domain). Marches by |phi| (a signed distance bounds the
 /// step), samples at most every half voxel near the band, then refines the
 /// crossing by bisection on trilinear phi.
-RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
-                     const openvdb::BBoxd &box);
+RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box);
 
 // ---- Band rebuild (reinit.cpp) ---------------------------------------------
 struct RebuildOptions {
-    int halfWidth = 4;        // voxels kept on each side of the zero set
-    CoordBBox box;            // active voxels are kept inside this index box
+    int halfWidth = 4; // voxels kept on each side of the zero set
+    CoordBBox box;     // active voxels are kept inside this index box
     /// balls (index-space centre, radius in voxels) kept active whatever
     /// their distance to the zero set: the supports of the point Gaussians
     std::vector<std::pair<Vec3, double>> keep;
-    int extraDilation = 0;    // grow the band by this much before sweeping
+    int extraDilation = 0; // grow the band by this much before sweeping
 };
 /// Restores |grad phi| = 1 on a rebuilt band: grows the active set, solves
 /// the Eikonal equation by fast sweeping (tools::sdfToSdf's numbers, computed leaf by leaf:
@@ -140,8 +139,8 @@ DistanceField distanceField(const FloatGrid &phi, const std::vector<Vec3> &point
 struct PointKernel {
     Vec3 y{0.0};
     std::vector<Coord> ijk;
-    std::vector<float> w;  // delta_eps(x - y), normalised so sum(w) h^3 = 1
-    double c = 0;          // sum(w^2) h^3
+    std::vector<float> w; // delta_eps(x - y), normalised so sum(w) h^3 = 1
+    double c = 0;         // sum(w^2) h^3
     // Trilinear read of phi(y): the 8 cell corners, their weights, and
     // g = sum tri_i w(corner_i) (the Gaussian's value seen through them).
     Coord corner[8];
@@ -159,10 +158,10 @@ enum SmoothingModel { SMOOTH_AREA = 1, SMOOTH_VOLUME = 2 };
 
 struct StepParams {
     double dt = 0;
-    double alpha = 0;       // smoothing weight
+    double alpha = 0;            // smoothing weight
     int smoothing = SMOOTH_AREA; // SmoothingModel: SMOOTH_VOLUME is alpha*(kappa - kappaBar)
-    double kappaBar = 0;    // surface mean of kappa (lagged one step)
-    double wNormal = 0;     // weight of the normal term
+    double kappaBar = 0;         // surface mean of kappa (lagged one step)
+    double wNormal = 0;          // weight of the normal term
     /// The normal term is applied around the bulk step in this many
     /// sub-steps of dt/normalSubsteps each (setTimeStep() gives the number
     /// its own stability needs).
@@ -182,9 +181,9 @@ struct StepParams {
     /// The point term's largest decay rate (1/time: its mobility).
     double pointStiffness = 0;
     double bulkStiffness = 0; // 12 b/h^2, b the bulk's diffusive coefficient (setTimeStep)
-    double wZhao = 0;       // weight of (grad d . n + d kappa)|grad phi|
+    double wZhao = 0;         // weight of (grad d . n + d kappa)|grad phi|
     int pointTerm = POINT_KERNEL;
-    double wPoint = 0;      // weight of E_P (already scaled by the domain size)
+    double wPoint = 0; // weight of E_P (already scaled by the domain size)
     /// KERNEL term: a point whose |phi_eps(y)| exceeds this (world units)
     /// is out of reach and left alone; pulling on a zero set farther than
     /// the Gaussian's support would grow a bubble around the point instead
@@ -201,13 +200,13 @@ struct StepParams {
 };
 
 struct StepStats {
-    double area = 0;        // integral of delta(phi)|grad phi| (smeared, width 1.5h)
-    double kappaArea = 0;   // integral of kappa delta(phi)|grad phi|
-    double eNormal = 0;     // E_N over the balls
-    double ePoint = 0;      // E_P before the step's point update
+    double area = 0;          // integral of delta(phi)|grad phi| (smeared, width 1.5h)
+    double kappaArea = 0;     // integral of kappa delta(phi)|grad phi|
+    double eNormal = 0;       // E_N over the balls
+    double ePoint = 0;        // E_P before the step's point update
     double maxKernelMove = 0; // voxels: largest |dphi| at the interface, flow kernel only,
                               // outside the point supports
-    bool finite = true;     // no NaN / inf produced
+    bool finite = true;       // no NaN / inf produced
     /// With measureChange: how far the zero set moved in the step (all
     /// terms), in voxels, largest and mean over the grid edges it crosses
     /// before and after the step (edges inside a leaf, in the interior).
@@ -281,7 +280,7 @@ struct PointMask {
 /// motion of a multi-stage step, at 1/4096), in a tenth of a grid or less.
 struct FrontSnapshot {
     static constexpr double kMaxReach = 7.99;
-    double scale = 32; // steps a voxel (32 or 4096: snapshotFront)
+    double scale = 32;         // steps a voxel (32 or 4096: snapshotFront)
     PageArray<uint64_t> mask;  // 8 words a leaf: the voxels kept
     PageArray<uint32_t> start; // per leaf: its first value in q
     PageArray<int16_t> q;      // the kept values, in offset order
@@ -359,9 +358,8 @@ double pointStiffness(const StepParams &p, const std::vector<PointKernel> &point
 /// stage). Valid only right after the step, before any rebuild.
 void undoStep(Workspace &ws);
 
-
-void snapshotFront(const FloatGrid &phi, FrontSnapshot &into, double reach = FrontSnapshot::kMaxReach,
-                   double scale = 32);
+void snapshotFront(const FloatGrid &phi, FrontSnapshot &into,
+                   double reach = FrontSnapshot::kMaxReach, double scale = 32);
 /// The largest motion of the zero set since the snapshot, in voxels, over
 /// the voxels now within a voxel of it: |phi now - phi then|, and a large
 /// value (1e3) where such a voxel was not kept (it was reach voxels or

@@ -52,14 +52,13 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
     if (!(t0 < t1)) return out;
     ConstAccessor acc(phi.tree());
     const double h = phi.voxelSize()[0];
-    auto f = [&](double t) {
-        return openvdb::tools::BoxSampler::sample(acc, (o + t * r) / h);
-    };
+    auto f = [&](double t) { return openvdb::tools::BoxSampler::sample(acc, (o + t * r) / h); };
     // March: |phi| is (at most) the distance to the zero set on a signed
     // distance band; outside the band phi = +-background, also a bound.
     double t = t0, ft = f(t);
-    if (ft == 0) { out.hit = true; }
-    else {
+    if (ft == 0) {
+        out.hit = true;
+    } else {
         const double minStep = 0.5 * h;
         bool found = false;
         double ta = t, fa = ft;
@@ -72,8 +71,11 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
                 double lo = ta, hi = tb, flo = fa;
                 for (int it = 0; it < 40 && hi - lo > 1e-6 * h; ++it) {
                     const double mid = 0.5 * (lo + hi), fm = f(mid);
-                    if ((fm < 0) == (flo < 0) && fm != 0) { lo = mid; flo = fm; }
-                    else hi = mid;
+                    if ((fm < 0) == (flo < 0) && fm != 0) {
+                        lo = mid;
+                        flo = fm;
+                    } else
+                        hi = mid;
                 }
                 // Final linear interpolation inside the tiny bracket.
                 const double fh = f(hi);

@@ -355,7 +355,7 @@ LeafPins collectPins(TreeT &tree, const CoordBBox &box, double h) {
     LeafPins pins;
     openvdb::tree::LeafManager<TreeT> lm0(tree);
     pins.resize(lm0.leafCount());
-    lm0.foreach([&](const LeafT &leaf, size_t n) {
+    lm0.foreach ([&](const LeafT &leaf, size_t n) {
         const Coord o = leaf.origin();
         pins[n].first = o;
         if (leaf.isEmpty()) return;
@@ -368,8 +368,7 @@ LeafPins collectPins(TreeT &tree, const CoordBBox &box, double h) {
             const openvdb::Index off = it.pos();
             const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
             float pin;
-            if ((inBox || box.isInside(o.offsetBy(x, y, z))) &&
-                pinnedValue(B, x, y, z, h, pin)) {
+            if ((inBox || box.isInside(o.offsetBy(x, y, z))) && pinnedValue(B, x, y, z, h, pin)) {
                 P.mask.setOn(off);
                 P.v.push_back(pin);
             }
@@ -411,7 +410,7 @@ void growBand(FloatGrid &phi, const RebuildOptions &opt) {
 
 // Keeps the active set inside the box.
 void clipToBox(openvdb::tree::LeafManager<TreeT> &lm, const CoordBBox &box) {
-    lm.foreach([box](LeafT &leaf, size_t) {
+    lm.foreach ([box](LeafT &leaf, size_t) {
         if (box.isInside(leaf.getNodeBoundingBox())) return;
         for (auto it = leaf.beginValueOn(); it; ++it)
             if (!box.isInside(it.getCoord())) it.setValueOff();
@@ -429,7 +428,7 @@ bool initialValues(openvdb::tree::LeafManager<TreeT> &lm, const TreeT &tree, flo
     const size_t nLeaves = lm.leafCount();
     std::vector<std::vector<float>> initial(nLeaves);
     std::vector<size_t> nSwept(nLeaves, 0), nBoundary(nLeaves, 0);
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    lm.foreach ([&](const LeafT &leaf, size_t n) {
         auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
         Block B;
         loadBlock(acc, leaf.origin(), B);
@@ -447,7 +446,7 @@ bool initialValues(openvdb::tree::LeafManager<TreeT> &lm, const TreeT &tree, flo
         nBoundary[n] = iv.size();
         nSwept[n] = swept[n].countOn();
     });
-    lm.foreach([&](LeafT &leaf, size_t n) {
+    lm.foreach ([&](LeafT &leaf, size_t n) {
         float *d = leaf.buffer().data();
         const MaskT &act = leaf.getValueMask();
         size_t k = 0;
@@ -529,12 +528,10 @@ void sweepAll(openvdb::tree::LeafManager<TreeT> &lm, const std::vector<MaskT> &s
                     // downwind ones not yet; no leaf = nothing reached there.
                     const float *nb[6];
                     for (int k = 0; k < 6; ++k)
-                        nb[k] = nbrIdx[n][k] >= 0
-                                    ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data()
-                                    : farLeaf();
+                        nb[k] = nbrIdx[n][k] >= 0 ? lm.leaf(size_t(nbrIdx[n][k])).buffer().data()
+                                                  : farLeaf();
                     uint64_t F[6][8] = {};
-                    const bool changed =
-                        fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
+                    const bool changed = fn(lm.leaf(n).buffer().data(), nb, S, D, F, hf, sqrt2h);
                     for (int x = 0; x < 8; ++x) dirty[n][x] = D[x];
                     // Marks for the neighbours: leaves running concurrently
                     // may mark the same one, so OR atomically (OR commutes:
@@ -551,8 +548,7 @@ void sweepAll(openvdb::tree::LeafManager<TreeT> &lm, const std::vector<MaskT> &s
                 }
                 for (int a = 0; a < 3; ++a) {
                     const int64_t m = nbrIdx[n][down[a]];
-                    if (m >= 0 &&
-                        __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
+                    if (m >= 0 && __atomic_sub_fetch(&pending[size_t(m)], 1, __ATOMIC_ACQ_REL) == 0)
                         feeder.add(size_t(m));
                 }
             });
@@ -560,7 +556,7 @@ void sweepAll(openvdb::tree::LeafManager<TreeT> &lm, const std::vector<MaskT> &s
     // Voxels the sweep did not reach take the extreme reached values
     // (sdfToSdf's finalisation); min/max do not depend on the order.
     std::vector<float> lmn(nLeaves, kFar), lmx(nLeaves, -kFar);
-    lm.foreach([&](const LeafT &leaf, size_t n) {
+    lm.foreach ([&](const LeafT &leaf, size_t n) {
         float a = kFar, b = -kFar;
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const float v = *it;
@@ -580,9 +576,9 @@ void sweepAll(openvdb::tree::LeafManager<TreeT> &lm, const std::vector<MaskT> &s
 // keep balls, and set every inactive value to +-bg by sign; values the
 // sweep could not reach (disconnected bits) are treated as far (valid:
 // there was a sweep, mn and mx its extremes).
-void pinAndTrim(openvdb::tree::LeafManager<TreeT> &lm, const LeafPins &pins, const RebuildOptions &opt,
-                float bg, bool valid, float mn, float mx) {
-    lm.foreach([&](LeafT &leaf, size_t) {
+void pinAndTrim(openvdb::tree::LeafManager<TreeT> &lm, const LeafPins &pins,
+                const RebuildOptions &opt, float bg, bool valid, float mn, float mx) {
+    lm.foreach ([&](LeafT &leaf, size_t) {
         const Coord o = leaf.origin();
         auto pit = std::lower_bound(
             pins.begin(), pins.end(), o,
@@ -658,7 +654,7 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     std::vector<MaskT> swept(lm.leafCount());
     const bool valid = initialValues(lm, tree, hf, swept); // leaves: initial values, +-kFar
     float mn = kFar, mx = -kFar;
-    if (valid) sweepAll(lm, swept, hf, sqrt2h, mn, mx);   // leaves: distances
+    if (valid) sweepAll(lm, swept, hf, sqrt2h, mn, mx); // leaves: distances
     pinAndTrim(lm, pins, opt, bg, valid, mn, mx);
     // Tiles: +-bg by sign (sdfToSdf's rule: above zero is outside).
     openvdb::tree::NodeManager<TreeT> nm(tree);
@@ -677,7 +673,7 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
     // In place and in parallel: a ghost voxel (outside the interior) is
     // written from the nearest interior voxel, and interior voxels are
     // never written, so no voxel is both read and written.
-    lm.foreach([&](LeafT &leaf, size_t) {
+    lm.foreach ([&](LeafT &leaf, size_t) {
         if (interior.isInside(leaf.getNodeBoundingBox())) return;
         ConstAccessor acc(phi.tree());
         for (auto it = leaf.beginValueOn(); it; ++it) {

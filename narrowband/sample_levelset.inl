@@ -35,32 +35,32 @@ FloatGrid::Ptr sampleLevelSet(Fn &&fn, double h, int halfWidth, const CoordBBox 
     const double halfDiag = std::sqrt(3.0) * 0.5 * (L - 1) * h;
     using LeafT = FloatGrid::TreeType::LeafNodeType;
     std::vector<std::unique_ptr<LeafT>> leaves(blocks.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, blocks.size(), 16),
-                      [&](const tbb::blocked_range<size_t> &r) {
-        for (size_t b = r.begin(); b != r.end(); ++b) {
-            const Coord o = blocks[b];
-            const Vec3 centre = (Vec3(o.x(), o.y(), o.z()) + Vec3(0.5 * (L - 1))) * h;
-            const double fc = fn(centre);
-            if (!(std::fabs(fc) <= halfDiag + bg)) continue; // also skips NaN
-            auto leaf = std::make_unique<LeafT>(o, fc < 0 ? -bg : bg, false);
-            bool any = false;
-            for (int i = 0; i < L; ++i)
-                for (int j = 0; j < L; ++j)
-                    for (int k = 0; k < L; ++k) {
-                        const Coord ijk = o.offsetBy(i, j, k);
-                        if (!box.isInside(ijk)) continue;
-                        double v = fn(Vec3(ijk.x(), ijk.y(), ijk.z()) * h);
-                        if (!std::isfinite(v)) v = bg;
-                        if (std::fabs(v) < bg) {
-                            leaf->setValueOn(ijk, float(v));
-                            any = true;
-                        } else {
-                            leaf->setValueOff(ijk, v < 0 ? -bg : bg);
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, blocks.size(), 16), [&](const tbb::blocked_range<size_t> &r) {
+            for (size_t b = r.begin(); b != r.end(); ++b) {
+                const Coord o = blocks[b];
+                const Vec3 centre = (Vec3(o.x(), o.y(), o.z()) + Vec3(0.5 * (L - 1))) * h;
+                const double fc = fn(centre);
+                if (!(std::fabs(fc) <= halfDiag + bg)) continue; // also skips NaN
+                auto leaf = std::make_unique<LeafT>(o, fc < 0 ? -bg : bg, false);
+                bool any = false;
+                for (int i = 0; i < L; ++i)
+                    for (int j = 0; j < L; ++j)
+                        for (int k = 0; k < L; ++k) {
+                            const Coord ijk = o.offsetBy(i, j, k);
+                            if (!box.isInside(ijk)) continue;
+                            double v = fn(Vec3(ijk.x(), ijk.y(), ijk.z()) * h);
+                            if (!std::isfinite(v)) v = bg;
+                            if (std::fabs(v) < bg) {
+                                leaf->setValueOn(ijk, float(v));
+                                any = true;
+                            } else {
+                                leaf->setValueOff(ijk, v < 0 ? -bg : bg);
+                            }
                         }
-                    }
-            if (any) leaves[b] = std::move(leaf);
-        }
-    });
+                if (any) leaves[b] = std::move(leaf);
+            }
+        });
     auto &tree = grid->tree();
     for (auto &leaf : leaves)
         if (leaf) tree.addLeaf(leaf.release());

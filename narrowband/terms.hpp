@@ -44,7 +44,9 @@ namespace terms {
 /// Area, mean-curvature motion: alpha kappa|grad phi| (the paper).
 struct AreaSmoothing {
     static constexpr bool kOwnsStep = false;
-    static double speed(const StepParams &p, double kGrad, double /*grad*/) { return p.alpha * kGrad; }
+    static double speed(const StepParams &p, double kGrad, double /*grad*/) {
+        return p.alpha * kGrad;
+    }
     static double advection(const StepParams &) { return 0.0; }
 };
 
@@ -94,13 +96,15 @@ template <typename Acc> KernelSums kernelSums(const Acc &acc, const PointKernel 
 // phi <- phi - f w on the active voxels of k's support.
 template <typename Acc> void pullAlongKernel(Acc &acc, const PointKernel &k, double f) {
     for (size_t i = 0; i < k.ijk.size(); ++i)
-        if (acc.isValueOn(k.ijk[i])) acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
+        if (acc.isValueOn(k.ijk[i]))
+            acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) - f * k.w[i]));
 }
 
 // d phi/dt = -r w on the active voxels of k's support (0 elsewhere), into out.
 template <typename Acc>
 void speedAlongKernel(const Acc &acc, const PointKernel &k, double r, std::vector<float> &out) {
-    for (size_t i = 0; i < k.ijk.size(); ++i) out.push_back(float(acc.isValueOn(k.ijk[i]) ? -r * k.w[i] : 0.0));
+    for (size_t i = 0; i < k.ijk.size(); ++i)
+        out.push_back(float(acc.isValueOn(k.ijk[i]) ? -r * k.w[i] : 0.0));
 }
 
 /// E_P = 1/2 sum_y phi_eps(y)^2, phi_eps(y) = sum_x w(x) phi(x) h^3 over the
@@ -112,13 +116,16 @@ struct KernelTerm {
     static constexpr int kId = POINT_KERNEL;
     static constexpr bool kSupport = true;
     template <typename Acc>
-    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double, double &e) {
+    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double,
+                       double &e) {
         const KernelSums ks = kernelSums(acc, k);
-        const double pe = ks.s1 > 0 ? ks.s0 / ks.s1 : acc.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
+        const double pe =
+            ks.s1 > 0 ? ks.s0 / ks.s1 : acc.getValue(k.ijk.empty() ? Coord() : k.ijk[0]);
         e += 0.5 * p.wPoint * pe * pe;
     }
     template <typename Acc>
-    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p, std::vector<float> &out) {
+    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p,
+                      std::vector<float> &out) {
         double r = 0;
         const KernelSums ks = kernelSums(acc, k);
         const double pe = ks.s1 > 0 ? ks.s0 / ks.s1 : 0.0;
@@ -144,12 +151,14 @@ struct SampleTerm {
     static constexpr int kId = POINT_SAMPLE;
     static constexpr bool kSupport = true;
     template <typename Acc>
-    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double, double &e) {
+    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double,
+                       double &e) {
         const double pe = sampleAtPoint(acc, k);
         e += 0.5 * p.wPoint * pe * pe;
     }
     template <typename Acc>
-    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p, std::vector<float> &out) {
+    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p,
+                      std::vector<float> &out) {
         double r = 0;
         const double pe = sampleAtPoint(acc, k);
         if (std::fabs(pe) <= p.pointCapture && k.g > 0) r = p.wPoint * k.c / k.g * pe;
@@ -170,22 +179,26 @@ struct PaperTerm {
     static constexpr int kId = POINT_PAPER;
     static constexpr bool kSupport = true;
     template <typename Acc>
-    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double h3, double &e) {
+    static void energy(const Acc &acc, const PointKernel &k, const StepParams &p, double h3,
+                       double &e) {
         for (size_t i = 0; i < k.ijk.size(); ++i) {
             const double v = acc.getValue(k.ijk[i]);
             e += 0.5 * p.wPoint * v * v * k.w[i] * h3;
         }
     }
     template <typename Acc>
-    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p, std::vector<float> &out) {
+    static void speed(const Acc &acc, const PointKernel &k, const StepParams &p,
+                      std::vector<float> &out) {
         for (size_t i = 0; i < k.ijk.size(); ++i)
-            out.push_back(float(acc.isValueOn(k.ijk[i]) ? -p.wPoint * k.w[i] * acc.getValue(k.ijk[i]) : 0.0));
+            out.push_back(
+                float(acc.isValueOn(k.ijk[i]) ? -p.wPoint * k.w[i] * acc.getValue(k.ijk[i]) : 0.0));
     }
     template <typename Acc>
     static void update(Acc &acc, const PointKernel &k, const StepParams &p, double dt, double) {
         for (size_t i = 0; i < k.ijk.size(); ++i)
             if (acc.isValueOn(k.ijk[i]))
-                acc.setValueOnly(k.ijk[i], float(acc.getValue(k.ijk[i]) * std::exp(-dt * p.wPoint * k.w[i])));
+                acc.setValueOnly(k.ijk[i],
+                                 float(acc.getValue(k.ijk[i]) * std::exp(-dt * p.wPoint * k.w[i])));
     }
     static double rate(const PointKernel &k) {
         double r = k.c;
@@ -200,10 +213,12 @@ struct PaperTerm {
 struct ZhaoTerm {
     static constexpr int kId = POINT_ZHAO;
     static constexpr bool kSupport = false;
-    template <typename Acc> static void energy(const Acc &, const PointKernel &, const StepParams &, double, double &) {}
+    template <typename Acc>
+    static void energy(const Acc &, const PointKernel &, const StepParams &, double, double &) {}
     template <typename Acc>
     static void speed(const Acc &, const PointKernel &, const StepParams &, std::vector<float> &) {}
-    template <typename Acc> static void update(Acc &, const PointKernel &, const StepParams &, double, double) {}
+    template <typename Acc>
+    static void update(Acc &, const PointKernel &, const StepParams &, double, double) {}
     static double rate(const PointKernel &) { return 0.0; }
 };
 

@@ -58,12 +58,12 @@ enum { EXIT_RUN_FAILED = 1, EXIT_USAGE = 2, EXIT_INTERRUPTED = 130 };
 /* ---- global state -------------------------------------------------------- */
 /* Only what the signal thread (staging.c) shares with the solve, set and read
  * atomically, and the start time the messages' timings count from. */
-extern atomic_int g_signal;  /* the first signal received, 0 if none */
+extern atomic_int g_signal; /* the first signal received, 0 if none */
 /* What a first signal interrupts, for its notice. */
 enum { PHASE_SETUP = 0, PHASE_SOLVE, PHASE_WRITE, PHASE_RENDER };
 extern atomic_int g_phase;
-extern int g_quiet_signals;  /* --quiet: no notice on the first signal (set before a solve) */
-extern double g_start_time;  /* now_seconds() when the program started */
+extern int g_quiet_signals; /* --quiet: no notice on the first signal (set before a solve) */
+extern double g_start_time; /* now_seconds() when the program started */
 
 /* ---- types ----------------------------------------------------------------- */
 /* A growable string for the report's run object. */
@@ -74,39 +74,83 @@ typedef struct sbuf {
 } sbuf;
 
 enum {
-    CMD_RECONSTRUCT = 1u, CMD_RENDER = 2u, CMD_INFO = 4u, CMD_DEMO = 8u, CMD_IMPORT = 16u,
+    CMD_RECONSTRUCT = 1u,
+    CMD_RENDER = 2u,
+    CMD_INFO = 4u,
+    CMD_DEMO = 8u,
+    CMD_IMPORT = 16u,
     CMD_ALL = 31u
 };
 
 typedef enum opt_kind {
-    K_OUTPUT,      /* an output file; exts lists the extensions */
-    K_OUTPUT_DIR,  /* the demo's output directory */
-    K_INPUT,       /* an input constraint file */
-    K_PARAM_REAL,  /* an engine parameter, a number */
-    K_PARAM_INT,   /* an engine parameter, a whole number */
-    K_PARAM_ENUM,  /* an engine parameter, one of choices */
-    K_INIT,        /* one of choices, or FILE.vdb */
-    K_CHOICE,      /* one of choices, not an engine parameter */
-    K_SIZE,        /* WxH */
-    K_VEC3,        /* X,Y,Z */
-    K_REAL,        /* a number */
-    K_INT,         /* a whole number */
-    K_BOX,         /* X0,Y0,Z0,X1,Y1,Z1 */
-    K_TEXT,        /* a word the command reads itself (--light) */
+    K_OUTPUT,     /* an output file; exts lists the extensions */
+    K_OUTPUT_DIR, /* the demo's output directory */
+    K_INPUT,      /* an input constraint file */
+    K_PARAM_REAL, /* an engine parameter, a number */
+    K_PARAM_INT,  /* an engine parameter, a whole number */
+    K_PARAM_ENUM, /* an engine parameter, one of choices */
+    K_INIT,       /* one of choices, or FILE.vdb */
+    K_CHOICE,     /* one of choices, not an engine parameter */
+    K_SIZE,       /* WxH */
+    K_VEC3,       /* X,Y,Z */
+    K_REAL,       /* a number */
+    K_INT,        /* a whole number */
+    K_BOX,        /* X0,Y0,Z0,X1,Y1,Z1 */
+    K_TEXT,       /* a word the command reads itself (--light) */
     K_FLAG,
     K_HELP
 } opt_kind;
 
 typedef enum opt_id {
-    O_OUTPUT_VDB, O_OUTPUT_IMAGE, O_OUTPUT_DIR, O_OUTPUT_TXT, O_MESH, O_REPORT, O_RENDER, O_CONSTRAINTS,
-    O_RESOLUTION, O_VOXEL_SIZE, O_BAND, O_MARGIN, O_MEMORY_LIMIT, O_COARSE,
-    O_INIT, O_INIT_ITERATIONS, O_CONVECT,
-    O_ALPHA, O_ITERATIONS, O_TOLERANCE, O_SMOOTHING, O_POINT_TERM, O_BALL_RADIUS,
-    O_POINT_WIDTH, O_WEIGHT_NORMAL, O_WEIGHT_POINT, O_CFL, O_STAGES, O_RECORD_EVERY,
-    O_CLIP, O_SIZE, O_EYE, O_TARGET, O_UP, O_FOV, O_NO_MARKERS,
-    O_HIGHLIGHTS, O_LIGHT, O_MIN_TRACK, O_MAX_ERROR, O_CROP, O_IMPORT_MARGIN, O_NO_DOMAIN,
+    O_OUTPUT_VDB,
+    O_OUTPUT_IMAGE,
+    O_OUTPUT_DIR,
+    O_OUTPUT_TXT,
+    O_MESH,
+    O_REPORT,
+    O_RENDER,
+    O_CONSTRAINTS,
+    O_RESOLUTION,
+    O_VOXEL_SIZE,
+    O_BAND,
+    O_MARGIN,
+    O_MEMORY_LIMIT,
+    O_COARSE,
+    O_INIT,
+    O_INIT_ITERATIONS,
+    O_CONVECT,
+    O_ALPHA,
+    O_ITERATIONS,
+    O_TOLERANCE,
+    O_SMOOTHING,
+    O_POINT_TERM,
+    O_BALL_RADIUS,
+    O_POINT_WIDTH,
+    O_WEIGHT_NORMAL,
+    O_WEIGHT_POINT,
+    O_CFL,
+    O_STAGES,
+    O_RECORD_EVERY,
+    O_CLIP,
+    O_SIZE,
+    O_EYE,
+    O_TARGET,
+    O_UP,
+    O_FOV,
+    O_NO_MARKERS,
+    O_HIGHLIGHTS,
+    O_LIGHT,
+    O_MIN_TRACK,
+    O_MAX_ERROR,
+    O_CROP,
+    O_IMPORT_MARGIN,
+    O_NO_DOMAIN,
     O_MASKS,
-    O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE, O_HELP,
+    O_THREADS,
+    O_TIMINGS,
+    O_QUIET,
+    O_VERBOSE,
+    O_HELP,
     O_COUNT
 } opt_id;
 
@@ -116,18 +160,18 @@ typedef const char *(*choice_fn)(int v);
 
 typedef struct opt_spec {
     opt_id id;
-    const char *name;    /* "--alpha" */
-    const char *alias;   /* "-o", or NULL */
-    const char *arg;     /* the value's name, NULL for a flag; "" for an engine
+    const char *name;  /* "--alpha" */
+    const char *alias; /* "-o", or NULL */
+    const char *arg;   /* the value's name, NULL for a flag; "" for an engine
                             parameter's choices, listed from the library */
-    unsigned commands;   /* CMD_* bits */
+    unsigned commands; /* CMD_* bits */
     const char *section;
     opt_kind kind;
-    int param;           /* vsi_param, or -1 */
-    choice_fn choices;   /* K_PARAM_ENUM, K_INIT, K_CHOICE */
-    const char *exts;    /* K_OUTPUT: accepted extensions, space-separated */
-    const char *zero;    /* engine parameters: what 0 means, if special */
-    const char *def;     /* default shown when not an engine parameter */
+    int param;         /* vsi_param, or -1 */
+    choice_fn choices; /* K_PARAM_ENUM, K_INIT, K_CHOICE */
+    const char *exts;  /* K_OUTPUT: accepted extensions, space-separated */
+    const char *zero;  /* engine parameters: what 0 means, if special */
+    const char *def;   /* default shown when not an engine parameter */
     const char *help;
 } opt_spec;
 
@@ -152,13 +196,13 @@ typedef struct args {
 
 typedef struct run_cfg {
     const char *command;
-    const char *input;       /* constraint file */
+    const char *input; /* constraint file */
     const char *out_vdb, *out_mesh, *out_report, *out_render;
-    const char *init_vdb;    /* --init FILE.vdb */
+    const char *init_vdb; /* --init FILE.vdb */
     vsi_clip clip;
     vsi_render_options ropt;
     int quiet, verbose;
-    int timings;             /* --timings: VSI_WRITE_TIMINGS and the run's own facts */
+    int timings; /* --timings: VSI_WRITE_TIMINGS and the run's own facts */
     int argc;
     char **argv;
     /* The options that change how the program runs but not what it writes
@@ -220,8 +264,7 @@ int parse_int(const char *opt, const char *s, long *out, char *err, size_t n);
  * ("three numbers X,Y,Z"). */
 int parse_numbers(const char *opt, const char *s, double *v, int count, const char *shape,
                   char *err, size_t n);
-int check_output_file(const char *opt, const char *path, const char *exts, char *err,
-                             size_t n);
+int check_output_file(const char *opt, const char *path, const char *exts, char *err, size_t n);
 int check_input_file(const char *what, const char *path, char *err, size_t n);
 int make_dirs(const char *dir, char *err, size_t n);
 int validate_common(const args *a, run_cfg *cfg, char *err, size_t n);

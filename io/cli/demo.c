@@ -5,8 +5,7 @@
 
 /* The shipped example: beside the executable (build or install tree), else
  * in the source tree it was built from. */
-static int find_example(const char *name, char *out, size_t n, char *tried, size_t tn)
-{
+static int find_example(const char *name, char *out, size_t n, char *tried, size_t tn) {
     char exe[PATH_MAX];
     ssize_t len = readlink("/proc/self/exe", exe, sizeof exe - 1);
     const char *cands[4];
@@ -41,8 +40,7 @@ static int find_example(const char *name, char *out, size_t n, char *tried, size
     return 0;
 }
 
-int cmd_demo(const args *a, int argc, char **argv)
-{
+int cmd_demo(const args *a, int argc, char **argv) {
     char err[PATH_MAX + 512];
     static char input[PATH_MAX + 64], tried[4 * PATH_MAX], o_vdb[PATH_MAX], o_ply[PATH_MAX],
         o_json[PATH_MAX], o_png[PATH_MAX];

@@ -4,15 +4,13 @@
  */
 #include "cli.h"
 
-double now_seconds(void)
-{
+double now_seconds(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-void fail_msg(const char *fmt, ...)
-{
+void fail_msg(const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     fputs("vsi: error: ", stderr);
@@ -23,8 +21,7 @@ void fail_msg(const char *fmt, ...)
 
 /* msg with every occurrence of `from` (a staging path) shown as `to` (the
  * output the user asked for); msg itself if from or to is NULL. */
-const char *path_shown(const char *msg, const char *from, const char *to)
-{
+const char *path_shown(const char *msg, const char *from, const char *to) {
     static char buf[4 * PATH_MAX];
     if (!from || !*from || !to) return msg;
     size_t fl = strlen(from), tl = strlen(to), w = 0;
@@ -42,24 +39,21 @@ const char *path_shown(const char *msg, const char *from, const char *to)
 }
 
 /* The library's last message, staging paths shown as the user's (path_shown). */
-const char *lib_error(const char *from, const char *to)
-{
+const char *lib_error(const char *from, const char *to) {
     const char *msg = vsi_last_error();
     if (!msg || !*msg) return "unknown error";
     return path_shown(msg, from, to);
 }
 
 /* "PATH: message", unless the library's message names the path already. */
-void fail_path(const char *path, const char *msg)
-{
+void fail_path(const char *path, const char *msg) {
     if (strstr(msg, path))
         fail_msg("%s", msg);
     else
         fail_msg("%s: %s", path, msg);
 }
 
-void errf(char *err, size_t n, const char *fmt, ...)
-{
+void errf(char *err, size_t n, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(err, n, fmt, ap);
@@ -68,8 +62,7 @@ void errf(char *err, size_t n, const char *fmt, ...)
 
 /* Case-insensitive (ASCII) suffix test: the library picks formats by the
  * lower-cased extension, so "OUT.PNG" is a PNG. */
-int ends_with_ci(const char *s, const char *suffix)
-{
+int ends_with_ci(const char *s, const char *suffix) {
     size_t n = strlen(s), m = strlen(suffix);
     if (n < m) return 0;
     for (size_t i = 0; i < m; i++) {

@@ -8,25 +8,26 @@
  */
 #include "cli.h"
 
-int cmd_import(const args *a, int argc, char **argv)
-{
+int cmd_import(const args *a, int argc, char **argv) {
     (void)argc;
     (void)argv;
     char err[PATH_MAX + 2048];
-    if (a->npos == 0) return usage_error(a->cmd, "which format? (vsi import colmap MODEL -o OUT.txt)");
+    if (a->npos == 0)
+        return usage_error(a->cmd, "which format? (vsi import colmap MODEL -o OUT.txt)");
     if (strcmp(a->pos[0], "colmap") != 0) {
         errf(err, sizeof err, "unknown format '%s' (vsi reads: colmap)", a->pos[0]);
         return usage_error(a->cmd, err);
     }
-    if (a->npos == 1) return usage_error(a->cmd, "no model directory (vsi import colmap MODEL -o OUT.txt)");
+    if (a->npos == 1)
+        return usage_error(a->cmd, "no model directory (vsi import colmap MODEL -o OUT.txt)");
     if (a->npos > 2) {
         errf(err, sizeof err, "one model directory only ('%s' and '%s')", a->pos[1], a->pos[2]);
         return usage_error(a->cmd, err);
     }
     const char *model = a->pos[1];
     if (a->given[O_MASKS])
-        return usage_error(a->cmd,
-                           "--masks: silhouette contours are not implemented yet (docs/photographs.md)");
+        return usage_error(
+            a->cmd, "--masks: silhouette contours are not implemented yet (docs/photographs.md)");
     if (!a->given[O_OUTPUT_TXT]) return usage_error(a->cmd, "no output: give -o OUT.txt");
     const char *out = a->val[O_OUTPUT_TXT];
     if (!check_output_file("-o", out, ".txt", err, sizeof err)) return usage_error(a->cmd, err);
@@ -62,7 +63,8 @@ int cmd_import(const args *a, int argc, char **argv)
         if (!parse_real("--max-error", a->val[O_MAX_ERROR], &o.max_error, err, sizeof err))
             return usage_error(a->cmd, err);
         if (!(o.max_error >= 0)) {
-            errf(err, sizeof err, "--max-error '%s': must be at least 0 pixels", a->val[O_MAX_ERROR]);
+            errf(err, sizeof err, "--max-error '%s': must be at least 0 pixels",
+                 a->val[O_MAX_ERROR]);
             return usage_error(a->cmd, err);
         }
     }
@@ -83,11 +85,13 @@ int cmd_import(const args *a, int argc, char **argv)
         o.crop = 1;
     }
     if (a->given[O_IMPORT_MARGIN]) {
-        if (a->given[O_NO_DOMAIN]) return usage_error(a->cmd, "--margin with --no-domain does nothing");
+        if (a->given[O_NO_DOMAIN])
+            return usage_error(a->cmd, "--margin with --no-domain does nothing");
         if (!parse_real("--margin", a->val[O_IMPORT_MARGIN], &o.margin, err, sizeof err))
             return usage_error(a->cmd, err);
         if (!(o.margin >= 0 && o.margin <= 100)) {
-            errf(err, sizeof err, "--margin '%s': must be within [0, 100]", a->val[O_IMPORT_MARGIN]);
+            errf(err, sizeof err, "--margin '%s': must be within [0, 100]",
+                 a->val[O_IMPORT_MARGIN]);
             return usage_error(a->cmd, err);
         }
     }

@@ -3,8 +3,7 @@
  */
 #include "cli.h"
 
-int cmd_info(const args *a, int argc, char **argv)
-{
+int cmd_info(const args *a, int argc, char **argv) {
     (void)argc;
     (void)argv;
     char err[PATH_MAX + 512];

@@ -4,8 +4,7 @@
  */
 #include "cli.h"
 
-void sb_putn(sbuf *b, const char *s, size_t n)
-{
+void sb_putn(sbuf *b, const char *s, size_t n) {
     if (b->oom) return;
     if (b->len + n + 1 > b->cap) {
         size_t ncap = b->cap ? b->cap : 256;
@@ -25,8 +24,7 @@ void sb_putn(sbuf *b, const char *s, size_t n)
 
 void sb_puts(sbuf *b, const char *s) { sb_putn(b, s, strlen(s)); }
 
-void sb_printf(sbuf *b, const char *fmt, ...)
-{
+void sb_printf(sbuf *b, const char *fmt, ...) {
     char tmp[256];
     va_list ap;
     va_start(ap, fmt);
@@ -51,8 +49,7 @@ void sb_printf(sbuf *b, const char *fmt, ...)
 
 /* A JSON string: quotes, escapes, and U+FFFD for bytes that are not UTF-8
  * (a path may hold any bytes; the report must stay valid JSON). */
-void sb_json_string(sbuf *b, const char *s)
-{
+void sb_json_string(sbuf *b, const char *s) {
     const unsigned char *u = (const unsigned char *)(s ? s : "");
     sb_putn(b, "\"", 1);
     while (*u) {
@@ -68,8 +65,10 @@ void sb_json_string(sbuf *b, const char *s)
             sb_putn(b, (const char *)u, 1);
             u++;
         } else {
-            size_t len = c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3
-                       : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+            size_t len = c >= 0xC2 && c <= 0xDF   ? 2
+                         : c >= 0xE0 && c <= 0xEF ? 3
+                         : c >= 0xF0 && c <= 0xF4 ? 4
+                                                  : 0;
             size_t ok = len;
             for (size_t j = 1; j < len && ok; j++)
                 if ((u[j] & 0xC0) != 0x80) ok = 0;

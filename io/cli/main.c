@@ -7,8 +7,7 @@
 double g_start_time;
 
 /* Prints msg and the command's usage line (or the global hint); exit 2. */
-int usage_error(const cmd_spec *c, const char *msg)
-{
+int usage_error(const cmd_spec *c, const char *msg) {
     fail_msg("%s", msg);
     if (c)
         fprintf(stderr, "usage: %s\n(see 'vsi %s --help')\n", c->usage, c->name);
@@ -17,9 +16,7 @@ int usage_error(const cmd_spec *c, const char *msg)
     return EXIT_USAGE;
 }
 
-
-int main(int argc, char **argv)
-{
+int main(int argc, char **argv) {
     g_start_time = now_seconds();
     setup_signals();
     if (argc < 2) return usage_error(NULL, "no command given");
@@ -42,7 +39,9 @@ int main(int argc, char **argv)
             if (strcmp(argv[2], COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
         if (!cmd || argc > 3) {
             char msg[256];
-            snprintf(msg, sizeof msg, "'vsi help' takes one command name (reconstruct, render, info, demo or import)");
+            snprintf(
+                msg, sizeof msg,
+                "'vsi help' takes one command name (reconstruct, render, info, demo or import)");
             return usage_error(NULL, msg);
         }
         print_command_help(stdout, cmd);
@@ -52,7 +51,8 @@ int main(int argc, char **argv)
         if (strcmp(c, COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
     if (!cmd) {
         char msg[256];
-        snprintf(msg, sizeof msg, "unknown %s '%.60s' (expected reconstruct, render, info, demo or import)",
+        snprintf(msg, sizeof msg,
+                 "unknown %s '%.60s' (expected reconstruct, render, info, demo or import)",
                  c[0] == '-' ? "option" : "command", c);
         return usage_error(NULL, msg);
     }

@@ -40,8 +40,7 @@ const opt_spec OPTIONS[] = {
     {O_RESOLUTION, "--resolution", NULL, "N", R | D, S_GRID, K_PARAM_INT, VSI_PARAM_RESOLUTION,
      NULL, NULL, NULL, NULL, "voxels across the longest side of the domain"},
     {O_VOXEL_SIZE, "--voxel-size", NULL, "H", R | D, S_GRID, K_PARAM_REAL, VSI_PARAM_VOXEL_SIZE,
-     NULL, NULL, "from --resolution", NULL,
-     "voxel size in world units, instead of --resolution"},
+     NULL, NULL, "from --resolution", NULL, "voxel size in world units, instead of --resolution"},
     {O_BAND, "--band", NULL, "V", R | D, S_GRID, K_PARAM_INT, VSI_PARAM_BAND_HALF_WIDTH, NULL, NULL,
      NULL, NULL, "half-width of the narrow band, in voxels"},
     {O_MARGIN, "--margin", NULL, "F", R | D, S_GRID, K_PARAM_REAL, VSI_PARAM_DOMAIN_MARGIN, NULL,
@@ -51,13 +50,13 @@ const opt_spec OPTIONS[] = {
     {O_MEMORY_LIMIT, "--memory-limit", NULL, "MB", R | D, S_GRID, K_PARAM_REAL,
      VSI_PARAM_MEMORY_LIMIT_MB, NULL, NULL, "physical memory", NULL,
      "refuse problems estimated to need more memory than this"},
-    {O_COARSE, "--coarse", NULL, "N", R | D, S_GRID, K_PARAM_INT, VSI_PARAM_COARSE_RESOLUTION,
-     NULL, NULL, NULL, NULL,
+    {O_COARSE, "--coarse", NULL, "N", R | D, S_GRID, K_PARAM_INT, VSI_PARAM_COARSE_RESOLUTION, NULL,
+     NULL, NULL, NULL,
      "coarse-to-fine: solve first at half the resolution, recursively, while that is at least "
      "N voxels across, each level starting from the coarser one (0: off)"},
 
-    {O_INIT, "--init", NULL, "", R | D, S_INIT, K_INIT,
-     VSI_PARAM_INIT, init_choice, NULL, NULL, NULL,
+    {O_INIT, "--init", NULL, "", R | D, S_INIT, K_INIT, VSI_PARAM_INIT, init_choice, NULL, NULL,
+     NULL,
      "the initial surface: auto (zhao with 3+ points not near a plane, else plane), Zhao's "
      "distance flow (15), a sphere or box around the constraints, the least-squares plane "
      "of the points, or a level set from a .vdb file (which also allows a file with no point)"},
@@ -70,38 +69,36 @@ const opt_spec OPTIONS[] = {
 
     {O_ALPHA, "--alpha", NULL, "A", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_ALPHA, NULL, NULL, NULL,
      NULL, "smoothing weight alpha of (12)"},
-    {O_ITERATIONS, "--iterations", NULL, "N", R | D, S_FLOW, K_PARAM_INT,
-     VSI_PARAM_MAX_ITERATIONS, NULL, NULL, NULL, NULL, "iteration cap of the flow"},
+    {O_ITERATIONS, "--iterations", NULL, "N", R | D, S_FLOW, K_PARAM_INT, VSI_PARAM_MAX_ITERATIONS,
+     NULL, NULL, NULL, NULL, "iteration cap of the flow"},
     {O_TOLERANCE, "--tolerance", NULL, "T", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_TOLERANCE, NULL,
      NULL, NULL, NULL,
      "stop when the zero set's mean speed stays below T voxels per iteration (three "
      "records in a row; with --stages, the unpreconditioned speed per explicit step over "
      "30 explicit steps), or has stopped falling below 10 T ('settled')"},
-    {O_SMOOTHING, "--smoothing", NULL, "", R | D, S_FLOW, K_PARAM_ENUM,
-     VSI_PARAM_SMOOTHING, smoothing_choice, NULL, NULL, NULL,
+    {O_SMOOTHING, "--smoothing", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_SMOOTHING,
+     smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
      "bending (alpha times the squared Laplacian of phi on the band: a Willmore energy, "
      "solved by linearly implicit steps), or auto (volume for a closed initial surface, area "
      "for an open one)"},
-    {O_POINT_TERM, "--point-term", NULL, "", R | D, S_FLOW, K_PARAM_ENUM,
-     VSI_PARAM_POINT_TERM, point_term_choice, NULL, NULL, NULL,
+    {O_POINT_TERM, "--point-term", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_POINT_TERM,
+     point_term_choice, NULL, NULL, NULL,
      "the point energy: sample (phi at the points (9), descended along the Gaussian "
      "delta_eps), kernel (phi read through the Gaussian), paper ((10)/(11) as written) or "
      "zhao (the distance potential (8))"},
-    {O_BALL_RADIUS, "--ball-radius", NULL, "V", R | D, S_FLOW, K_PARAM_REAL,
-     VSI_PARAM_BALL_RADIUS, NULL, NULL, NULL, NULL,
-     "radius of the balls B_eps(x_i) of the normal constraints, in voxels"},
-    {O_POINT_WIDTH, "--point-width", NULL, "V", R | D, S_FLOW, K_PARAM_REAL,
-     VSI_PARAM_POINT_WIDTH, NULL, NULL, NULL, NULL,
-     "standard deviation of the point Gaussians delta_eps, in voxels"},
+    {O_BALL_RADIUS, "--ball-radius", NULL, "V", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_BALL_RADIUS,
+     NULL, NULL, NULL, NULL, "radius of the balls B_eps(x_i) of the normal constraints, in voxels"},
+    {O_POINT_WIDTH, "--point-width", NULL, "V", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_POINT_WIDTH,
+     NULL, NULL, NULL, NULL, "standard deviation of the point Gaussians delta_eps, in voxels"},
     {O_WEIGHT_NORMAL, "--weight-normal", NULL, "W", R | D, S_FLOW, K_PARAM_REAL,
      VSI_PARAM_WEIGHT_NORMAL, NULL, NULL, NULL, NULL, "weight of the normal energy E_N in (13)"},
     {O_WEIGHT_POINT, "--weight-point", NULL, "W", R | D, S_FLOW, K_PARAM_REAL,
      VSI_PARAM_WEIGHT_POINT, NULL, NULL, NULL, NULL, "weight of the point energy E_P in (13)"},
     {O_CFL, "--cfl", NULL, "F", R | D, S_FLOW, K_PARAM_REAL, VSI_PARAM_CFL, NULL, NULL, NULL, NULL,
      "time step as a fraction of the explicit stability limit"},
-    {O_STAGES, "--stages", NULL, "S", R | D, S_FLOW, K_PARAM_INT, VSI_PARAM_MAX_STAGES, NULL,
-     NULL, NULL, NULL,
+    {O_STAGES, "--stages", NULL, "S", R | D, S_FLOW, K_PARAM_INT, VSI_PARAM_MAX_STAGES, NULL, NULL,
+     NULL, NULL,
      "largest number of stages of an iteration: with S > 1 an iteration is one "
      "Runge-Kutta-Legendre super-step of the preconditioned flow (every term in every "
      "stage, slowed on the normal balls and the point supports to the smoothing's "
@@ -166,7 +163,6 @@ const opt_spec OPTIONS[] = {
 #undef I
 const int NOPTIONS = (int)(sizeof OPTIONS / sizeof OPTIONS[0]);
 
-
 const cmd_spec COMMANDS[] = {
     {"reconstruct", CMD_RECONSTRUCT, "vsi reconstruct INPUT -o OUT.vdb [options]",
      "reconstruct a surface from a constraint file",
@@ -178,11 +174,10 @@ const cmd_spec COMMANDS[] = {
      "render a .vdb level set to a picture",
      "Renders the level set of FILE.vdb (the grid \"surface\", else the first float level "
      "set) as a shaded picture; with --constraints, the constraints are marked."},
-    {"info", CMD_INFO, "vsi info FILE.vdb",
-     "describe a .vdb file", "Prints the grids of FILE.vdb: class, voxel size, active voxels, "
+    {"info", CMD_INFO, "vsi info FILE.vdb", "describe a .vdb file",
+     "Prints the grids of FILE.vdb: class, voxel size, active voxels, "
      "bounds and metadata."},
-    {"demo", CMD_DEMO, "vsi demo [-o DIR] [options]",
-     "run the shipped example end to end",
+    {"demo", CMD_DEMO, "vsi demo [-o DIR] [options]", "run the shipped example end to end",
      "Reconstructs the shipped example examples/object.txt (an ellipsoid seen through 22 points "
      "and 25 camera-flash highlights, as in the paper's Figure 2) with the options given and "
      "writes DIR/demo.vdb, demo.ply, "
@@ -199,8 +194,7 @@ const int NCOMMANDS = (int)(sizeof COMMANDS / sizeof COMMANDS[0]);
 /* ---- help --------------------------------------------------------------- */
 
 /* Prints text from column `col`, wrapped at 79 columns, continuing at `indent`. */
-static void print_wrapped(FILE *f, const char *text, int col, int indent)
-{
+static void print_wrapped(FILE *f, const char *text, int col, int indent) {
     const int width = 79;
     const char *s = text;
     while (*s) {
@@ -223,8 +217,7 @@ static void print_wrapped(FILE *f, const char *text, int col, int indent)
     fputc('\n', f);
 }
 
-static void fmt_number(char *buf, size_t n, double v, int integer)
-{
+static void fmt_number(char *buf, size_t n, double v, int integer) {
     if (integer)
         snprintf(buf, n, "%.0f", v);
     else
@@ -232,8 +225,7 @@ static void fmt_number(char *buf, size_t n, double v, int integer)
 }
 
 /* "range [lo, hi], default X" for an option, from the table and the library. */
-static void option_defaults(const opt_spec *o, char *buf, size_t n)
-{
+static void option_defaults(const opt_spec *o, char *buf, size_t n) {
     buf[0] = '\0';
     if (o->param >= 0) {
         double lo = 0, hi = 0, def = 0;
@@ -278,15 +270,13 @@ static void option_defaults(const opt_spec *o, char *buf, size_t n)
 }
 
 /* Whether value v is offered: --init takes a FILE.vdb, not "user". */
-static int choice_shown(const opt_spec *o, int v)
-{
+static int choice_shown(const opt_spec *o, int v) {
     return !(o->kind == K_INIT && v == VSI_INIT_USER);
 }
 
 /* The value's name shown in help and messages: o->arg, or for "" the
  * choices joined by '|', the default first ("sample|kernel|paper|zhao"). */
-const char *option_arg(const opt_spec *o, char *buf, size_t n)
-{
+const char *option_arg(const opt_spec *o, char *buf, size_t n) {
     if (!o->arg || o->arg[0] || !o->choices || o->param < 0) return o->arg;
     double def = 0;
     vsi_param_bounds((vsi_param)o->param, NULL, NULL, &def);
@@ -304,16 +294,14 @@ const char *option_arg(const opt_spec *o, char *buf, size_t n)
     return buf;
 }
 
-static void print_option_help(FILE *f, const opt_spec *o)
-{
+static void print_option_help(FILE *f, const opt_spec *o) {
     char head[160], abuf[96];
     const char *arg = option_arg(o, abuf, sizeof abuf);
     if (o->alias)
         snprintf(head, sizeof head, "  %s, %s%s%s", o->alias, o->name, arg ? " " : "",
                  arg ? arg : "");
     else
-        snprintf(head, sizeof head, "      %s%s%s", o->name, arg ? " " : "",
-                 arg ? arg : "");
+        snprintf(head, sizeof head, "      %s%s%s", o->name, arg ? " " : "", arg ? arg : "");
     const int col = 30;
     fputs(head, f);
     int len = (int)strlen(head);
@@ -331,8 +319,7 @@ static void print_option_help(FILE *f, const opt_spec *o)
     print_wrapped(f, text, col, col);
 }
 
-void print_command_help(FILE *f, const cmd_spec *c)
-{
+void print_command_help(FILE *f, const cmd_spec *c) {
     fprintf(f, "Usage: %s\n\n", c->usage);
     print_wrapped(f, c->description, 0, 0);
     const char *section = NULL;
@@ -346,30 +333,34 @@ void print_command_help(FILE *f, const cmd_spec *c)
         print_option_help(f, o);
     }
     fputc('\n', f);
-    print_wrapped(f, "Exit status: 0 success, 2 usage or input error, 1 failure while running, "
-                     "130 interrupted.", 0, 0);
+    print_wrapped(f,
+                  "Exit status: 0 success, 2 usage or input error, 1 failure while running, "
+                  "130 interrupted.",
+                  0, 0);
 }
 
-void print_global_help(FILE *f)
-{
+void print_global_help(FILE *f) {
     fprintf(f, "vsi %s - variational surface interpolation from sparse point and normal data\n\n",
             vsi_version_string());
     fputs("Usage: vsi COMMAND [options]\n\nCommands:\n", f);
-    for (int i = 0; i < NCOMMANDS; i++) fprintf(f, "  %-13s %s\n", COMMANDS[i].name, COMMANDS[i].summary);
+    for (int i = 0; i < NCOMMANDS; i++)
+        fprintf(f, "  %-13s %s\n", COMMANDS[i].name, COMMANDS[i].summary);
     fputs("\nOptions:\n"
           "  -h, --help    print this help (with a command: that command's options)\n"
           "      --version print the versions of vsi, OpenVDB and the .vdb file format\n"
           "\n",
           f);
-    print_wrapped(f, "Run 'vsi COMMAND --help' for a command's options. The constraint file "
-                     "format, the outputs, progress and signals are described in docs/cli.md.",
+    print_wrapped(f,
+                  "Run 'vsi COMMAND --help' for a command's options. The constraint file "
+                  "format, the outputs, progress and signals are described in docs/cli.md.",
                   0, 0);
-    print_wrapped(f, "Exit status: 0 success, 2 usage or input error, 1 failure while running, "
-                     "130 interrupted.", 0, 0);
+    print_wrapped(f,
+                  "Exit status: 0 success, 2 usage or input error, 1 failure while running, "
+                  "130 interrupted.",
+                  0, 0);
 }
 
-void print_version(void)
-{
+void print_version(void) {
     printf("vsi %s\n", vsi_version_string());
     if (strcmp(vsi_version_string(), VSI_VERSION_STRING) != 0)
         printf("  (built against vsi.h %s)\n", VSI_VERSION_STRING);
@@ -379,9 +370,7 @@ void print_version(void)
 
 /* ---- parsing the command line ------------------------------------------- */
 
-
-static const opt_spec *find_option(const char *name, unsigned cmdbit, unsigned *other_cmds)
-{
+static const opt_spec *find_option(const char *name, unsigned cmdbit, unsigned *other_cmds) {
     *other_cmds = 0;
     for (int i = 0; i < NOPTIONS; i++) {
         const opt_spec *o = &OPTIONS[i];
@@ -393,8 +382,7 @@ static const opt_spec *find_option(const char *name, unsigned cmdbit, unsigned *
     return NULL;
 }
 
-static void command_list(unsigned bits, char *buf, size_t n)
-{
+static void command_list(unsigned bits, char *buf, size_t n) {
     buf[0] = '\0';
     for (int i = 0; i < NCOMMANDS; i++) {
         if (!(bits & COMMANDS[i].bit)) continue;
@@ -403,8 +391,7 @@ static void command_list(unsigned bits, char *buf, size_t n)
     }
 }
 
-int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, size_t n)
-{
+int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, size_t n) {
     memset(a, 0, sizeof *a);
     a->cmd = cmd;
     int only_positional = 0;
@@ -436,8 +423,8 @@ int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, s
             if (other) {
                 char cl[80];
                 command_list(other, cl, sizeof cl);
-                errf(err, n, "option '%s' does not apply to 'vsi %s' (it is an option of: %s)", name,
-                     cmd->name, cl);
+                errf(err, n, "option '%s' does not apply to 'vsi %s' (it is an option of: %s)",
+                     name, cmd->name, cl);
             } else if (strcmp(name, "--version") == 0) {
                 errf(err, n, "'--version' goes before the command: vsi --version");
             } else {
@@ -457,7 +444,8 @@ int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, s
                 v = argv[++i];
             } else {
                 char abuf[96];
-                errf(err, n, "option '%s' needs a value %s", name, option_arg(o, abuf, sizeof abuf));
+                errf(err, n, "option '%s' needs a value %s", name,
+                     option_arg(o, abuf, sizeof abuf));
                 return 0;
             }
         } else if (inline_val) {
@@ -478,8 +466,7 @@ int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, s
 
 /* ---- validating values -------------------------------------------------- */
 
-int parse_real(const char *opt, const char *s, double *out, char *err, size_t n)
-{
+int parse_real(const char *opt, const char *s, double *out, char *err, size_t n) {
     switch (vsi_parse_number(s, out)) {
     case VSI_NUMBER_OK: return 1;
     case VSI_NUMBER_NOT_FINITE: errf(err, n, "%s '%s': not a finite number", opt, s); return 0;
@@ -489,8 +476,7 @@ int parse_real(const char *opt, const char *s, double *out, char *err, size_t n)
     }
 }
 
-int parse_int(const char *opt, const char *s, long *out, char *err, size_t n)
-{
+int parse_int(const char *opt, const char *s, long *out, char *err, size_t n) {
     double v;
     if (!parse_real(opt, s, &v, err, n)) return 0;
     if (v != floor(v) || fabs(v) > 2147483647.0) {
@@ -502,16 +488,14 @@ int parse_int(const char *opt, const char *s, long *out, char *err, size_t n)
 }
 
 /* The enum value an option's word names, -1 if none. */
-int choice_index(const opt_spec *o, const char *s)
-{
+int choice_index(const opt_spec *o, const char *s) {
     for (int v = 0; o->choices(v); v++)
         if (choice_shown(o, v) && strcmp(o->choices(v), s) == 0) return v;
     return -1;
 }
 
 /* "a, b or c" (with `last`, if not NULL, as the final alternative). */
-static void choices_text(const opt_spec *o, const char *last, char *buf, size_t n)
-{
+static void choices_text(const opt_spec *o, const char *last, char *buf, size_t n) {
     const char *names[64];
     int count = 0;
     for (int v = 0; o->choices(v) && count < 63; v++)
@@ -525,8 +509,7 @@ static void choices_text(const opt_spec *o, const char *last, char *buf, size_t 
 }
 
 int parse_numbers(const char *opt, const char *s, double *v, int count, const char *shape,
-                  char *err, size_t n)
-{
+                  char *err, size_t n) {
     char buf[256];
     if (strlen(s) >= sizeof buf) {
         errf(err, n, "%s: value too long", opt);
@@ -556,15 +539,13 @@ int parse_numbers(const char *opt, const char *s, double *v, int count, const ch
     return 1;
 }
 
-static int parse_vec3(const char *opt, const char *s, double v[3], char *err, size_t n)
-{
+static int parse_vec3(const char *opt, const char *s, double v[3], char *err, size_t n) {
     return parse_numbers(opt, s, v, 3, "three numbers X,Y,Z", err, n);
 }
 
 enum { MAX_IMAGE_SIDE = 16384 };
 
-static int parse_size(const char *opt, const char *s, int *w, int *h, char *err, size_t n)
-{
+static int parse_size(const char *opt, const char *s, int *w, int *h, char *err, size_t n) {
     const char *x = strchr(s, 'x');
     int ok = x != NULL && x != s && x[1] != '\0';
     long vals[2] = {0, 0};
@@ -591,8 +572,7 @@ static int parse_size(const char *opt, const char *s, int *w, int *h, char *err,
 
 /* The extension of an output path must be one of exts (space-separated). */
 static int check_extension(const char *opt, const char *path, const char *exts, char *err,
-                           size_t n)
-{
+                           size_t n) {
     char buf[64];
     snprintf(buf, sizeof buf, "%s", exts);
     for (char *tok = strtok(buf, " "); tok; tok = strtok(NULL, " "))
@@ -611,8 +591,7 @@ static int check_extension(const char *opt, const char *path, const char *exts, 
 }
 
 /* The directory part of path ("." if none). */
-static void dir_of(const char *path, char *dir, size_t n)
-{
+static void dir_of(const char *path, char *dir, size_t n) {
     const char *slash = strrchr(path, '/');
     if (!slash)
         snprintf(dir, n, ".");
@@ -623,8 +602,7 @@ static void dir_of(const char *path, char *dir, size_t n)
 }
 
 static int check_dir_writable(const char *opt, const char *path, const char *dir, char *err,
-                              size_t n)
-{
+                              size_t n) {
     struct stat sb;
     if (stat(dir, &sb) != 0) {
         errf(err, n, "%s '%s': directory '%s' does not exist", opt, path, dir);
@@ -642,9 +620,7 @@ static int check_dir_writable(const char *opt, const char *path, const char *dir
     return 1;
 }
 
-int check_output_file(const char *opt, const char *path, const char *exts, char *err,
-                             size_t n)
-{
+int check_output_file(const char *opt, const char *path, const char *exts, char *err, size_t n) {
     if (!*path) {
         errf(err, n, "%s: empty file name", opt);
         return 0;
@@ -674,8 +650,7 @@ int check_output_file(const char *opt, const char *path, const char *exts, char 
     return check_dir_writable(opt, path, dir, err, n);
 }
 
-int check_input_file(const char *what, const char *path, char *err, size_t n)
-{
+int check_input_file(const char *what, const char *path, char *err, size_t n) {
     if (strcmp(path, "-") == 0) return 1;
     struct stat sb;
     if (stat(path, &sb) != 0) {
@@ -694,8 +669,7 @@ int check_input_file(const char *what, const char *path, char *err, size_t n)
 }
 
 /* Creates dir and its missing parents (the demo's output directory). */
-int make_dirs(const char *dir, char *err, size_t n)
-{
+int make_dirs(const char *dir, char *err, size_t n) {
     char buf[PATH_MAX];
     if (snprintf(buf, sizeof buf, "%s", dir) >= (int)sizeof buf) {
         errf(err, n, "-o '%s': path too long", dir);
@@ -725,11 +699,8 @@ int make_dirs(const char *dir, char *err, size_t n)
     return 1;
 }
 
-
-
 /* Options common to reconstruct, render and demo: the picture, verbosity. */
-int validate_common(const args *a, run_cfg *cfg, char *err, size_t n)
-{
+int validate_common(const args *a, run_cfg *cfg, char *err, size_t n) {
     cfg->quiet = a->given[O_QUIET];
     cfg->verbose = a->given[O_VERBOSE];
     cfg->timings = a->given[O_TIMINGS];
@@ -780,7 +751,8 @@ int validate_common(const args *a, run_cfg *cfg, char *err, size_t n)
             return 0;
         }
         if (!(up2 > 0) || dot * dot >= len2 * up2 * (1.0 - 1e-12)) {
-            errf(err, n, "--up must not be zero or along the view direction (--target minus --eye)");
+            errf(err, n,
+                 "--up must not be zero or along the view direction (--target minus --eye)");
             return 0;
         }
         cfg->ropt.has_camera = 1;
@@ -790,8 +762,7 @@ int validate_common(const args *a, run_cfg *cfg, char *err, size_t n)
 }
 
 /* The engine options onto the problem, each value checked by vsi_set_param. */
-int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err, size_t n)
-{
+int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err, size_t n) {
     if (a->given[O_RESOLUTION] && a->given[O_VOXEL_SIZE]) {
         errf(err, n, "give --resolution or --voxel-size, not both");
         return 0;
@@ -841,8 +812,7 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
 
 /* A new problem with the command's engine options; NULL, the message printed
  * and the exit status in *code, when out of memory or an option is refused. */
-vsi_problem *problem_with_options(const args *a, run_cfg *cfg, int *code)
-{
+vsi_problem *problem_with_options(const args *a, run_cfg *cfg, int *code) {
     char err[PATH_MAX + 512];
     vsi_problem *p = vsi_problem_new();
     if (!p) {

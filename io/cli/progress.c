@@ -4,8 +4,7 @@
  */
 #include "cli.h"
 
-static void format_eta(char *buf, size_t n, double seconds)
-{
+static void format_eta(char *buf, size_t n, double seconds) {
     if (!(seconds >= 0) || seconds > 1e7)
         snprintf(buf, n, "?");
     else if (seconds < 60)
@@ -16,8 +15,7 @@ static void format_eta(char *buf, size_t n, double seconds)
         snprintf(buf, n, "%dh%02dm", (int)(seconds / 3600), (int)fmod(seconds / 60, 60));
 }
 
-int on_progress(const vsi_progress *info, void *user)
-{
+int on_progress(const vsi_progress *info, void *user) {
     progress_state *ps = user;
     if (atomic_load(&g_signal)) return 1;
     if (ps->quiet || !info) return 0;
@@ -48,7 +46,8 @@ int on_progress(const vsi_progress *info, void *user)
     else
         snprintf(eta, sizeof eta, "?");
     char rays[32] = "";
-    if (info->rays_total > 0) snprintf(rays, sizeof rays, "  rays %d/%d", info->rays_hit, info->rays_total);
+    if (info->rays_total > 0)
+        snprintf(rays, sizeof rays, "  rays %d/%d", info->rays_hit, info->rays_total);
     /* The main flow's speed is the mean over the zero set, what --tolerance
      * is compared with (the largest jumps as ray hits cross voxels); the
      * initial surface's flow has only its largest. */
@@ -76,14 +75,13 @@ int on_progress(const vsi_progress *info, void *user)
             return 0;
         ps->last_print = t;
         ps->last_decile = decile;
-        fprintf(stderr, "vsi: %s %d/%d  E %.6g  %s %.4g vox/it%s  %.1fs  ETA<=%s\n", stage,
-                it + 1, max, info->e_total, what, speed, rays, t, eta);
+        fprintf(stderr, "vsi: %s %d/%d  E %.6g  %s %.4g vox/it%s  %.1fs  ETA<=%s\n", stage, it + 1,
+                max, info->e_total, what, speed, rays, t, eta);
     }
     return 0;
 }
 
-void progress_end(progress_state *ps)
-{
+void progress_end(progress_state *ps) {
     if (ps->line_open) {
         fputs("\r\033[K", stderr);
         fflush(stderr);

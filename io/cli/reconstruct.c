@@ -6,8 +6,7 @@
 
 /* The report's run object: the command line, input, and what the run did. */
 static char *build_run_json(const run_cfg *cfg, const vsi_problem *p, const vsi_parse_info *info,
-                            int interrupted_sig)
-{
+                            int interrupted_sig) {
     sbuf b = {0};
     sb_puts(&b, "{\"command\": ");
     sb_json_string(&b, cfg->command);
@@ -49,7 +48,8 @@ static char *build_run_json(const run_cfg *cfg, const vsi_problem *p, const vsi_
     }
     if (info && info->lines) {
         sb_puts(&b, ", \"constraint_lines\": [");
-        for (size_t k = 0; k < info->count; k++) sb_printf(&b, "%s%zu", k ? ", " : "", info->lines[k]);
+        for (size_t k = 0; k < info->count; k++)
+            sb_printf(&b, "%s%zu", k ? ", " : "", info->lines[k]);
         sb_puts(&b, "]");
         if (info->domain_line) sb_printf(&b, ", \"domain_line\": %zu", info->domain_line);
     }
@@ -65,16 +65,17 @@ static char *build_run_json(const run_cfg *cfg, const vsi_problem *p, const vsi_
 }
 
 /* Writes every requested output from r (staged, then all renamed). */
-static int write_outputs(const run_cfg *cfg, const vsi_result *r, const char *run_json)
-{
+static int write_outputs(const run_cfg *cfg, const vsi_result *r, const char *run_json) {
     char err[PATH_MAX + 512];
     const char *file = NULL;
     double t0;
     struct {
         const char *path;
         const char *what;
-    } outs[4] = {{cfg->out_vdb, "level set"}, {cfg->out_mesh, "mesh"},
-                 {cfg->out_render, "picture"}, {cfg->out_report, "report"}};
+    } outs[4] = {{cfg->out_vdb, "level set"},
+                 {cfg->out_mesh, "mesh"},
+                 {cfg->out_render, "picture"},
+                 {cfg->out_report, "report"}};
     for (int i = 0; i < 4; i++) {
         if (!outs[i].path) continue;
         if (!stage_open(outs[i].path, &file, err, sizeof err)) {
@@ -110,8 +111,7 @@ static int write_outputs(const run_cfg *cfg, const vsi_result *r, const char *ru
 }
 
 /* Parse, solve, write: reconstruct and demo. Takes ownership of p. */
-int run_reconstruct(const run_cfg *cfg, vsi_problem *p)
-{
+int run_reconstruct(const run_cfg *cfg, vsi_problem *p) {
     char err[2048];
     int code = 0;
     vsi_result *r = NULL;
@@ -219,8 +219,7 @@ done:
     return code;
 }
 
-int cmd_reconstruct(const args *a, int argc, char **argv)
-{
+int cmd_reconstruct(const args *a, int argc, char **argv) {
     char err[PATH_MAX + 512];
     run_cfg cfg;
     memset(&cfg, 0, sizeof cfg);
@@ -239,8 +238,10 @@ int cmd_reconstruct(const args *a, int argc, char **argv)
     struct {
         opt_id id;
         const char **dst;
-    } outs[] = {{O_OUTPUT_VDB, &cfg.out_vdb}, {O_MESH, &cfg.out_mesh},
-                {O_REPORT, &cfg.out_report}, {O_RENDER, &cfg.out_render}};
+    } outs[] = {{O_OUTPUT_VDB, &cfg.out_vdb},
+                {O_MESH, &cfg.out_mesh},
+                {O_REPORT, &cfg.out_report},
+                {O_RENDER, &cfg.out_render}};
     for (size_t i = 0; i < sizeof outs / sizeof outs[0]; i++) {
         if (!a->given[outs[i].id]) continue;
         const opt_spec *o = NULL;

@@ -3,8 +3,7 @@
  */
 #include "cli.h"
 
-int cmd_render(const args *a, int argc, char **argv)
-{
+int cmd_render(const args *a, int argc, char **argv) {
     (void)argc;
     (void)argv;
     char err[PATH_MAX + 512];
@@ -37,7 +36,8 @@ int cmd_render(const args *a, int argc, char **argv)
             fail_msg("out of memory");
             return EXIT_RUN_FAILED;
         }
-        if (vsi_parse_file_ex(cons, VSI_PARSE_ALLOW_NO_POINTS, p, NULL, err, sizeof err) != VSI_OK) {
+        if (vsi_parse_file_ex(cons, VSI_PARSE_ALLOW_NO_POINTS, p, NULL, err, sizeof err) !=
+            VSI_OK) {
             fail_msg("%s", err);
             code = EXIT_USAGE;
             goto done;
@@ -58,7 +58,8 @@ int cmd_render(const args *a, int argc, char **argv)
     double t0 = now_seconds();
     atomic_store(&g_phase, PHASE_RENDER);
     if (vsi_result_render(r, file, &cfg.ropt) != VSI_OK) {
-        fail_msg("cannot write the picture %s: %s", cfg.out_render, lib_error(file, cfg.out_render));
+        fail_msg("cannot write the picture %s: %s", cfg.out_render,
+                 lib_error(file, cfg.out_render));
         discard_stages();
         code = EXIT_RUN_FAILED;
         goto done;

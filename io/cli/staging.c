@@ -25,8 +25,7 @@ static pthread_mutex_t g_stage_mu = PTHREAD_MUTEX_INITIALIZER;
 
 /* Removes every file in a staging directory, then the directory. The
  * library writes only plain files there (its own temp file and the output). */
-static void remove_stage_dir(const char *dir)
-{
+static void remove_stage_dir(const char *dir) {
     for (int attempt = 0; attempt < 5; attempt++) {
         DIR *d = opendir(dir);
         if (!d) return;
@@ -43,8 +42,7 @@ static void remove_stage_dir(const char *dir)
 }
 
 /* Discards every staging directory not yet committed. Caller holds g_stage_mu. */
-static void discard_stages_locked(void)
-{
+static void discard_stages_locked(void) {
     for (int i = 0; i < g_nstages; i++) {
         if (g_stages[i].active && !g_stages[i].committed) {
             remove_stage_dir(g_stages[i].dir);
@@ -53,15 +51,13 @@ static void discard_stages_locked(void)
     }
 }
 
-void discard_stages(void)
-{
+void discard_stages(void) {
     pthread_mutex_lock(&g_stage_mu);
     discard_stages_locked();
     pthread_mutex_unlock(&g_stage_mu);
 }
 
-const char *signal_name(int sig)
-{
+const char *signal_name(int sig) {
     switch (sig) {
     case SIGINT: return "SIGINT";
     case SIGTERM: return "SIGTERM";
@@ -70,8 +66,7 @@ const char *signal_name(int sig)
     }
 }
 
-static void *signal_thread(void *arg)
-{
+static void *signal_thread(void *arg) {
     sigset_t set = *(sigset_t *)arg;
     free(arg);
     for (;;) {
@@ -87,7 +82,8 @@ static void *signal_thread(void *arg)
                     "the picture will be discarded when the render ends"};
                 int ph = atomic_load(&g_phase);
                 char msg[200];
-                int n = snprintf(msg, sizeof msg, "%svsi: %s: %s (again to quit at once, writing "
+                int n = snprintf(msg, sizeof msg,
+                                 "%svsi: %s: %s (again to quit at once, writing "
                                  "nothing)\n",
                                  isatty(STDERR_FILENO) ? "\r\033[K" : "", signal_name(sig),
                                  what[ph >= 0 && ph <= 3 ? ph : 0]);
@@ -116,8 +112,7 @@ static void *signal_thread(void *arg)
     return NULL;
 }
 
-void setup_signals(void)
-{
+void setup_signals(void) {
     sigset_t *set = malloc(sizeof *set);
     if (!set) return;
     sigemptyset(set);
@@ -140,8 +135,7 @@ void setup_signals(void)
 
 /* Opens a staging directory for the output `final`; *file receives where
  * the library should write. */
-int stage_open(const char *final, const char **file, char *err, size_t errlen)
-{
+int stage_open(const char *final, const char **file, char *err, size_t errlen) {
     if (g_nstages == MAX_STAGES) {
         errf(err, errlen, "%s: too many outputs", final);
         return 0;
@@ -170,7 +164,8 @@ int stage_open(const char *final, const char **file, char *err, size_t errlen)
     if (!made) {
         int e = errno;
         pthread_mutex_unlock(&g_stage_mu);
-        errf(err, errlen, "%s: cannot create a staging directory beside it: %s", final, strerror(e));
+        errf(err, errlen, "%s: cannot create a staging directory beside it: %s", final,
+             strerror(e));
         return 0;
     }
     st.active = 1;
@@ -183,8 +178,7 @@ int stage_open(const char *final, const char **file, char *err, size_t errlen)
 
 /* Renames every staged output into place. On a failure the outputs already
  * renamed by this call are removed again and every stage is discarded. */
-int commit_stages(char *err, size_t errlen)
-{
+int commit_stages(char *err, size_t errlen) {
     int ok = 1;
     pthread_mutex_lock(&g_stage_mu);
     for (int i = 0; i < g_nstages && ok; i++) {
