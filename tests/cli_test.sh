@@ -552,6 +552,14 @@ run 2 "-o '$T/notadir': exists and is not a directory" demo -o "$T/notadir"
 run 2 "MiB" reconstruct good.txt -o out/big.vdb --resolution 4096 --memory-limit 64
 [ ! -e out/big.vdb ] && ok || bad "a refused problem left out/big.vdb"
 
+# --fog: a fog grid 'density' beside the level set 'surface'; without it, none.
+run 0 "" reconstruct good.txt -o out/fog.vdb --resolution 24 --iterations 20 --fog -q
+"$VSI" info out/fog.vdb 2>/dev/null | grep -q "density" && ok || bad "--fog: no grid 'density'"
+"$VSI" info out/fog.vdb 2>/dev/null | grep -q "surface" && ok || bad "--fog: no grid 'surface'"
+run 0 "" reconstruct good.txt -o out/nofog.vdb --resolution 24 --iterations 20 -q
+"$VSI" info out/nofog.vdb 2>/dev/null | grep -q "density" && bad "a grid 'density' without --fog" || ok
+rm -rf out/*
+
 # ---------------------------------------------------------------------------
 # A numerical fault (a deliberately unstable time step): exit 1, a clear
 # message, and the outputs hold the last good state, the report says so.

@@ -132,6 +132,7 @@ typedef enum opt_id {
     O_STAGES,
     O_RECORD_EVERY,
     O_CLIP,
+    O_FOG,
     O_SIZE,
     O_EYE,
     O_TARGET,
@@ -203,6 +204,7 @@ typedef struct run_cfg {
     vsi_render_options ropt;
     int quiet, verbose;
     int timings; /* --timings: VSI_WRITE_TIMINGS and the run's own facts */
+    int fog;     /* --fog: VSI_WRITE_FOG, a 'density' grid beside the level set */
     int argc;
     char **argv;
     /* The options that change how the program runs but not what it writes

@@ -34,6 +34,9 @@ const opt_spec OPTIONS[] = {
      "also the JSON report: parameters, energies over time, every constraint's residual"},
     {O_RENDER, "--render", NULL, "OUT.exr|OUT.png", R, S_OUT, K_OUTPUT, -1, NULL, ".exr .png", NULL,
      NULL, "also a shaded picture of the surface with the constraints marked"},
+    {O_FOG, "--fog", NULL, NULL, R | D, S_OUT, K_FLAG, -1, NULL, NULL, NULL, NULL,
+     "also a fog grid 'density' in the .vdb beside the level set 'surface' (0 outside, rising "
+     "to 1 across the inner band): it renders as smoke in Blender and Houdini as dropped in"},
     {O_CONSTRAINTS, "--constraints", NULL, "INPUT", N, S_OUT, K_INPUT, -1, NULL, NULL, NULL, NULL,
      "mark the constraints of this constraint file in the picture"},
 
@@ -704,6 +707,7 @@ int validate_common(const args *a, run_cfg *cfg, char *err, size_t n) {
     cfg->quiet = a->given[O_QUIET];
     cfg->verbose = a->given[O_VERBOSE];
     cfg->timings = a->given[O_TIMINGS];
+    cfg->fog = a->given[O_FOG];
     static const opt_id run_only[4] = {O_THREADS, O_TIMINGS, O_QUIET, O_VERBOSE};
     for (int k = 0; k < 4; k++) {
         cfg->run_only_at[k] = 2 + a->at[run_only[k]]; /* argv: vsi COMMAND options... */

@@ -85,7 +85,8 @@ static int write_outputs(const run_cfg *cfg, const vsi_result *r, const char *ru
         }
         t0 = now_seconds();
         vsi_status st;
-        const unsigned flags = cfg->timings ? VSI_WRITE_TIMINGS : 0u;
+        const unsigned flags =
+            (cfg->timings ? VSI_WRITE_TIMINGS : 0u) | (cfg->fog ? VSI_WRITE_FOG : 0u);
         if (i == 0)
             st = vsi_result_write_vdb_ex(r, file, flags);
         else if (i == 1)
