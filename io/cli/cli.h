@@ -251,6 +251,7 @@ const char *signal_name(int sig);
 void setup_signals(void);
 int stage_open(const char *final, const char **file, char *err, size_t errlen);
 int commit_stages(char *err, size_t errlen);
+int finish_uncancellable(void);
 
 /* options.c */
 const char *clip_choice(int v);

@@ -122,17 +122,7 @@ int cmd_import(const args *a, int argc, char **argv) {
         code = st == VSI_ERR_INVALID_ARGUMENT ? EXIT_USAGE : EXIT_RUN_FAILED;
         goto done;
     }
-    if (atomic_load(&g_signal)) { /* not cancellable: interrupted means no output */
-        discard_stages();
-        fail_msg("interrupted (%s); nothing written", signal_name(atomic_load(&g_signal)));
-        code = EXIT_INTERRUPTED;
-        goto done;
-    }
-    if (!commit_stages(err, sizeof err)) {
-        fail_msg("%s", err);
-        code = EXIT_RUN_FAILED;
-        goto done;
-    }
+    if ((code = finish_uncancellable()) != 0) goto done;
     if (!quiet)
         fprintf(stderr,
                 "vsi: %s: %zu cameras, %zu images (%s); kept %zu of %zu points (%zu short tracks, "

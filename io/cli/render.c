@@ -64,17 +64,7 @@ int cmd_render(const args *a, int argc, char **argv) {
         code = EXIT_RUN_FAILED;
         goto done;
     }
-    if (atomic_load(&g_signal)) { /* not cancellable: interrupted means no output */
-        discard_stages();
-        fail_msg("interrupted (%s); nothing written", signal_name(atomic_load(&g_signal)));
-        code = EXIT_INTERRUPTED;
-        goto done;
-    }
-    if (!commit_stages(err, sizeof err)) {
-        fail_msg("%s", err);
-        code = EXIT_RUN_FAILED;
-        goto done;
-    }
+    if ((code = finish_uncancellable()) != 0) goto done;
     if (!cfg.quiet)
         fprintf(stderr, "vsi: wrote %s (%dx%d) in %.2f s\n", cfg.out_render, cfg.ropt.width,
                 cfg.ropt.height, now_seconds() - t0);

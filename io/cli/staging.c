@@ -201,3 +201,20 @@ int commit_stages(char *err, size_t errlen) {
     pthread_mutex_unlock(&g_stage_mu);
     return ok;
 }
+
+/* A command that cannot be cancelled, once its outputs are staged: a signal
+ * received meanwhile means no output (EXIT_INTERRUPTED); else they are
+ * committed (EXIT_RUN_FAILED if that fails). 0 when they are in place. */
+int finish_uncancellable(void) {
+    if (atomic_load(&g_signal)) {
+        discard_stages();
+        fail_msg("interrupted (%s); nothing written", signal_name(atomic_load(&g_signal)));
+        return EXIT_INTERRUPTED;
+    }
+    char err[1024];
+    if (!commit_stages(err, sizeof err)) {
+        fail_msg("%s", err);
+        return EXIT_RUN_FAILED;
+    }
+    return 0;
+}
