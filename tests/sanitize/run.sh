@@ -39,12 +39,18 @@ export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:strict_string_checks=1${ASAN
 export LSAN_OPTIONS="suppressions=$here/lsan.supp:print_suppressions=0${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/ubsan.supp${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 
-# Reduced size: the three longest engine tests (full solves to equilibrium at
-# 48-64 voxels, 255 of the 465 s the suite takes under the sanitizers) are
-# left out; the same kernels run in the other Flow tests and in the cli and
-# determinism tests. SANITIZE_FULL=1 runs everything.
+# Reduced size: the engine tests that are long solves to equilibrium (40-64
+# voxels, thousands of steps; 604 of the engine's 655 s in a Release run on
+# a loaded machine) are left out. The same kernels run, shorter, in the other Flow and
+# Bending tests and in the cli and determinism tests: the sanitizers look
+# for bad accesses and undefined behaviour on a code path, which a longer
+# run of that path does not add. SANITIZE_FULL=1 runs everything.
+long_tests=(Flow.NormalsImproveOnPointsAlone Flow.DensePointsReachTheSphere Flow.FixedVolumeAndConvection
+            Flow.SuperStepsRestWhereTheExplicitFlowRests Flow.SuperStepsWithNormalsRestWhereTheExplicitFlowRests
+            Bending.PointsOnASphereGiveTheSphere Bending.SphereStaysPutAtTwoRadii)
 if [ "${SANITIZE_FULL:-0}" != 1 ] && [ -z "${GTEST_FILTER:-}" ]; then
-  export GTEST_FILTER="-Flow.NormalsImproveOnPointsAlone:Flow.DensePointsReachTheSphere:Flow.FixedVolumeAndConvection"
+  GTEST_FILTER="-$(IFS=:; echo "${long_tests[*]}")"
+  export GTEST_FILTER
 fi
 
 t1=$(date +%s)
