@@ -21,6 +21,7 @@ find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(Threads REQUIRED)
 
 if(VSI_SANITIZE)
@@ -56,12 +57,15 @@ add_library(vsi_engine STATIC
   io/report.cpp
   io/parse.c
   io/colmap.c
+  io/image.cpp
+  io/highlights.c
+  io/masks.c
 )
 target_include_directories(vsi_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
                                       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(vsi_engine PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_engine PUBLIC OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG
-                      Threads::Threads m)
+                      JPEG::JPEG Threads::Threads m)
 # Not built with -fvisibility=hidden: OpenVDB's header templates then get
 # hidden copies beside libopenvdb's exported ones, and openvdb::initialize()
 # crashes in an executable linking this library (test_io). libvsi.so exports
@@ -92,6 +96,7 @@ add_executable(vsi_cli
   io/cli/render.c
   io/cli/info.c
   io/cli/import.c
+  io/cli/highlights.c
 )
 set_target_properties(vsi_cli PROPERTIES OUTPUT_NAME vsi)
 target_include_directories(vsi_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)

@@ -677,6 +677,12 @@ typedef struct vsi_colmap_import_options {
     int domain;             /* 1: a domain record around the kept points (1) */
     double margin;          /* that box grown by margin x its largest side (0.25) */
     const char *model_name; /* named in the header comment (NULL: "<model>") */
+    /* Silhouette masks (docs/photographs.md, "Masks and contours"): the mask of
+     * image NAME is masks/NAME.png (COLMAP's convention) or masks/NAME with its
+     * extension replaced by .png; images without one are skipped. */
+    const char *masks;   /* directory of masks, NULL for none */
+    double contour_step; /* a contour record every this many pixels of boundary (10) */
+    double mask_blur;    /* Gaussian blur of the mask before the 0.5 contour, px (1) */
 } vsi_colmap_import_options;
 
 /** The defaults above. */
@@ -688,6 +694,7 @@ typedef struct vsi_colmap_import_info {
     size_t dropped_track, dropped_error, dropped_crop;
     size_t dropped_duplicate; /* exact repeats of a kept point's position */
     size_t speculars;
+    size_t masks, contours; /* masks read, contour records made from them */
     int has_domain;
     double domain_min[3], domain_max[3];
 } vsi_colmap_import_info;
@@ -712,6 +719,70 @@ VSI_API vsi_status vsi_colmap_import_buffer(const vsi_colmap *m, const vsi_colma
                                             const char *hl_name, const char *hl_data, size_t hl_len,
                                             vsi_problem *p, const char *out_path,
                                             vsi_colmap_import_info *info, char *err, size_t errlen);
+
+/* ---- Highlights in photographs (io/highlights.c) ------------------------ */
+/*
+ * `vsi highlights` (docs/photographs.md, "Finding the highlights"): small,
+ * near-saturated blobs in a PNG (8 or 16 bits), JPEG or EXR image. A blob is
+ * an 8-connected component of the pixels at or above the level (threshold x
+ * the image's maximum, or an absolute level), kept if its area is within
+ * [min_area, max_area], it does not touch the image's border, and
+ * (peak - ring)/peak >= min_contrast, where ring is the mean of the pixels 3
+ * to 4 pixels beyond its bounding box. Its position is the centroid of its
+ * pixels weighted by (value - level), in COLMAP pixels (the top-left pixel's
+ * centre is (0.5, 0.5)). Values: PNG and JPEG scaled to [0, 1] as stored (no
+ * gamma decoding), EXR linear; colour as luminance 0.2126 R + 0.7152 G +
+ * 0.0722 B. The options struct may grow before 1.0: initialise it with
+ * vsi_highlight_options_default.
+ */
+typedef struct vsi_highlight_options {
+    double threshold;    /* level = threshold x the image's maximum, in (0, 1] (0.9) */
+    double level;        /* > 0: this absolute level instead (0) */
+    size_t min_area;     /* pixels, >= 1 (1) */
+    size_t max_area;     /* pixels; 0: 0.1% of the image, at least 16 (0) */
+    double min_contrast; /* in [0, 1] (0.2) */
+} vsi_highlight_options;
+
+typedef struct vsi_highlight {
+    double u, v; /* COLMAP pixels */
+    double peak; /* the blob's brightest value */
+    size_t area; /* pixels */
+} vsi_highlight;
+
+/** What the detector saw in one image. */
+typedef struct vsi_highlight_info {
+    int width, height;
+    char format[8];    /* "PNG", "JPEG", "EXR" */
+    double max, level; /* the image's maximum, the level used */
+    size_t max_area;   /* the largest area accepted */
+    size_t blobs;      /* components at or above the level */
+    size_t rejected_small, rejected_large, rejected_border, rejected_contrast;
+} vsi_highlight_info;
+
+VSI_API void vsi_highlight_options_default(vsi_highlight_options *o);
+
+/** The highlights of one image: *out (free with vsi_highlights_free) holds
+ *  *n of them, in the order of their first pixel (rows top to bottom).
+ *  VSI_ERR_INVALID_ARGUMENT with "FILE: what is wrong" in err for a file
+ *  that is not a readable PNG, JPEG or EXR image (truncated, corrupt,
+ *  unsupported); info (if not NULL) is filled. */
+VSI_API vsi_status vsi_highlights_find(const char *image_path, const vsi_highlight_options *o,
+                                       vsi_highlight **out, size_t *n, vsi_highlight_info *info,
+                                       char *err, size_t errlen);
+
+/** The same for an image in memory (name for messages). */
+VSI_API vsi_status vsi_highlights_find_memory(const char *name, const void *data, size_t len,
+                                              const vsi_highlight_options *o, vsi_highlight **out,
+                                              size_t *n, vsi_highlight_info *info, char *err,
+                                              size_t errlen);
+
+VSI_API void vsi_highlights_free(vsi_highlight *h);
+
+/** Writes png_path (8-bit RGB PNG): the image in grey (EXR scaled to its
+ *  maximum) with a red circle and cross at each of the n highlights. The
+ *  file is written directly (stage it for an all-or-nothing output). */
+VSI_API vsi_status vsi_highlights_preview(const char *image_path, const vsi_highlight *h, size_t n,
+                                          const char *png_path, char *err, size_t errlen);
 
 #ifdef __cplusplus
 }

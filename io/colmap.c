@@ -12,6 +12,8 @@
 
 #include "vsi.h"
 
+#include "io/image.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -1136,6 +1138,8 @@ void vsi_colmap_import_options_default(vsi_colmap_import_options *o) {
     o->max_error = 2.0;
     o->domain = 1;
     o->margin = 0.25;
+    o->contour_step = 10;
+    o->mask_blur = 1;
 }
 
 int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, size_t errlen) {
@@ -1195,12 +1199,12 @@ static void light_text(const vsi_colmap_light *l, char *buf, size_t n) {
     }
 }
 
-enum { R_POINT = 0, R_SPECULAR = 1 };
+enum { R_POINT = 0, R_SPECULAR = 1, R_CONTOUR = 2 };
 
 typedef struct record {
     int kind;
     double v[9];
-    size_t line; /* highlights line, 0 for points */
+    size_t line; /* highlights line, 0 for points; contours: the mask's index */
     uint64_t point_id;
     uint32_t image_id;
     double uv[2];
@@ -1361,6 +1365,114 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
     return st;
 }
 
+/* The mask of image `name` in dir: dir/NAME.png (COLMAP's convention), else
+ * dir/NAME with its extension replaced by .png. 1 found (path set), 0 none,
+ * -1 both exist (an error in err). */
+static int find_mask(const char *dir, const char *name, char *path, size_t n, char *err,
+                     size_t errlen) {
+    char a[4200], b[4200] = "";
+    snprintf(a, sizeof a, "%s/%s.png", dir, name);
+    const char *dot = strrchr(name, '.'), *slash = strrchr(name, '/');
+    if (dot && (!slash || dot > slash) && dot != name)
+        snprintf(b, sizeof b, "%s/%.*s.png", dir, (int)(dot - name), name);
+    int ha = file_exists(a), hb = b[0] && strcmp(a, b) != 0 && file_exists(b);
+    if (ha && hb) {
+        set_err(err, errlen, "image %s has two masks, %s and %s: keep one", name, a, b);
+        return -1;
+    }
+    if (!ha && !hb) return 0;
+    snprintf(path, n, "%s", ha ? a : b);
+    return 1;
+}
+
+/* Contour records from the silhouette masks (eq. 2): for each image with a
+ * mask, points along the mask's 0.5 contour, the ray of each and the world
+ * tangent, the difference of the rays half a pixel either side along the
+ * image tangent (so lens distortion is followed); the image tangent is
+ * oriented so that t x r points out of the object. */
+static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_options *o, recs *out,
+                             vsi_problem *scratch, size_t *nmasks, char *err, size_t errlen) {
+    char path[4200], msg[1024];
+    struct stat sb;
+    if (stat(o->masks, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+        set_err(err, errlen, "%s: not a directory of masks", o->masks);
+        return VSI_ERR_IO;
+    }
+    *nmasks = 0;
+    for (size_t i = 0; i < m->nimages; i++) {
+        const vsi_colmap_image *im = &m->images[i];
+        const vsi_colmap_camera *cam = &m->cameras[im->camera];
+        int f = find_mask(o->masks, im->name, path, sizeof path, err, errlen);
+        if (f < 0) return VSI_ERR_INVALID_ARGUMENT;
+        if (f == 0) continue;
+        vsiimg mk;
+        int rc = vsiimg_read(path, VSIIMG_MASK, &mk, err, errlen);
+        if (rc != 0) return rc == -2 ? VSI_ERR_OUT_OF_MEMORY : VSI_ERR_INVALID_ARGUMENT;
+        if ((uint64_t)mk.w != cam->width || (uint64_t)mk.h != cam->height) {
+            set_err(err, errlen,
+                    "%s: the mask is %dx%d pixels, image %s is %llux%llu (camera %u): a mask "
+                    "must have its image's size",
+                    path, mk.w, mk.h, im->name, (unsigned long long)cam->width,
+                    (unsigned long long)cam->height, cam->id);
+            vsiimg_free(&mk);
+            return VSI_ERR_INVALID_ARGUMENT;
+        }
+        vsiimg_contour_point *cp = NULL;
+        size_t ncp = 0;
+        rc = vsiimg_contours(&mk, o->mask_blur, o->contour_step, 2.0, &cp, &ncp);
+        vsiimg_free(&mk);
+        if (rc != 0) {
+            set_err(err, errlen, "%s: out of memory tracing the contours", path);
+            return VSI_ERR_OUT_OF_MEMORY;
+        }
+        (*nmasks)++;
+        vsi_status st = VSI_OK;
+        for (size_t k = 0; k < ncp && st == VSI_OK; k++) {
+            const vsiimg_contour_point *c = &cp[k];
+            record r;
+            memset(&r, 0, sizeof r);
+            r.kind = R_CONTOUR;
+            r.line = *nmasks;
+            r.image_id = im->id;
+            r.uv[0] = c->u, r.uv[1] = c->v;
+            double oa[3], da[3], ob[3], db[3];
+            const double e = 0.5;
+            st = vsi_colmap_backproject(cam, im, c->u, c->v, r.v, r.v + 3, msg, sizeof msg);
+            if (st == VSI_OK)
+                st = vsi_colmap_backproject(cam, im, c->u - e * c->tu, c->v - e * c->tv, oa, da,
+                                            msg, sizeof msg);
+            if (st == VSI_OK)
+                st = vsi_colmap_backproject(cam, im, c->u + e * c->tu, c->v + e * c->tv, ob, db,
+                                            msg, sizeof msg);
+            if (st != VSI_OK) {
+                set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v, msg);
+                break;
+            }
+            for (int a = 0; a < 3; a++) r.v[6 + a] = db[a] - da[a];
+            if (vsi_add_contour(scratch, r.v, r.v + 3, r.v + 6, NULL) != VSI_OK) {
+                set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v,
+                        vsi_last_error());
+                st = VSI_ERR_INVALID_ARGUMENT;
+                break;
+            }
+            if (!recs_push(out, &r)) {
+                set_err(err, errlen, "%s: out of memory", path);
+                st = VSI_ERR_OUT_OF_MEMORY;
+            }
+        }
+        free(cp);
+        if (st != VSI_OK) return st;
+    }
+    if (*nmasks == 0) {
+        set_err(err, errlen,
+                "%s: no mask for any of the model's %zu images (the mask of image NAME is "
+                "%s/NAME.png, or NAME with its extension replaced by .png)",
+                o->masks, m->nimages, o->masks);
+        return VSI_ERR_INVALID_ARGUMENT;
+    }
+    return VSI_OK;
+}
+
 /* text as it may appear in a comment of the constraint file, which must be
  * UTF-8 without control bytes: any other byte becomes '?'. */
 static const char *comment_safe(const char *text, char *buf, size_t n) {
@@ -1422,6 +1534,14 @@ static vsi_status write_file(const char *path, const char *header, const char *h
         const double *v = r->v;
         if (r->kind == R_POINT) {
             fprintf(fp, "point %.17g %.17g %.17g\n", v[0], v[1], v[2]);
+        } else if (r->kind == R_CONTOUR) {
+            const vsi_colmap_image *im = find_image_id(m, r->image_id);
+            char nb[600];
+            fprintf(fp,
+                    "contour %.17g %.17g %.17g  %.17g %.17g %.17g  %.17g %.17g %.17g  # %s %.9g "
+                    "%.9g, mask\n",
+                    v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8],
+                    comment_safe(im ? im->name : "?", nb, sizeof nb), r->uv[0], r->uv[1]);
         } else {
             const vsi_colmap_image *im = find_image_id(m, r->image_id);
             char nb[600], hb[600];
@@ -1458,6 +1578,13 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
     if (!(o->max_error >= 0) || !isfinite(o->max_error) || !(o->margin >= 0) ||
         !(o->margin <= 100)) {
         set_err(err, errlen, "import options: max_error must be >= 0 and margin within [0, 100]");
+        return VSI_ERR_INVALID_ARGUMENT;
+    }
+    if (o->masks && !(o->contour_step >= 0.5 && o->contour_step <= 1e6 && o->mask_blur >= 0 &&
+                      o->mask_blur <= 100)) {
+        set_err(err, errlen,
+                "import options: contour_step must be within [0.5, 1e6] pixels and mask_blur "
+                "within [0, 100]");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (o->crop)
@@ -1595,6 +1722,18 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
             }
         }
     }
+    if (st == VSI_OK && o->masks) {
+        size_t before = rs.n;
+        st = read_masks(m, o, &rs, scratch, &info.masks, err, errlen);
+        info.contours = rs.n - before;
+        if (st == VSI_OK && info.contours == 0) {
+            set_err(err, errlen,
+                    "%s: the %zu masks give no contour (each is all object or all background, or "
+                    "its boundaries are shorter than 3 steps of %g pixels)",
+                    o->masks, info.masks, o->contour_step);
+            st = VSI_ERR_INVALID_ARGUMENT;
+        }
+    }
     if (st == VSI_OK && out_path) {
         char hdr[4096], lt[128], crop[512] = "", mb[1200], hb[1200];
         light_text(&o->light, lt, sizeof lt);
@@ -1611,16 +1750,22 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         if (hl_data)
             snprintf(hl, sizeof hl, " --highlights %s --light %s",
                      comment_safe(hl_name ? hl_name : "<highlights>", hb, sizeof hb), lt);
+        char mk[1300] = "", mkc[96] = "";
+        if (o->masks) {
+            snprintf(mk, sizeof mk, " --masks %s --contour-step %.17g --mask-blur %.17g",
+                     comment_safe(o->masks, hb, sizeof hb), o->contour_step, o->mask_blur);
+            snprintf(mkc, sizeof mkc, ", %zu contours from %zu masks", info.contours, info.masks);
+        }
         snprintf(
             hdr, sizeof hdr,
             "# vsi import colmap: model %s (%s), %zu cameras, %zu images, %zu points3D\n"
-            "# options: --min-track %llu --max-error %.17g%s%s%s\n"
+            "# options: --min-track %llu --max-error %.17g%s%s%s%s\n"
             "# kept %zu points (%zu with a shorter track, %zu with a larger error, %zu outside the "
-            "crop box, %zu repeated positions dropped), %zu speculars\n",
+            "crop box, %zu repeated positions dropped), %zu speculars%s\n",
             comment_safe(model, mb, sizeof mb), m->binary ? "binary" : "text", m->ncameras,
             m->nimages, m->npoints, (unsigned long long)o->min_track_length, o->max_error, crop, hl,
-            dom, info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
-            info.dropped_duplicate, info.speculars);
+            mk, dom, info.points_kept, info.dropped_track, info.dropped_error, info.dropped_crop,
+            info.dropped_duplicate, info.speculars, mkc);
         st = write_file(out_path, hdr, hl_name ? hl_name : "<highlights>", &rs, &info, m, err,
                         errlen);
     }
@@ -1629,8 +1774,9 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         /* Already validated: only memory can fail here. */
         if (info.has_domain) st = vsi_set_domain(p, info.domain_min, info.domain_max);
         for (size_t i = 0; i < rs.n && st == VSI_OK; i++)
-            st = rs.r[i].kind == R_POINT
-                     ? vsi_add_point(p, rs.r[i].v, NULL)
+            st = rs.r[i].kind == R_POINT ? vsi_add_point(p, rs.r[i].v, NULL)
+                 : rs.r[i].kind == R_CONTOUR
+                     ? vsi_add_contour(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL)
                      : vsi_add_specular(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL);
         if (st != VSI_OK) set_err(err, errlen, "adding the constraints: %s", vsi_last_error());
     }

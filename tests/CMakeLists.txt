@@ -90,6 +90,16 @@ target_link_libraries(test_colmap PRIVATE vsi m)
 add_test(NAME colmap COMMAND test_colmap)
 set_tests_properties(colmap PROPERTIES TIMEOUT 120)
 
+# Photographs (io/highlights.c, io/masks.c, io/image.cpp): a glossy sphere
+# rendered from known cameras; highlights within 1 px of the truth, mask
+# contours' normals within 1 degree, bad images and masks with their messages.
+add_executable(test_photos test_photos.c)
+target_include_directories(test_photos PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(test_photos PRIVATE -Wall -Wextra)
+target_link_libraries(test_photos PRIVATE vsi PNG::PNG JPEG::JPEG m)
+add_test(NAME photos COMMAND test_photos)
+set_tests_properties(photos PROPERTIES TIMEOUT 300)
+
 # `vsi import colmap` (io/cli/import.c): text = binary model, errors and exit
 # codes, a reconstruction of the imported file.
 add_test(NAME colmap_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/colmap_cli_test.sh

@@ -79,7 +79,8 @@ enum {
     CMD_INFO = 4u,
     CMD_DEMO = 8u,
     CMD_IMPORT = 16u,
-    CMD_ALL = 31u
+    CMD_HIGHLIGHTS = 32u,
+    CMD_ALL = 63u
 };
 
 typedef enum opt_kind {
@@ -147,6 +148,16 @@ typedef enum opt_id {
     O_IMPORT_MARGIN,
     O_NO_DOMAIN,
     O_MASKS,
+    O_CONTOUR_STEP,
+    O_MASK_BLUR,
+    O_HL_OUTPUT,
+    O_HL_THRESHOLD,
+    O_HL_LEVEL,
+    O_HL_MIN_AREA,
+    O_HL_MAX_AREA,
+    O_HL_MIN_CONTRAST,
+    O_HL_ROOT,
+    O_HL_PREVIEW,
     O_THREADS,
     O_TIMINGS,
     O_QUIET,
@@ -190,7 +201,7 @@ typedef struct args {
     int given[O_COUNT];
     int at[O_COUNT];   /* index in argv (after the command) of the given option */
     int span[O_COUNT]; /* 1, or 2 with its value as the next argument */
-    const char *pos[8];
+    const char **pos;  /* the positional arguments (malloc'd by parse_args, in argv) */
     int npos;
     int help;
 } args;
@@ -297,6 +308,9 @@ int cmd_info(const args *a, int argc, char **argv);
 
 /* import.c */
 int cmd_import(const args *a, int argc, char **argv);
+
+/* highlights.c */
+int cmd_highlights(const args *a, int argc, char **argv);
 
 /* main.c */
 int usage_error(const cmd_spec *c, const char *msg);

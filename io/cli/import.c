@@ -25,9 +25,6 @@ int cmd_import(const args *a, int argc, char **argv) {
         return usage_error(a->cmd, err);
     }
     const char *model = a->pos[1];
-    if (a->given[O_MASKS])
-        return usage_error(
-            a->cmd, "--masks: silhouette contours are not implemented yet (docs/photographs.md)");
     if (!a->given[O_OUTPUT_TXT]) return usage_error(a->cmd, "no output: give -o OUT.txt");
     const char *out = a->val[O_OUTPUT_TXT];
     if (!check_output_file("-o", out, ".txt", err, sizeof err)) return usage_error(a->cmd, err);
@@ -45,6 +42,36 @@ int cmd_import(const args *a, int argc, char **argv) {
         char lerr[512];
         if (vsi_colmap_parse_light(a->val[O_LIGHT], &o.light, lerr, sizeof lerr) != 0) {
             errf(err, sizeof err, "--light: %s", lerr);
+            return usage_error(a->cmd, err);
+        }
+    }
+    if (a->given[O_MASKS]) {
+        struct stat sb;
+        o.masks = a->val[O_MASKS];
+        if (stat(o.masks, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+            errf(err, sizeof err, "--masks '%s': not a directory", o.masks);
+            return usage_error(a->cmd, err);
+        }
+    }
+    if ((a->given[O_CONTOUR_STEP] || a->given[O_MASK_BLUR]) && !o.masks)
+        return usage_error(a->cmd, a->given[O_CONTOUR_STEP]
+                                       ? "--contour-step without --masks does nothing"
+                                       : "--mask-blur without --masks does nothing");
+    if (a->given[O_CONTOUR_STEP]) {
+        if (!parse_real("--contour-step", a->val[O_CONTOUR_STEP], &o.contour_step, err, sizeof err))
+            return usage_error(a->cmd, err);
+        if (!(o.contour_step >= 0.5 && o.contour_step <= 1e6)) {
+            errf(err, sizeof err, "--contour-step '%s': must be within [0.5, 1e6] pixels",
+                 a->val[O_CONTOUR_STEP]);
+            return usage_error(a->cmd, err);
+        }
+    }
+    if (a->given[O_MASK_BLUR]) {
+        if (!parse_real("--mask-blur", a->val[O_MASK_BLUR], &o.mask_blur, err, sizeof err))
+            return usage_error(a->cmd, err);
+        if (!(o.mask_blur >= 0 && o.mask_blur <= 100)) {
+            errf(err, sizeof err, "--mask-blur '%s': must be within [0, 100] pixels",
+                 a->val[O_MASK_BLUR]);
             return usage_error(a->cmd, err);
         }
     }
@@ -123,13 +150,17 @@ int cmd_import(const args *a, int argc, char **argv) {
         goto done;
     }
     if ((code = finish_uncancellable()) != 0) goto done;
+    char cbuf[96] = "";
+    if (o.masks)
+        snprintf(cbuf, sizeof cbuf, ", %zu contours from %zu masks", info.contours, info.masks);
     if (!quiet)
         fprintf(stderr,
                 "vsi: %s: %zu cameras, %zu images (%s); kept %zu of %zu points (%zu short tracks, "
-                "%zu large errors, %zu outside the crop, %zu repeats), %zu speculars%s -> %s\n",
+                "%zu large errors, %zu outside the crop, %zu repeats), %zu speculars%s%s -> %s\n",
                 model, m->ncameras, m->nimages, m->binary ? "binary" : "text", info.points_kept,
                 info.points_read, info.dropped_track, info.dropped_error, info.dropped_crop,
-                info.dropped_duplicate, info.speculars, info.has_domain ? ", a domain" : "", out);
+                info.dropped_duplicate, info.speculars, cbuf, info.has_domain ? ", a domain" : "",
+                out);
 done:
     vsi_colmap_free(m);
     return code;

@@ -39,9 +39,9 @@ int main(int argc, char **argv) {
             if (strcmp(argv[2], COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
         if (!cmd || argc > 3) {
             char msg[256];
-            snprintf(
-                msg, sizeof msg,
-                "'vsi help' takes one command name (reconstruct, render, info, demo or import)");
+            snprintf(msg, sizeof msg,
+                     "'vsi help' takes one command name (reconstruct, render, info, demo, import "
+                     "or highlights)");
             return usage_error(NULL, msg);
         }
         print_command_help(stdout, cmd);
@@ -51,9 +51,10 @@ int main(int argc, char **argv) {
         if (strcmp(c, COMMANDS[i].name) == 0) cmd = &COMMANDS[i];
     if (!cmd) {
         char msg[256];
-        snprintf(msg, sizeof msg,
-                 "unknown %s '%.60s' (expected reconstruct, render, info, demo or import)",
-                 c[0] == '-' ? "option" : "command", c);
+        snprintf(
+            msg, sizeof msg,
+            "unknown %s '%.60s' (expected reconstruct, render, info, demo, import or highlights)",
+            c[0] == '-' ? "option" : "command", c);
         return usage_error(NULL, msg);
     }
     /* --help wins over everything else on the line, errors included. */
@@ -66,15 +67,20 @@ int main(int argc, char **argv) {
     args a;
     char err[512];
     int ok = parse_args(cmd, argc - 2, argv + 2, &a, err, sizeof err);
-    if (!ok) return usage_error(cmd, err);
+    if (!ok) {
+        free(a.pos);
+        return usage_error(cmd, err);
+    }
     int code;
     switch (cmd->bit) {
     case CMD_RECONSTRUCT: code = cmd_reconstruct(&a, argc, argv); break;
     case CMD_RENDER: code = cmd_render(&a, argc, argv); break;
     case CMD_INFO: code = cmd_info(&a, argc, argv); break;
     case CMD_IMPORT: code = cmd_import(&a, argc, argv); break;
+    case CMD_HIGHLIGHTS: code = cmd_highlights(&a, argc, argv); break;
     default: code = cmd_demo(&a, argc, argv); break;
     }
+    free(a.pos);
     /* A signal that came too late to stop anything still says "interrupted". */
     if (code == 0 && atomic_load(&g_signal)) code = EXIT_INTERRUPTED;
     return code;

@@ -15,9 +15,11 @@ const char *clip_choice(int v) { return vsi_clip_name((vsi_clip)v); }
 #define N CMD_RENDER
 #define D CMD_DEMO
 #define I CMD_IMPORT
+#define H CMD_HIGHLIGHTS
 static const char S_OUT[] = "Outputs", S_GRID[] = "Grid", S_INIT[] = "Initial surface",
                   S_FLOW[] = "Flow (14)", S_PIC[] = "Mesh and picture", S_RUN[] = "Run",
-                  S_MODEL[] = "Model", S_HL[] = "Highlights", S_DOM[] = "Domain";
+                  S_MODEL[] = "Model", S_HL[] = "Highlights", S_MASK[] = "Masks",
+                  S_DOM[] = "Domain", S_DET[] = "Detection";
 
 const opt_spec OPTIONS[] = {
     {O_OUTPUT_VDB, "--output", "-o", "OUT.vdb", R, S_OUT, K_OUTPUT, -1, NULL, ".vdb", NULL, NULL,
@@ -28,6 +30,28 @@ const opt_spec OPTIONS[] = {
      "directory for demo.vdb, demo.ply, demo.json and demo.png; created if missing"},
     {O_OUTPUT_TXT, "--output", "-o", "OUT.txt", I, S_OUT, K_OUTPUT, -1, NULL, ".txt", NULL, NULL,
      "the constraint file to write (required)"},
+    {O_HL_OUTPUT, "--output", "-o", "OUT.txt", H, S_OUT, K_OUTPUT, -1, NULL, ".txt", NULL, NULL,
+     "the highlights file to write, 'IMAGE_NAME U V' a line, for 'vsi import colmap "
+     "--highlights' (required)"},
+    {O_HL_PREVIEW, "--preview", NULL, "DIR", H, S_OUT, K_TEXT, -1, NULL, NULL, NULL, NULL,
+     "also DIR/IMAGE_NAME.png for each image: the image in grey with the highlights circled in "
+     "red (DIR is created if missing)"},
+    {O_HL_ROOT, "--root", NULL, "DIR", H, S_OUT, K_TEXT, -1, NULL, NULL, NULL, NULL,
+     "name each image by its path relative to DIR, as COLMAP names images under its "
+     "--image_path (default: the file's base name)"},
+    {O_HL_THRESHOLD, "--threshold", NULL, "F", H, S_DET, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "bright pixels: at least F times the image's maximum, F in (0, 1]"},
+    {O_HL_LEVEL, "--level", NULL, "V", H, S_DET, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "bright pixels: at least V instead (0..1 for PNG and JPEG, linear values for EXR)"},
+    {O_HL_MIN_AREA, "--min-area", NULL, "PX", H, S_DET, K_INT, -1, NULL, NULL, NULL, NULL,
+     "smallest highlight, pixels"},
+    {O_HL_MAX_AREA, "--max-area", NULL, "PX", H, S_DET, K_INT, -1, NULL, NULL, NULL,
+     "0.1% of the image, at least 16",
+     "largest highlight, pixels: a larger bright region (a lamp, a window, a white patch) is "
+     "not a highlight"},
+    {O_HL_MIN_CONTRAST, "--min-contrast", NULL, "C", H, S_DET, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "keep a blob whose peak exceeds the mean of the ring around it by C times the peak, C in "
+     "[0, 1]"},
     {O_MESH, "--mesh", NULL, "OUT.ply|OUT.obj", R, S_OUT, K_OUTPUT, -1, NULL, ".ply .obj", NULL,
      NULL, "also a triangle mesh of the surface, binary PLY or OBJ by extension"},
     {O_REPORT, "--report", NULL, "OUT.json", R, S_OUT, K_OUTPUT, -1, NULL, ".json", NULL, NULL,
@@ -140,8 +164,15 @@ const opt_spec OPTIONS[] = {
     {O_LIGHT, "--light", NULL, "LIGHT", I, S_HL, K_TEXT, -1, NULL, NULL, NULL, NULL,
      "the light of the highlight lines that name none: flash (at the camera), sun:X,Y,Z "
      "(towards the sun) or point:X,Y,Z (a lamp, taken at the points' depth)"},
-    {O_MASKS, "--masks", NULL, "DIR", I, S_HL, K_TEXT, -1, NULL, NULL, NULL, NULL,
-     "contours from silhouette masks: not implemented yet (refused)"},
+    {O_MASKS, "--masks", NULL, "DIR", I, S_MASK, K_TEXT, -1, NULL, NULL, NULL, NULL,
+     "'contour' records from silhouette masks: DIR/IMAGE_NAME.png (or IMAGE_NAME with its "
+     "extension replaced by .png), the image's size, the object white (> 0.5; the alpha channel "
+     "if there is one); images without a mask are skipped"},
+    {O_CONTOUR_STEP, "--contour-step", NULL, "PX", I, S_MASK, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "a contour record every PX pixels along each mask's boundary"},
+    {O_MASK_BLUR, "--mask-blur", NULL, "PX", I, S_MASK, K_REAL, -1, NULL, NULL, NULL, NULL,
+     "Gaussian blur (standard deviation, pixels) of each mask before its 0.5 contour is traced, "
+     "so that a binary mask's staircase does not tilt the tangents (0: none)"},
     {O_IMPORT_MARGIN, "--margin", NULL, "F", I, S_DOM, K_REAL, -1, NULL, NULL, NULL, NULL,
      "the domain record: the kept points' box grown by F times its longest side"},
     {O_NO_DOMAIN, "--no-domain", NULL, NULL, I, S_DOM, K_FLAG, -1, NULL, NULL, NULL, NULL,
@@ -153,7 +184,7 @@ const opt_spec OPTIONS[] = {
      "also record what varies from run to run in the report and the .vdb: wall-clock times, "
      "thread and core counts, the full command line (without it, the same input and options "
      "give byte-identical outputs whatever --threads)"},
-    {O_QUIET, "--quiet", "-q", NULL, R | N | D | I, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
+    {O_QUIET, "--quiet", "-q", NULL, R | N | D | I | H, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "print nothing but errors"},
     {O_VERBOSE, "--verbose", "-v", NULL, R | N | D, S_RUN, K_FLAG, -1, NULL, NULL, NULL, NULL,
      "also print the stage timings, the full summary and every constraint's residual"},
@@ -164,6 +195,7 @@ const opt_spec OPTIONS[] = {
 #undef N
 #undef D
 #undef I
+#undef H
 const int NOPTIONS = (int)(sizeof OPTIONS / sizeof OPTIONS[0]);
 
 const cmd_spec COMMANDS[] = {
@@ -190,7 +222,15 @@ const cmd_spec COMMANDS[] = {
      "Turns the COLMAP sparse model MODEL (a directory with cameras, images and points3D, .bin "
      "or .txt) into a constraint file for 'vsi reconstruct': 'point' records from the 3D points "
      "that pass the filters, 'specular' records from a highlights file, a 'domain' record around "
-     "them. The workflow, the camera models and the lights are in docs/photographs.md."},
+     "them, 'contour' records from silhouette masks. The workflow, the camera models, the masks "
+     "and the lights are in docs/photographs.md."},
+    {"highlights", CMD_HIGHLIGHTS, "vsi highlights IMAGE... -o OUT.txt [options]",
+     "find specular highlights in photographs",
+     "Finds the specular highlights in each IMAGE (PNG, JPEG or EXR): small blobs of pixels near "
+     "the image's maximum, not touching its border, standing out from their surroundings; "
+     "writes their intensity-weighted centroids in COLMAP pixels (the top-left pixel's centre "
+     "is (0.5, 0.5)) as a highlights file for 'vsi import colmap --highlights'. Nothing is "
+     "written if any image cannot be read. docs/photographs.md describes the detector."},
 };
 const int NCOMMANDS = (int)(sizeof COMMANDS / sizeof COMMANDS[0]);
 
@@ -250,6 +290,22 @@ static void option_defaults(const opt_spec *o, char *buf, size_t n) {
             snprintf(buf, n, "range [%s, %s], 0 = %s; default %s", slo, shi, o->zero, sdef);
         else
             snprintf(buf, n, "range [%s, %s]; default %s", slo, shi, sdef);
+        return;
+    }
+    if (o->id == O_HL_THRESHOLD || o->id == O_HL_MIN_AREA || o->id == O_HL_MIN_CONTRAST) {
+        vsi_highlight_options ho;
+        vsi_highlight_options_default(&ho);
+        if (o->id == O_HL_THRESHOLD) snprintf(buf, n, "default %g", ho.threshold);
+        if (o->id == O_HL_MIN_AREA) snprintf(buf, n, "default %zu", ho.min_area);
+        if (o->id == O_HL_MIN_CONTRAST) snprintf(buf, n, "default %g", ho.min_contrast);
+        return;
+    }
+    if (o->id == O_CONTOUR_STEP || o->id == O_MASK_BLUR) {
+        vsi_colmap_import_options io;
+        vsi_colmap_import_options_default(&io);
+        if (o->id == O_CONTOUR_STEP)
+            snprintf(buf, n, "range [0.5, 1e6]; default %g", io.contour_step);
+        if (o->id == O_MASK_BLUR) snprintf(buf, n, "range [0, 100]; default %g", io.mask_blur);
         return;
     }
     if (o->id == O_MIN_TRACK || o->id == O_MAX_ERROR || o->id == O_IMPORT_MARGIN) {
@@ -397,14 +453,15 @@ static void command_list(unsigned bits, char *buf, size_t n) {
 int parse_args(const cmd_spec *cmd, int argc, char **argv, args *a, char *err, size_t n) {
     memset(a, 0, sizeof *a);
     a->cmd = cmd;
+    a->pos = calloc((size_t)argc + 1, sizeof *a->pos);
+    if (!a->pos) {
+        errf(err, n, "out of memory");
+        return 0;
+    }
     int only_positional = 0;
     for (int i = 0; i < argc; i++) {
         const char *s = argv[i];
         if (only_positional || s[0] != '-' || s[1] == '\0') {
-            if (a->npos == (int)(sizeof a->pos / sizeof a->pos[0])) {
-                errf(err, n, "too many arguments");
-                return 0;
-            }
             a->pos[a->npos++] = s;
             continue;
         }

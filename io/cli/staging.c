@@ -18,9 +18,9 @@ typedef struct stage {
     int committed;        /* renamed into place */
 } stage;
 
-enum { MAX_STAGES = 8 };
-static stage g_stages[MAX_STAGES];
-static int g_nstages;
+/* Grown as needed (vsi highlights --preview stages a file per image). */
+static stage **g_stages; /* each stage on its own: *file pointers stay valid */
+static int g_nstages, g_cap_stages;
 static pthread_mutex_t g_stage_mu = PTHREAD_MUTEX_INITIALIZER;
 
 /* Removes every file in a staging directory, then the directory. The
@@ -44,9 +44,9 @@ static void remove_stage_dir(const char *dir) {
 /* Discards every staging directory not yet committed. Caller holds g_stage_mu. */
 static void discard_stages_locked(void) {
     for (int i = 0; i < g_nstages; i++) {
-        if (g_stages[i].active && !g_stages[i].committed) {
-            remove_stage_dir(g_stages[i].dir);
-            g_stages[i].active = 0;
+        if (g_stages[i]->active && !g_stages[i]->committed) {
+            remove_stage_dir(g_stages[i]->dir);
+            g_stages[i]->active = 0;
         }
     }
 }
@@ -136,10 +136,6 @@ void setup_signals(void) {
 /* Opens a staging directory for the output `final`; *file receives where
  * the library should write. */
 int stage_open(const char *final, const char **file, char *err, size_t errlen) {
-    if (g_nstages == MAX_STAGES) {
-        errf(err, errlen, "%s: too many outputs", final);
-        return 0;
-    }
     const char *slash = strrchr(final, '/');
     const char *base = slash ? slash + 1 : final;
     int dirlen = slash ? (int)(slash - final) : 0;
@@ -169,8 +165,28 @@ int stage_open(const char *final, const char **file, char *err, size_t errlen) {
         return 0;
     }
     st.active = 1;
-    g_stages[g_nstages] = st;
-    *file = g_stages[g_nstages].file;
+    if (g_nstages == g_cap_stages) {
+        int nc = g_cap_stages ? 2 * g_cap_stages : 8;
+        stage **ns = nc < 1000000 ? realloc(g_stages, (size_t)nc * sizeof *ns) : NULL;
+        if (!ns) {
+            rmdir(st.dir);
+            pthread_mutex_unlock(&g_stage_mu);
+            errf(err, errlen, "%s: too many outputs (out of memory)", final);
+            return 0;
+        }
+        g_stages = ns;
+        g_cap_stages = nc;
+    }
+    stage *one = malloc(sizeof *one);
+    if (!one) {
+        rmdir(st.dir);
+        pthread_mutex_unlock(&g_stage_mu);
+        errf(err, errlen, "%s: out of memory", final);
+        return 0;
+    }
+    *one = st;
+    g_stages[g_nstages] = one;
+    *file = one->file;
     g_nstages++;
     pthread_mutex_unlock(&g_stage_mu);
     return 1;
@@ -182,7 +198,7 @@ int commit_stages(char *err, size_t errlen) {
     int ok = 1;
     pthread_mutex_lock(&g_stage_mu);
     for (int i = 0; i < g_nstages && ok; i++) {
-        stage *s = &g_stages[i];
+        stage *s = g_stages[i];
         if (!s->active || s->committed) continue;
         if (rename(s->file, s->final) != 0) {
             errf(err, errlen, "%s: cannot move the finished file into place: %s", s->final,
@@ -195,7 +211,7 @@ int commit_stages(char *err, size_t errlen) {
     }
     if (!ok) {
         for (int i = 0; i < g_nstages; i++)
-            if (g_stages[i].committed) unlink(g_stages[i].final);
+            if (g_stages[i]->committed) unlink(g_stages[i]->final);
         discard_stages_locked();
     }
     pthread_mutex_unlock(&g_stage_mu);
