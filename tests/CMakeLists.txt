@@ -99,6 +99,10 @@ target_compile_options(test_photos PRIVATE -Wall -Wextra)
 target_link_libraries(test_photos PRIVATE vsi PNG::PNG JPEG::JPEG m)
 add_test(NAME photos COMMAND test_photos)
 set_tests_properties(photos PROPERTIES TIMEOUT 300)
+# `vsi highlights` and `vsi import colmap --masks` on that photo set, end to end.
+add_test(NAME photos_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/photos_cli_test.sh
+         $<TARGET_FILE:vsi_cli> $<TARGET_FILE:test_photos>)
+set_tests_properties(photos_cli PROPERTIES TIMEOUT 300)
 
 # `vsi import colmap` (io/cli/import.c): text = binary model, errors and exit
 # codes, a reconstruction of the imported file.

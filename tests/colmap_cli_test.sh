@@ -38,7 +38,8 @@ expect 2 "no output: give -o OUT.txt" colmap text
 expect 2 "unknown option '--res'" colmap text -o x.txt --res 3
 expect 2 "option '--output' given twice" colmap text -o x.txt -o y.txt
 expect 2 "hl.txt:2: no light for this highlight" colmap text -o x.txt --highlights hl.txt
-expect 2 "--masks: silhouette contours are not implemented yet" colmap text -o x.txt --masks m
+expect 2 "--masks 'm': not a directory" colmap text -o x.txt --masks m
+expect 2 "--contour-step without --masks does nothing" colmap text -o x.txt --contour-step 5
 expect 2 "--light without --highlights does nothing" colmap text -o x.txt --light flash
 expect 2 "no point passes the filters" colmap text -o x.txt --min-track 7
 expect 2 "unknown format 'bundler'" bundler text -o x.txt

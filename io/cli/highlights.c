@@ -188,17 +188,17 @@ int cmd_highlights(const args *a, int argc, char **argv) {
         } else {
             char lv[64];
             if (o.level > 0)
-                snprintf(lv, sizeof lv, "level %.17g", o.level);
+                snprintf(lv, sizeof lv, "level %g", o.level);
             else
-                snprintf(lv, sizeof lv, "level %.17g x each image's maximum", o.threshold);
+                snprintf(lv, sizeof lv, "level %g x each image's maximum", o.threshold);
             char ma[32];
             if (o.max_area)
-                snprintf(ma, sizeof ma, "%zu", o.max_area);
+                snprintf(ma, sizeof ma, "%zu px", o.max_area);
             else
-                snprintf(ma, sizeof ma, "0.1%% of the image");
+                snprintf(ma, sizeof ma, "0.1%% of each image");
             fprintf(fp,
-                    "# vsi highlights: %d images, %zu highlights; %s, area %zu..%s px, min "
-                    "contrast %.17g\n"
+                    "# vsi highlights: %d images, %zu highlights; %s, area %zu px to %s, min "
+                    "contrast %g\n"
                     "# IMAGE_NAME U V, COLMAP pixels (the top-left pixel's centre is (0.5, 0.5))\n",
                     n, total, lv, o.min_area, ma, o.min_contrast);
             for (int i = 0; i < n; i++) {
