@@ -2,7 +2,7 @@
 # Installs what vsi needs on Debian 12 (as root, or with sudo), only what is missing.
 set -euo pipefail
 pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev libboost-dev libboost-iostreams-dev
-      libpng-dev libgtest-dev libopenvdb-tools python3
+      libpng-dev libjpeg62-turbo-dev libgtest-dev libopenvdb-tools python3
       # the style check (ctest format, make format)
       clang-format
       # bench/accuracy: the oracle Hermite RBF (vsi_rbf), header-only Eigen

@@ -229,7 +229,7 @@ no_output out
 # parser knows, every option of the brief is listed, docs/cli.md has them all.
 # ---------------------------------------------------------------------------
 run 0 "" --help
-for c in reconstruct render info demo import; do
+for c in reconstruct render info demo import highlights; do
     grep -qE "^  $c " "$T/stdout" && ok || bad "vsi --help does not list the command $c"
 done
 run 0 "" help reconstruct
@@ -249,7 +249,7 @@ grep -qF "default ?" help_reconstruct.txt && bad "reconstruct --help shows an un
     "$(grep -B3 -F 'default ?' help_reconstruct.txt)" || ok
 grep -qF "default 4000" help_reconstruct.txt && grep -qF "default 96" help_reconstruct.txt && ok ||
     bad "reconstruct --help lacks the library defaults of --iterations / --resolution"
-for c in reconstruct render info demo import; do
+for c in reconstruct render info demo import highlights; do
     "$VSI" "$c" --help >"help_$c.txt" 2>/dev/null || bad "vsi $c --help failed"
     grep -qF "Usage: vsi $c" "help_$c.txt" && ok || bad "vsi $c --help has no usage line"
     # Every option named in the help is known to the parser for that command:

@@ -438,6 +438,26 @@ static void test_bad(const vsi_colmap *m, double *lum, double *cover) {
     expect_image_error("truncated JPEG", jpg, n / 2, "truncated JPEG");
     expect_image_error("JPEG header only", jpg, 200, "JPEG");
     free(jpg);
+    {
+        /* a 4000 x 3000 PNG cut to 300 bytes: its header claims more than the data can hold */
+        FILE *f = fopen(path, "wb");
+        png_structp pw = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+        png_infop pi = png_create_info_struct(pw);
+        png_init_io(pw, f);
+        png_set_IHDR(pw, pi, 4000, 3000, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+                     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+        png_write_info(pw, pi);
+        unsigned char *row = calloc(4000, 1);
+        for (int j = 0; j < 3000; j++) png_write_row(pw, row);
+        free(row);
+        png_write_end(pw, pi);
+        png_destroy_write_struct(&pw, &pi);
+        fclose(f);
+        unsigned char *big = slurp(path, &n);
+        expect_image_error("a size the data cannot hold", big, 300,
+                           "truncated PNG (300 bytes cannot hold 4000x3000 pixels)");
+        free(big);
+    }
     expect_image_error("EXR magic only", "\x76\x2f\x31\x01\x02\0\0\0", 8, "EXR");
 
     /* masks */

@@ -31,14 +31,14 @@ const opt_spec OPTIONS[] = {
     {O_OUTPUT_TXT, "--output", "-o", "OUT.txt", I, S_OUT, K_OUTPUT, -1, NULL, ".txt", NULL, NULL,
      "the constraint file to write (required)"},
     {O_HL_OUTPUT, "--output", "-o", "OUT.txt", H, S_OUT, K_OUTPUT, -1, NULL, ".txt", NULL, NULL,
-     "the highlights file to write, 'IMAGE_NAME U V' a line, for 'vsi import colmap "
-     "--highlights' (required)"},
+     "the highlights file to write, 'IMAGE_NAME U V' a line, as 'vsi import colmap' reads "
+     "it (required)"},
     {O_HL_PREVIEW, "--preview", NULL, "DIR", H, S_OUT, K_TEXT, -1, NULL, NULL, NULL, NULL,
      "also DIR/IMAGE_NAME.png for each image: the image in grey with the highlights circled in "
      "red (DIR is created if missing)"},
     {O_HL_ROOT, "--root", NULL, "DIR", H, S_OUT, K_TEXT, -1, NULL, NULL, NULL, NULL,
-     "name each image by its path relative to DIR, as COLMAP names images under its "
-     "--image_path (default: the file's base name)"},
+     "name each image by its path relative to DIR, as COLMAP names the images under its "
+     "image path (default: the file's base name)"},
     {O_HL_THRESHOLD, "--threshold", NULL, "F", H, S_DET, K_REAL, -1, NULL, NULL, NULL, NULL,
      "bright pixels: at least F times the image's maximum, F in (0, 1]"},
     {O_HL_LEVEL, "--level", NULL, "V", H, S_DET, K_REAL, -1, NULL, NULL, NULL, NULL,
@@ -229,7 +229,7 @@ const cmd_spec COMMANDS[] = {
      "Finds the specular highlights in each IMAGE (PNG, JPEG or EXR): small blobs of pixels near "
      "the image's maximum, not touching its border, standing out from their surroundings; "
      "writes their intensity-weighted centroids in COLMAP pixels (the top-left pixel's centre "
-     "is (0.5, 0.5)) as a highlights file for 'vsi import colmap --highlights'. Nothing is "
+     "is (0.5, 0.5)) as a highlights file for 'vsi import colmap'. Nothing is "
      "written if any image cannot be read. docs/photographs.md describes the detector."},
 };
 const int NCOMMANDS = (int)(sizeof COMMANDS / sizeof COMMANDS[0]);

@@ -9,6 +9,10 @@
 #   make_api_seeds  plain C, no sanitizers: seed programs from examples/*.txt
 #   fuzz_colmap  io/colmap.c + io/parse.c + core/problem.cpp (COLMAP models, highlights)
 #   make_colmap_seeds  plain C: the synthetic model of tests/colmap_synth.h
+#   fuzz_image   io/image.cpp + io/highlights.c + io/masks.c (the image reader: PNG,
+#                JPEG, EXR; the highlight detector; the mask contours), also linked
+#                by fuzz_colmap (--masks)
+#   make_image_seeds  plain C: small PNGs and a JPEG
 #
 # What the targets run is compiled with -fsanitize=fuzzer-no-link,address,undefined;
 # OpenVDB, TBB and the C/C++ runtimes are the system's, uninstrumented.
@@ -38,6 +42,9 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB /usr/lib/c
 find_package(OpenVDB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 
 # UBSan findings are not recoverable here: the first one aborts and libFuzzer
 # saves the input, as for an ASan report.
@@ -93,10 +100,27 @@ endforeach()
 add_executable(make_api_seeds make_api_seeds.c)
 target_compile_options(make_api_seeds PRIVATE -O1 -Wall -Wextra)
 
+# The image reader, the highlight detector and the mask contours (issue 15).
+add_library(vsi_fuzz_image STATIC ${VSI_ROOT}/io/image.cpp ${VSI_ROOT}/io/highlights.c
+            ${VSI_ROOT}/io/masks.c)
+target_include_directories(vsi_fuzz_image PUBLIC ${VSI_ROOT}/core ${VSI_ROOT})
+target_compile_options(vsi_fuzz_image PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
+target_link_libraries(vsi_fuzz_image PUBLIC OpenEXR::OpenEXR OpenVDB::openvdb PNG::PNG JPEG::JPEG m)
+
+add_executable(fuzz_image fuzz_image.c)
+target_link_libraries(fuzz_image PRIVATE vsi_fuzz_image m)
+target_compile_options(fuzz_image PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer -Wall -Wextra)
+target_link_options(fuzz_image PRIVATE ${VSI_FUZZ_LINK})
+set_target_properties(fuzz_image PROPERTIES LINKER_LANGUAGE CXX)
+
+add_executable(make_image_seeds make_image_seeds.c)
+target_compile_options(make_image_seeds PRIVATE -O1 -Wall -Wextra)
+target_link_libraries(make_image_seeds PRIVATE PNG::PNG JPEG::JPEG m)
+
 # The COLMAP readers (text and binary) and the highlights file (issue 15).
 add_executable(fuzz_colmap fuzz_colmap.c ${VSI_ROOT}/io/colmap.c ${VSI_ROOT}/io/parse.c)
-target_include_directories(fuzz_colmap PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/tests)
-target_link_libraries(fuzz_colmap PRIVATE vsi_fuzz_problem m)
+target_include_directories(fuzz_colmap PRIVATE ${VSI_ROOT}/core ${VSI_ROOT}/tests ${VSI_ROOT})
+target_link_libraries(fuzz_colmap PRIVATE vsi_fuzz_problem vsi_fuzz_image m)
 target_compile_options(fuzz_colmap PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer -Wall -Wextra)
 target_link_options(fuzz_colmap PRIVATE ${VSI_FUZZ_LINK})
 set_target_properties(fuzz_colmap PROPERTIES LINKER_LANGUAGE CXX)

@@ -11,7 +11,7 @@
 #   FUZZ_RUNS     executions per target (default 200000; at least 100000 in CI)
 #   FUZZ_SEED     libFuzzer's random seed (default 1: CI runs are repeatable;
 #                 0 lets libFuzzer pick one, for longer local runs)
-#   FUZZ_TARGETS  which targets (default "parse api colmap")
+#   FUZZ_TARGETS  which targets (default "parse api colmap image")
 #   JOBS          build parallelism (default 2)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -19,7 +19,7 @@ root=$PWD
 B=${1:-build-fuzz}
 RUNS=${FUZZ_RUNS:-200000}
 SEED=${FUZZ_SEED:-1}
-TARGETS=${FUZZ_TARGETS:-parse api colmap}
+TARGETS=${FUZZ_TARGETS:-parse api colmap image}
 JOBS=${JOBS:-2}
 
 t0=$(date +%s)
@@ -62,6 +62,9 @@ seed_corpus() { # TARGET DIR
   colmap)
     "$B/make_colmap_seeds" "$dir"
     ;;
+  image)
+    "$B/make_image_seeds" "$dir"
+    ;;
   esac
 }
 
@@ -97,6 +100,7 @@ for t in $TARGETS; do
   parse) extra=(-dict=tests/fuzz/parse.dict -max_len=12288) ;;  # lines of up to 4096 bytes, and longer
   api) extra=(-max_len=4096) ;;
   colmap) extra=(-max_len=16384) ;;
+  image) extra=(-max_len=8192) ;;
   esac
   t1=$(date +%s)
   log="$B/fuzz-$t.log"
