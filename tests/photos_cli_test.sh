@@ -40,6 +40,11 @@ grep -q -- '--masks set/masks --contour-step 10 --mask-blur 1 ' c.txt || fail "o
 n20=$(grep -c '^contour ' c20.txt)
 [ "$n20" -gt 150 ] && [ "$n20" -lt 190 ] || fail "--contour-step 20 gives $n20 contours"
 "$vsi" reconstruct c.txt -o s.vdb --resolution 48 --quiet 2>err || fail "reconstruct: $(cat err)"
+# an EXR (vsi render's half RGBA) reads too
+"$vsi" render s.vdb -o s.exr --size 160x120 --quiet 2>err || fail "render: $(cat err)"
+"$vsi" highlights s.exr -o e.txt --quiet --preview eprev 2>err || fail "highlights of an EXR: $(cat err)"
+grep -q '^# s.exr: 160x120 EXR, maximum ' e.txt || fail "EXR comment: $(sed -n 3p e.txt)"
+[ -s eprev/s.exr.png ] || fail "EXR preview"
 
 expect() { # STATUS MESSAGE ARGS...
   local want=$1 msg=$2
