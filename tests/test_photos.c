@@ -8,7 +8,8 @@
  * flash at each camera and by the sun; the images are written as 8-bit PNG,
  * 16-bit PNG and JPEG. Asserted: every specular point is found within 1
  * pixel of its true projection and nothing else is reported (a matte sphere
- * gives nothing); the silhouette masks (anti-aliased and binary) give, through
+ * gives nothing); the silhouette masks (anti-aliased, as grey or as alpha, and
+ * binary) give, through
  * the importer and the library's eq. (2), normals within 1 degree of the
  * sphere's at the ray's tangent point; and bad images and masks each fail
  * with their message. `--write DIR` keeps the rendered set in DIR.
@@ -112,16 +113,21 @@ static double hit(const double O[3], const double D[3]) {
 typedef enum { FLASH, SUN, MATTE } light_kind;
 static const double SUN_DIR[3] = {0.3, 0.2, 1.0};
 
-/* Renders image im: luminance (w*h) and mask coverage (w*h). */
-static void render(const vsi_colmap *m, const vsi_colmap_image *im, light_kind lk, double *lum,
-                   double *cover) {
+/* The renders of each image under the three lights and its mask coverage,
+ * made in one pass on first use (the rays are the same). */
+static double *g_lum[NIMG][3], *g_cover[NIMG];
+
+static void render_all(const vsi_colmap *m, size_t idx) {
+    const vsi_colmap_image *im = &m->images[idx];
     const vsi_colmap_camera *cam = &m->cameras[im->camera];
     double sun[3] = {SUN_DIR[0], SUN_DIR[1], SUN_DIR[2]};
     norm3(sun);
+    for (int k = 0; k < 3; k++) g_lum[idx][k] = malloc(sizeof(double) * W * H);
+    g_cover[idx] = malloc(sizeof(double) * W * H);
     char err[256];
     for (int j = 0; j < H; j++)
         for (int i = 0; i < W; i++) {
-            double s = 0;
+            double s[3] = {0, 0, 0};
             int hits = 0;
             for (int b = 0; b < SS; b++)
                 for (int a = 0; a < SS; a++) {
@@ -132,27 +138,38 @@ static void render(const vsi_colmap *m, const vsi_colmap_image *im, light_kind l
                     }
                     double t = hit(O, D);
                     if (t < 0) {
-                        s += 0.05;
+                        for (int k = 0; k < 3; k++) s[k] += 0.05;
                         continue;
                     }
                     hits++;
-                    double p[3], n[3], vv[3], l[3], h[3];
-                    for (int k = 0; k < 3; k++) {
-                        p[k] = O[k] + t * D[k];
-                        n[k] = (p[k] - CENTRE[k]) / RADIUS;
-                        vv[k] = -D[k];
-                        l[k] = lk == SUN ? sun[k] : vv[k];
+                    for (int lk = FLASH; lk <= MATTE; lk++) {
+                        double p[3], n[3], vv[3], l[3], h[3];
+                        for (int k = 0; k < 3; k++) {
+                            p[k] = O[k] + t * D[k];
+                            n[k] = (p[k] - CENTRE[k]) / RADIUS;
+                            vv[k] = -D[k];
+                            l[k] = lk == SUN ? sun[k] : vv[k];
+                        }
+                        for (int k = 0; k < 3; k++) h[k] = l[k] + vv[k];
+                        norm3(h);
+                        double nl = dot3(n, l), nh = dot3(n, h);
+                        double c = 0.02 + KD * (nl > 0 ? nl : 0);
+                        if (lk != MATTE && nl > 0 && nh > 0) c += KS * pow(nh, SHINE);
+                        s[lk] += c > 1 ? 1 : c;
                     }
-                    for (int k = 0; k < 3; k++) h[k] = l[k] + vv[k];
-                    norm3(h);
-                    double nl = dot3(n, l), nh = dot3(n, h);
-                    double c = 0.02 + KD * (nl > 0 ? nl : 0);
-                    if (lk != MATTE && nl > 0 && nh > 0) c += KS * pow(nh, SHINE);
-                    s += c > 1 ? 1 : c;
                 }
-            lum[j * W + i] = s / (SS * SS);
-            cover[j * W + i] = (double)hits / (SS * SS);
+            for (int k = 0; k < 3; k++) g_lum[idx][k][j * W + i] = s[k] / (SS * SS);
+            g_cover[idx][j * W + i] = (double)hits / (SS * SS);
         }
+}
+
+/* Image im under light lk: luminance (w*h) and mask coverage (w*h). */
+static void render(const vsi_colmap *m, const vsi_colmap_image *im, light_kind lk, double *lum,
+                   double *cover) {
+    size_t idx = (size_t)(im - m->images);
+    if (!g_cover[idx]) render_all(m, idx);
+    memcpy(lum, g_lum[idx][lk], sizeof(double) * W * H);
+    memcpy(cover, g_cover[idx], sizeof(double) * W * H);
 }
 
 /* The true specular point of image im and its pixel; 0 if not visible. */
@@ -203,6 +220,30 @@ static void write_png(const char *path, const double *v, int bits) {
             } else {
                 row[i] = (unsigned char)lround(x * 255);
             }
+        }
+        png_write_row(png, row);
+    }
+    png_write_end(png, info);
+    png_destroy_write_struct(&png, &info);
+    fclose(f);
+}
+
+/* A grey + alpha PNG: grey 0 everywhere, the values in the alpha channel. */
+static void write_png_alpha(const char *path, const double *v) {
+    FILE *f = fopen(path, "wb");
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png_create_info_struct(png);
+    if (!f || !png || !info || setjmp(png_jmpbuf(png))) exit(1);
+    png_init_io(png, f);
+    png_set_IHDR(png, info, W, H, 8, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    unsigned char row[W * 2];
+    for (int j = 0; j < H; j++) {
+        for (int i = 0; i < W; i++) {
+            double x = v[j * W + i];
+            row[2 * i] = 0;
+            row[2 * i + 1] = (unsigned char)lround((x < 0 ? 0 : x > 1 ? 1 : x) * 255);
         }
         png_write_row(png, row);
     }
@@ -322,6 +363,8 @@ static double test_highlights(const vsi_colmap *m, double *lum, double *cover) {
  * versus "shot_N.png": both conventions in one run. */
 static void write_masks(const vsi_colmap *m, const char *dir, int binary, double *lum,
                         double *cover) {
+    const int alpha = binary == 2; /* 2: anti-aliased, in the alpha channel of a grey+alpha PNG */
+    if (alpha) binary = 0;
     mkdir(dir, 0777);
     for (int i = 0; i < NIMG; i++) {
         const vsi_colmap_image *im = &m->images[i];
@@ -333,7 +376,10 @@ static void write_masks(const vsi_colmap *m, const char *dir, int binary, double
             snprintf(path, sizeof path, "%s/%s", dir, im->name); /* shot_N.png: stem + .png */
         else
             snprintf(path, sizeof path, "%s/%s.png", dir, im->name);
-        write_png(path, cover, i == 2 ? 16 : 8);
+        if (alpha)
+            write_png_alpha(path, cover);
+        else
+            write_png(path, cover, i == 2 ? 16 : 8);
     }
 }
 
@@ -552,6 +598,14 @@ int main(int argc, char **argv) {
            nc, e_aa, miss);
     CHECK(nc > 200, "only %zu contour records", nc);
     CHECK(e_aa < 1.0, "anti-aliased masks: normal error %.3f deg", e_aa);
+    /* the same masks in the alpha channel (grey 0): the alpha channel is the mask */
+    snprintf(dir, sizeof dir, "%s/masks_alpha", g_dir);
+    write_masks(m, dir, 2, lum, cover);
+    size_t nca;
+    double e_alpha = contour_error(m, dir, &nca, &miss);
+    CHECK(nca == nc && fabs(e_alpha - e_aa) < 0.02,
+          "alpha-channel masks: %zu records, %.3f deg; grey: %zu, %.3f deg", nca, e_alpha, nc,
+          e_aa);
     snprintf(dir, sizeof dir, "%s/masks_binary", g_dir);
     write_masks(m, dir, 1, lum, cover);
     double e_bin = contour_error(m, dir, &nc, &miss);
@@ -567,6 +621,10 @@ int main(int argc, char **argv) {
 
     free(lum);
     free(cover);
+    for (int i = 0; i < NIMG; i++) {
+        for (int k = 0; k < 3; k++) free(g_lum[i][k]);
+        free(g_cover[i]);
+    }
     vsi_colmap_free(m);
     if (argc != 3) {
         char cmd[4400];
