@@ -8,11 +8,10 @@
  * flash at each camera and by the sun; the images are written as 8-bit PNG,
  * 16-bit PNG and JPEG. Asserted: every specular point is found within 1
  * pixel of its true projection and nothing else is reported (a matte sphere
- * gives nothing); the silhouette masks (anti-aliased, as grey or as alpha, and
- * binary) give, through
- * the importer and the library's eq. (2), normals within 1 degree of the
- * sphere's at the ray's tangent point; and bad images and masks each fail
- * with their message. `--write DIR` keeps the rendered set in DIR.
+ * gives nothing); the anti-aliased silhouette masks (as grey or as alpha)
+ * give, through the importer and the library's eq. (2), normals within 1
+ * degree of the sphere's at the ray's tangent point, binary masks within 3;
+ * and bad images and masks each fail with their message. `--write DIR` keeps the rendered set in DIR.
  */
 #include "vsi.h"
 
