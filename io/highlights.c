@@ -16,6 +16,7 @@
 #include "io/image.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -87,10 +88,10 @@ static vsi_status detect(const vsiimg *im, const vsi_highlight_options *o, vsi_h
     info->level = level;
     info->max_area = amax;
     if (!(mx > 0) || !(level > 0)) return VSI_OK; /* a black image: nothing bright */
-    /* label: 0 unvisited, 1 queued or done */
+    /* 1: queued or done; pixel indices fit 32 bits (VSIIMG_MAX_PIXELS) */
     unsigned char *done = calloc(np, 1);
-    size_t *stack = malloc(np * sizeof *stack);
-    size_t *blob = malloc(np * sizeof *blob);
+    uint32_t *stack = malloc(np * sizeof *stack);
+    uint32_t *blob = malloc(np * sizeof *blob);
     size_t cap = 0;
     if (!done || !stack || !blob) {
         free(done);
@@ -103,13 +104,13 @@ static vsi_status detect(const vsiimg *im, const vsi_highlight_options *o, vsi_h
     for (size_t s = 0; s < np && st == VSI_OK; s++) {
         if (done[s] || !(im->v[s] >= level)) continue;
         size_t top = 0, nb = 0;
-        stack[top++] = s;
+        stack[top++] = (uint32_t)s;
         done[s] = 1;
         int border = 0, x0 = w, y0 = h, x1 = -1, y1 = -1;
         double peak = 0;
         while (top) {
             size_t p = stack[--top];
-            blob[nb++] = p;
+            blob[nb++] = (uint32_t)p;
             int x = (int)(p % w), y = (int)(p / w);
             if (x == 0 || y == 0 || x == w - 1 || y == h - 1) border = 1;
             x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1, y0 = y < y0 ? y : y0, y1 = y > y1 ? y : y1;
@@ -121,7 +122,7 @@ static vsi_status detect(const vsiimg *im, const vsi_highlight_options *o, vsi_h
                     size_t q = (size_t)yy * w + xx;
                     if (!done[q] && im->v[q] >= level) {
                         done[q] = 1;
-                        stack[top++] = q;
+                        stack[top++] = (uint32_t)q;
                     }
                 }
         }
