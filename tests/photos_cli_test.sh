@@ -39,7 +39,7 @@ grep -q -- '--masks set/masks --contour-step 10 --mask-blur 1 ' c.txt || fail "o
   || fail "--contour-step 20: $(cat err)"
 n20=$(grep -c '^contour ' c20.txt)
 [ "$n20" -gt 150 ] && [ "$n20" -lt 190 ] || fail "--contour-step 20 gives $n20 contours"
-"$vsi" reconstruct c.txt -o s.vdb --resolution 48 --quiet 2>err || fail "reconstruct: $(cat err)"
+"$vsi" reconstruct c.txt -o s.vdb --resolution 32 --iterations 300 --quiet 2>err || fail "reconstruct: $(cat err)"
 # an EXR (vsi render's half RGBA) reads too
 "$vsi" render s.vdb -o s.exr --size 160x120 --quiet 2>err || fail "render: $(cat err)"
 "$vsi" highlights s.exr -o e.txt --quiet --preview eprev 2>err || fail "highlights of an EXR: $(cat err)"
