@@ -53,6 +53,7 @@ add_library(vsi_engine STATIC
   io/vdb_io.cpp
   io/mesh.cpp
   io/render.cpp
+  io/png.cpp
   io/report.cpp
   io/parse.c
   io/colmap.c

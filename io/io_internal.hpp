@@ -18,6 +18,14 @@ namespace vsi {
 vsi_status writeThroughTemp(const std::string &path,
                             const std::function<std::string(const std::string &tmp)> &write);
 
+// The sRGB transfer function of a linear value, clamped to [0, 1] (io/png.cpp).
+double toSRGB(double linear);
+
+// Writes an 8-bit PNG (io/png.cpp): channels 1 (grey) or 4 (RGBA), rows top
+// to bottom, tagged sRGB. Returns what went wrong, "" on success.
+std::string writePng8(const std::string &path, int w, int h, int channels,
+                      const unsigned char *pixels);
+
 // The lower-case extension of a path, with the dot (".ply"); "" if none.
 std::string fileExtension(const std::string &path);
 

@@ -24,14 +24,11 @@
 #include "narrowband/narrowband.hpp"
 
 #include <ImfRgbaFile.h>
-#include <png.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <csetjmp>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -309,11 +306,6 @@ void drawMarkers(const vsi_result_s &r, const Scene &s, const V3 &centre, double
 
 // ---- files ---------------------------------------------------------------------
 
-double toSRGB(double v) {
-    v = std::min(1.0, std::max(0.0, v));
-    return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
-}
-
 std::string writeExr(const std::string &tmp, const Image &img) {
     std::vector<Imf::Rgba> px(size_t(img.w) * img.h);
     for (size_t i = 0; i < px.size(); ++i)
@@ -325,44 +317,6 @@ std::string writeExr(const std::string &tmp, const Image &img) {
     return "";
 }
 
-struct PngError {
-    char msg[200];
-};
-void pngErrorFn(png_structp png, png_const_charp m) {
-    PngError *e = static_cast<PngError *>(png_get_error_ptr(png));
-    std::snprintf(e->msg, sizeof(e->msg), "%s", m ? m : "libpng error");
-    png_longjmp(png, 1);
-}
-void pngWarningFn(png_structp, png_const_charp) {}
-
-// The libpng calls, under setjmp: only trivially destructible locals here.
-bool pngEncode(std::FILE *f, int w, int h, png_bytep *rows, PngError *err) {
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, pngErrorFn, pngWarningFn);
-    if (!png) {
-        std::snprintf(err->msg, sizeof(err->msg), "libpng: out of memory");
-        return false;
-    }
-    png_infop info = png_create_info_struct(png);
-    if (!info) {
-        png_destroy_write_struct(&png, nullptr);
-        std::snprintf(err->msg, sizeof(err->msg), "libpng: out of memory");
-        return false;
-    }
-    if (setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        return false;
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), 8, PNG_COLOR_TYPE_RGB_ALPHA,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
-    png_write_info(png, info);
-    png_write_image(png, rows);
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
-    return true;
-}
-
 std::string writePng(const std::string &tmp, const Image &img) {
     std::vector<unsigned char> data(size_t(img.w) * img.h * 4);
     for (size_t i = 0; i < size_t(img.w) * img.h; ++i) {
@@ -371,19 +325,7 @@ std::string writePng(const std::string &tmp, const Image &img) {
         data[4 * i + 2] = static_cast<unsigned char>(std::lround(255.0 * toSRGB(img.c[i].b)));
         data[4 * i + 3] = 255;
     }
-    std::vector<png_bytep> rows(size_t(img.h));
-    for (int y = 0; y < img.h; ++y) rows[size_t(y)] = data.data() + size_t(y) * img.w * 4;
-    std::FILE *f = std::fopen(tmp.c_str(), "wb");
-    if (!f) return std::strerror(errno);
-    PngError err{};
-    const bool ok = pngEncode(f, img.w, img.h, rows.data(), &err);
-    const bool bad = std::ferror(f) != 0;
-    const int e = errno;
-    const bool closed = std::fclose(f) == 0;
-    if (!ok) return err.msg;
-    if (bad) return std::strerror(e);
-    if (!closed) return std::strerror(errno);
-    return "";
+    return writePng8(tmp, img.w, img.h, 4, data.data());
 }
 
 bool finite3(const double v[3]) {
