@@ -7,10 +7,13 @@ target_include_directories(vsi_acc_shapes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(vsi_acc_shapes PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
 target_link_libraries(vsi_acc_shapes PUBLIC OpenVDB::openvdb TBB::tbb)
 
-# vsi_scene: shapes, cameras, lights -> a constraint file and the truth.
-add_executable(vsi_scene scene.cpp)
+# vsi_scene: shapes, cameras, lights -> a constraint file and the truth; the
+# cameras as photographs (photo.cpp: a COLMAP model, images, masks), whose
+# PNGs come from io/png.cpp (in vsi_engine).
+add_executable(vsi_scene scene.cpp photo.cpp)
+target_include_directories(vsi_scene PRIVATE ${CMAKE_SOURCE_DIR}/io)
 target_compile_options(vsi_scene PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
-target_link_libraries(vsi_scene PRIVATE vsi_acc_shapes)
+target_link_libraries(vsi_scene PRIVATE vsi_acc_shapes vsi_engine)
 
 # vsi_score: a result (.vdb or mesh) and the records against the truth. It
 # reads the constraint file with the library's reader (vsi_parse_file), so
@@ -46,7 +49,12 @@ if(VSI_BUILD_TESTS)
   # (docs/accuracy.md).
   add_test(NAME accuracy_claims
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/claims.sh test ${ACC_ARGS})
+  # The cameras as a COLMAP model: vsi import colmap gives back the
+  # generator's records and the same reconstruction.
+  add_test(NAME accuracy_photos
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_photos.sh ${ACC_ARGS})
   set_tests_properties(accuracy_generator accuracy_scorer PROPERTIES TIMEOUT 120 LABELS accuracy)
+  set_tests_properties(accuracy_photos PROPERTIES TIMEOUT 300 LABELS accuracy)
   if(TARGET vsi_rbf)
     # The study's scenes at 48 across: the truth scores ~0, the oracle's RBF
     # as accurate as measured (docs/accuracy.md's reference row).

@@ -8,8 +8,12 @@
 // grazing the true silhouette (eq. 2); optional noise. The ground truth is
 // written beside it (a one-line shape record), and on request as a level set
 // and a mesh. Everything is a function of the command line and --seed.
+// With --colmap, --images, --masks and --highlights the cameras are also
+// photographs (photo.hpp): a COLMAP model, rendered images and masks, and the
+// true highlight pixels, from which `vsi import colmap` gives the same records.
 #include "observe.hpp"
 #include "options.hpp"
+#include "photo.hpp"
 #include "rng.hpp"
 #include "shapes.hpp"
 #include "truth_surface.hpp"
@@ -40,7 +44,12 @@ const char *kUsage =
     "the centre), wave:N:X0:X1:Y:AMP:PERIODS:Z (a path from x = X0 to X1 at height Z,\n"
     "y = Y + AMP sin(2 pi PERIODS s)). Noise: points get N(0, S^2) per coordinate;\n"
     "a direction is turned by a Gaussian of DEG degrees along each of two axes\n"
-    "perpendicular to it (its mean angle is DEG * 1.2533).";
+    "perpendicular to it (its mean angle is DEG * 1.2533).\n"
+    "Photographs: every camera is also an image (view_NN.png, looking at the shape's\n"
+    "centre, one PINHOLE or OPENCV camera whose focal length frames the shape in\n"
+    "every view): --colmap writes their COLMAP model (with the points and their\n"
+    "tracks), --highlights the pixels of the specular records, --images and --masks\n"
+    "rendered pictures (glossy, lit by the scene's lights) and silhouettes.";
 
 std::vector<Option> table() {
     return {
@@ -64,9 +73,19 @@ std::vector<Option> table() {
         {"--ray-noise", nullptr, "DEG", "noise on the ray directions, degrees (default 0)"},
         {"--light-noise", nullptr, "DEG", "noise on the sun's direction, per record, degrees (default 0)"},
         {"--seed", nullptr, "N", "random seed (default 1)"},
+        {"--digits", nullptr, "N", "significant digits of the records' numbers, 6..17 (default 12; 17: exact)"},
         {"--domain", nullptr, "auto|none|X0,Y0,Z0,X1,Y1,Z1",
          "domain record: the shape's box grown by --margin (auto, the default), none, or a box"},
         {"--margin", nullptr, "F", "margin of the auto domain, fraction of the object size (default 0.25)"},
+        {"--colmap", nullptr, "DIR", "a COLMAP sparse model of the cameras and points: cameras, images, points3D .txt"},
+        {"--colmap-binary", nullptr, nullptr, "with --colmap: the .bin files instead of .txt"},
+        {"--highlights", nullptr, "FILE", "with --colmap: the specular records' pixels (vsi import colmap --highlights)"},
+        {"--images", nullptr, "DIR", "a rendered 8-bit grey PNG per camera"},
+        {"--masks", nullptr, "DIR", "a silhouette mask PNG per camera (255 inside, the pixel's coverage on the edge)"},
+        {"--image-size", nullptr, "WxH", "the photographs' size in pixels (default 160x120)"},
+        {"--distortion", nullptr, "opencv[:K1,K2,P1,P2]",
+         "an OPENCV camera with this distortion (default none: PINHOLE; opencv alone: -0.12,0.04,0.001,-0.0007)"},
+        {"--samples", nullptr, "N", "rays per pixel along each axis for --images and --masks (default 4)"},
     };
 }
 
@@ -125,13 +144,94 @@ V3 perturb(const V3 &d, double sigma, Rng &rng) {
     return (d + std::tan(std::hypot(a, b)) * (a * t1 + b * t2).unitSafe()).unitSafe();
 }
 
-std::string v3s(const V3 &v) {
+// Numbers of comments: 12 significant digits; of records: --digits (12 by
+// default, which rounds away last-bit differences between maths libraries;
+// 17 writes the doubles exactly).
+int gDigits = 12;
+std::string v3s(const V3 &v, int digits = 12) {
     char b[128];
-    std::snprintf(b, sizeof b, "%.12g %.12g %.12g", v[0], v[1], v[2]);
+    std::snprintf(b, sizeof b, "%.*g %.*g %.*g", digits, v[0], digits, v[1], digits, v[2]);
     return b;
 }
+std::string v3r(const V3 &v) { return v3s(v, gDigits); }
 
 double deg(double rad) { return rad * 180 / kPi; }
+
+// The photographs' camera and views (photo.hpp), from the options; before
+// anything is written, so that a bad option writes nothing.
+struct Photos {
+    PhotoCamera cam;
+    std::vector<PhotoView> views;
+};
+
+Photos photoSetup(const Options &o, const Shape &S, const std::vector<V3> &cams) {
+    if (o.has("--highlights") && !o.has("--colmap"))
+        throw std::runtime_error("--highlights needs --colmap (the model its image names refer to)");
+    if (o.has("--colmap-binary") && !o.has("--colmap")) throw std::runtime_error("--colmap-binary needs --colmap");
+    if (!o.has("--colmap") && !o.has("--images") && !o.has("--masks"))
+        throw std::runtime_error("--image-size, --distortion and --samples need --colmap, --images or --masks");
+    if (cams.empty()) throw std::runtime_error("--colmap, --images and --masks need cameras");
+    Photos p;
+    PhotoCamera &cam = p.cam;
+    const std::string size = o.get("--image-size", "160x120");
+    const size_t x = size.find('x');
+    char *e1 = nullptr, *e2 = nullptr;
+    const long w = x == std::string::npos ? 0 : std::strtol(size.c_str(), &e1, 10);
+    const long h = x == std::string::npos ? 0 : std::strtol(size.c_str() + x + 1, &e2, 10);
+    if (x == std::string::npos || e1 != size.c_str() + x || *e2 || w < 8 || h < 8 || w > 8192 || h > 8192)
+        throw std::runtime_error("--image-size '" + size + "': expected WxH, 8..8192 pixels each");
+    cam.width = int(w), cam.height = int(h);
+    cam.cx = 0.5 * cam.width, cam.cy = 0.5 * cam.height;
+    if (o.has("--distortion")) {
+        const std::string d = o.get("--distortion");
+        cam.opencv = true;
+        if (d == "opencv") {
+            cam.k1 = -0.12, cam.k2 = 0.04, cam.p1 = 0.001, cam.p2 = -0.0007;
+        } else if (d.rfind("opencv:", 0) == 0) {
+            const std::vector<double> k = parseList(d.substr(7), 4, "--distortion");
+            cam.k1 = k[0], cam.k2 = k[1], cam.p1 = k[2], cam.p2 = k[3];
+        } else {
+            throw std::runtime_error("--distortion '" + d + "': expected opencv or opencv:K1,K2,P1,P2");
+        }
+    }
+    const int digits = cams.size() > 100 ? int(std::to_string(cams.size() - 1).size()) : 2;
+    for (size_t k = 0; k < cams.size(); ++k) {
+        char name[64];
+        std::snprintf(name, sizeof name, "view_%0*zu.png", digits, k);
+        p.views.push_back(lookAt(name, cams[k], S.centre()));
+    }
+    cam.f = fitFocal(S, p.views, cam, 0.85);
+    return p;
+}
+
+// Writes what was asked for of the photographs.
+void photoWrite(const Options &o, int argc, char **argv, const Photos &p, const Shape &S,
+                const std::vector<Light> &lights, const std::vector<PhotoPoint> &points,
+                const std::vector<PhotoHighlight> &highlights) {
+    std::string made;
+    if (o.has("--colmap")) {
+        const ColmapStats st = writeColmap(o.get("--colmap"), o.has("--colmap-binary"), S, p.cam, p.views, points);
+        made += " model " + o.get("--colmap") + " (" + std::to_string(st.observations) + " observations";
+        if (st.shortTracks) made += ", " + std::to_string(st.shortTracks) + " points seen by fewer than 3 images";
+        made += ")";
+    }
+    if (o.has("--highlights")) {
+        std::string header = "# the specular records' pixels, written by vsi_scene:";
+        for (int i = 1; i < argc; ++i) header += std::string(" ") + argv[i];
+        header += "\n# IMAGE_NAME U V [LIGHT]: COLMAP pixels (the top-left pixel's centre is 0.5 0.5);"
+                  " no light: the camera's flash (vsi import colmap --light flash)\n";
+        writeHighlights(o.get("--highlights"), p.cam, p.views, highlights, header);
+        made += " highlights " + o.get("--highlights") + " (" + std::to_string(highlights.size()) + ")";
+    }
+    if (o.has("--images") || o.has("--masks")) {
+        renderPhotos(o.get("--images"), o.get("--masks"), S, p.cam, p.views, lights,
+                     int(o.number("--samples", 4, 1, 64)));
+        if (o.has("--images")) made += " images " + o.get("--images");
+        if (o.has("--masks")) made += " masks " + o.get("--masks");
+    }
+    std::fprintf(stderr, "vsi_scene: %zu photographs %dx%d (focal %.4g px%s):%s\n", p.views.size(), p.cam.width,
+                 p.cam.height, p.cam.f, p.cam.opencv ? ", OPENCV" : "", made.c_str());
+}
 
 int run(int argc, char **argv) {
     Options o(kUsage, table());
@@ -151,6 +251,7 @@ int run(int argc, char **argv) {
     const double lNoise = o.number("--light-noise", 0, 0, 90) * kPi / 180;
     const double margin = o.number("--margin", 0.25, 0, 10);
     const uint64_t seed = uint64_t(o.number("--seed", 1, 0, 1e15));
+    gDigits = int(o.number("--digits", 12, 6, 17));
     if (contours && !S.closed()) throw std::runtime_error("--contours needs a closed shape (a patch's outline is its cut, not a contour)");
     // Separate streams: the same seed gives the same points and cameras
     // whatever noise is asked for.
@@ -173,7 +274,7 @@ int run(int argc, char **argv) {
     }
 
     std::vector<std::string> lines;
-    char buf[512];
+    char buf[1024];
     // Points: given ones moved onto the surface, then random ones.
     std::vector<V3> points;
     for (const std::string &p : o.all("--point")) {
@@ -211,11 +312,13 @@ int run(int argc, char **argv) {
             ++got;
         }
     }
+    std::vector<PhotoPoint> photoPoints;
     for (const V3 &y : points) {
         V3 q = y;
         if (pNoise > 0) q += pNoise * V3(pointRng.normal(), pointRng.normal(), pointRng.normal());
-        if (pNoise > 0) std::snprintf(buf, sizeof buf, "point    %s   # true %s", v3s(q).c_str(), v3s(y).c_str());
-        else std::snprintf(buf, sizeof buf, "point    %s", v3s(q).c_str());
+        photoPoints.push_back(PhotoPoint{y, q});
+        if (pNoise > 0) std::snprintf(buf, sizeof buf, "point    %s   # true %s", v3r(q).c_str(), v3s(y).c_str());
+        else std::snprintf(buf, sizeof buf, "point    %s", v3r(q).c_str());
         lines.push_back(buf);
     }
 
@@ -238,6 +341,11 @@ int run(int argc, char **argv) {
     }
     if (!cams.empty() && lights.empty() && !contours)
         throw std::runtime_error("cameras but no --sun, --flash or --contours: they would record nothing");
+    std::unique_ptr<Photos> photos;
+    for (const char *opt : {"--colmap", "--colmap-binary", "--highlights", "--images", "--masks", "--image-size",
+                            "--distortion", "--samples"})
+        if (o.has(opt) && !photos) photos = std::make_unique<Photos>(photoSetup(o, S, cams));
+    std::vector<PhotoHighlight> photoHighlights;
     int nSpec = 0, nCont = 0, camsSeeing = 0;
     double worstSpec = 0, worstCont = 0;
     for (size_t ci = 0; ci < cams.size(); ++ci) {
@@ -254,9 +362,10 @@ int run(int argc, char **argv) {
                 const V3 l = L.flash ? -r : perturb(L.dir, lNoise, dirRng);
                 std::snprintf(buf, sizeof buf,
                               "specular %s  %s  %s   # camera %zu %s: highlight %s, normal %s, incidence %.1f deg",
-                              v3s(C).c_str(), v3s(r).c_str(), v3s(l).c_str(), ci, L.flash ? "flash" : "sun",
+                              v3r(C).c_str(), v3r(r).c_str(), v3r(l).c_str(), ci, L.flash ? "flash" : "sun",
                               v3s(h.x).c_str(), v3s(h.normal).c_str(), h.incidenceDeg);
                 lines.push_back(buf);
+                photoHighlights.push_back(PhotoHighlight{ci, r, L.flash, l});
                 worstSpec = std::max(worstSpec, h.residualRad);
                 ++nSpec;
                 saw = true;
@@ -270,7 +379,7 @@ int run(int argc, char **argv) {
             const V3 r = perturb(r0, rNoise, dirRng);
             const V3 t = r0.cross(n); // t x r0 = n: outward
             std::snprintf(buf, sizeof buf, "contour  %s  %s  %s   # camera %zu: grazes %s, normal %s",
-                          v3s(C).c_str(), v3s(r).c_str(), v3s(t).c_str(), ci, v3s(cp.x).c_str(),
+                          v3r(C).c_str(), v3r(r).c_str(), v3r(t).c_str(), ci, v3s(cp.x).c_str(),
                           v3s(cp.normal).c_str());
             lines.push_back(buf);
             worstCont = std::max(worstCont, cp.residualRad);
@@ -288,7 +397,7 @@ int run(int argc, char **argv) {
     std::fprintf(f, "\n# truth: %s\n", S.record().c_str());
     std::fprintf(f, "# %zu points, %d specular, %d contour records from %zu cameras (%d see something)\n",
                  points.size(), nSpec, nCont, cams.size(), camsSeeing);
-    if (hasDomain) std::fprintf(f, "domain   %s   %s\n", v3s(dlo).c_str(), v3s(dhi).c_str());
+    if (hasDomain) std::fprintf(f, "domain   %s   %s\n", v3r(dlo).c_str(), v3r(dhi).c_str());
     for (const std::string &l : lines) std::fprintf(f, "%s\n", l.c_str());
     if (std::fclose(f) != 0) throw std::runtime_error(out + ": write failed");
 
@@ -307,6 +416,7 @@ int run(int argc, char **argv) {
         writeVdb(truthLevelSet(S, h, 4, dlo, dhi), o.get("--truth-vdb"));
     }
     if (o.has("--truth-obj")) writeTruthObj(S, o.get("--truth-obj"), 256);
+    if (photos) photoWrite(o, argc, argv, *photos, S, lights, photoPoints, photoHighlights);
     std::fprintf(stderr, "vsi_scene: %s: %zu points, %d specular (worst %.2g deg), %d contour (worst %.2g deg)\n",
                  out.c_str(), points.size(), nSpec, deg(worstSpec), nCont, deg(worstCont));
     return 0;
