@@ -54,7 +54,11 @@ if(VSI_BUILD_TESTS)
   add_test(NAME accuracy_photos
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_photos.sh ${ACC_ARGS})
   set_tests_properties(accuracy_generator accuracy_scorer PROPERTIES TIMEOUT 120 LABELS accuracy)
-  set_tests_properties(accuracy_photos PROPERTIES TIMEOUT 300 LABELS accuracy)
+  # examples/photos is what make.sh makes, and its README's commands recover
+  # the object.
+  add_test(NAME photos_example
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_photo_example.sh ${ACC_ARGS})
+  set_tests_properties(accuracy_photos photos_example PROPERTIES TIMEOUT 300 LABELS accuracy)
   if(TARGET vsi_rbf)
     # The study's scenes at 48 across: the truth scores ~0, the oracle's RBF
     # as accurate as measured (docs/accuracy.md's reference row).
