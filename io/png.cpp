@@ -69,8 +69,8 @@ std::string writePng8(const std::string &path, int w, int h, int channels,
     std::FILE *f = std::fopen(path.c_str(), "wb");
     if (!f) return std::strerror(errno);
     PngError err{};
-    const bool ok = pngEncode(f, w, h, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB_ALPHA,
-                              rows.data(), &err);
+    const bool ok = pngEncode(
+        f, w, h, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB_ALPHA, rows.data(), &err);
     const bool bad = std::ferror(f) != 0;
     const int e = errno;
     const bool closed = std::fclose(f) == 0;
