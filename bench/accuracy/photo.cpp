@@ -250,10 +250,9 @@ ColmapStats writeColmap(const std::string &dir, bool binary, const Shape &s, con
     return st;
 }
 
-void writeHighlights(const std::string &path, const PhotoCamera &cam,
-                     const std::vector<PhotoView> &views, const std::vector<PhotoHighlight> &hs,
-                     const std::string &header) {
-    std::string text = header;
+std::string highlightLines(const PhotoCamera &cam, const std::vector<PhotoView> &views,
+                           const std::vector<PhotoHighlight> &hs) {
+    std::string text;
     char b[512];
     for (const PhotoHighlight &h : hs) {
         const PhotoView &v = views[h.view];
@@ -267,6 +266,10 @@ void writeHighlights(const std::string &path, const PhotoCamera &cam,
                           h.light[1], h.light[2]);
         text += b;
     }
+    return text;
+}
+
+void writeText(const std::string &path, const std::string &text) {
     std::FILE *f = openOut(path, "w");
     std::fputs(text.c_str(), f);
     closeOut(f, path);

@@ -87,12 +87,14 @@ struct PhotoHighlight {
     V3 light;
 };
 
-/// Writes the highlights file of vsi import colmap (IMAGE_NAME U V [LIGHT]):
+/// The lines of vsi import colmap's highlights file (IMAGE_NAME U V [LIGHT]):
 /// a flash highlight without a light (import with --light flash), a sun's
 /// with sun:X,Y,Z. Throws if a pixel falls outside its image.
-void writeHighlights(const std::string &path, const PhotoCamera &cam,
-                     const std::vector<PhotoView> &views, const std::vector<PhotoHighlight> &hs,
-                     const std::string &header);
+std::string highlightLines(const PhotoCamera &cam, const std::vector<PhotoView> &views,
+                           const std::vector<PhotoHighlight> &hs);
+
+/// Writes text to path; throws on failure.
+void writeText(const std::string &path, const std::string &text);
 
 /// Renders every view as an 8-bit grey PNG into imagesDir (unless empty) and
 /// its silhouette mask into masksDir (unless empty), both named as the view.

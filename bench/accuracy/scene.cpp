@@ -162,6 +162,7 @@ double deg(double rad) { return rad * 180 / kPi; }
 struct Photos {
     PhotoCamera cam;
     std::vector<PhotoView> views;
+    int samples = 4; // rays a pixel along each axis
 };
 
 Photos photoSetup(const Options &o, const Shape &S, const std::vector<V3> &cams) {
@@ -182,6 +183,7 @@ Photos photoSetup(const Options &o, const Shape &S, const std::vector<V3> &cams)
         throw std::runtime_error("--image-size '" + size + "': expected WxH, 8..8192 pixels each");
     cam.width = int(w), cam.height = int(h);
     cam.cx = 0.5 * cam.width, cam.cy = 0.5 * cam.height;
+    p.samples = int(o.number("--samples", 4, 1, 64));
     if (o.has("--distortion")) {
         const std::string d = o.get("--distortion");
         cam.opencv = true;
@@ -201,13 +203,21 @@ Photos photoSetup(const Options &o, const Shape &S, const std::vector<V3> &cams)
         p.views.push_back(lookAt(name, cams[k], S.centre()));
     }
     cam.f = fitFocal(S, p.views, cam, 0.85);
+    if (cam.opencv && (o.has("--images") || o.has("--masks")))
+        for (int j = 0; j <= cam.height; ++j)
+            for (int i = 0; i <= cam.width; ++i) {
+                double xn, yn;
+                if (!cam.normalised(i, j, xn, yn))
+                    throw std::runtime_error("--distortion: the camera's distortion cannot be inverted at pixel (" +
+                                             std::to_string(i) + ", " + std::to_string(j) + ") (too strong)");
+            }
     return p;
 }
 
 // Writes what was asked for of the photographs.
-void photoWrite(const Options &o, int argc, char **argv, const Photos &p, const Shape &S,
-                const std::vector<Light> &lights, const std::vector<PhotoPoint> &points,
-                const std::vector<PhotoHighlight> &highlights) {
+void photoWrite(const Options &o, const Photos &p, const Shape &S, const std::vector<Light> &lights,
+                const std::vector<PhotoPoint> &points, const std::vector<PhotoHighlight> &highlights,
+                const std::string &hlText) {
     std::string made;
     if (o.has("--colmap")) {
         const ColmapStats st = writeColmap(o.get("--colmap"), o.has("--colmap-binary"), S, p.cam, p.views, points);
@@ -216,16 +226,11 @@ void photoWrite(const Options &o, int argc, char **argv, const Photos &p, const 
         made += ")";
     }
     if (o.has("--highlights")) {
-        std::string header = "# the specular records' pixels, written by vsi_scene:";
-        for (int i = 1; i < argc; ++i) header += std::string(" ") + argv[i];
-        header += "\n# IMAGE_NAME U V [LIGHT]: COLMAP pixels (the top-left pixel's centre is 0.5 0.5);"
-                  " no light: the camera's flash (vsi import colmap --light flash)\n";
-        writeHighlights(o.get("--highlights"), p.cam, p.views, highlights, header);
+        writeText(o.get("--highlights"), hlText);
         made += " highlights " + o.get("--highlights") + " (" + std::to_string(highlights.size()) + ")";
     }
     if (o.has("--images") || o.has("--masks")) {
-        renderPhotos(o.get("--images"), o.get("--masks"), S, p.cam, p.views, lights,
-                     int(o.number("--samples", 4, 1, 64)));
+        renderPhotos(o.get("--images"), o.get("--masks"), S, p.cam, p.views, lights, p.samples);
         if (o.has("--images")) made += " images " + o.get("--images");
         if (o.has("--masks")) made += " masks " + o.get("--masks");
     }
@@ -389,6 +394,17 @@ int run(int argc, char **argv) {
         camsSeeing += saw;
     }
 
+    // The highlights' pixels before anything is written: one outside its
+    // image is an error.
+    std::string hlText;
+    if (photos && o.has("--highlights")) {
+        hlText = "# the specular records' pixels, written by vsi_scene:";
+        for (int i = 1; i < argc; ++i) hlText += std::string(" ") + argv[i];
+        hlText += "\n# IMAGE_NAME U V [LIGHT]: COLMAP pixels (the top-left pixel's centre is 0.5 0.5);"
+                  " no light: the camera's flash (vsi import colmap --light flash)\n";
+        hlText += highlightLines(photos->cam, photos->views, photoHighlights);
+    }
+
     const std::string out = o.get("--output");
     std::FILE *f = std::fopen(out.c_str(), "w");
     if (!f) throw std::runtime_error(out + ": cannot write");
@@ -416,7 +432,7 @@ int run(int argc, char **argv) {
         writeVdb(truthLevelSet(S, h, 4, dlo, dhi), o.get("--truth-vdb"));
     }
     if (o.has("--truth-obj")) writeTruthObj(S, o.get("--truth-obj"), 256);
-    if (photos) photoWrite(o, argc, argv, *photos, S, lights, photoPoints, photoHighlights);
+    if (photos) photoWrite(o, *photos, S, lights, photoPoints, photoHighlights, hlText);
     std::fprintf(stderr, "vsi_scene: %s: %zu points, %d specular (worst %.2g deg), %d contour (worst %.2g deg)\n",
                  out.c_str(), points.size(), nSpec, deg(worstSpec), nCont, deg(worstCont));
     return 0;
