@@ -101,11 +101,52 @@ def highlights(images, masks, path):
     return None
 
 
+def contours(masks, model, scene):
+    cam = [l.split() for l in open(os.path.join(model, "cameras.txt")) if l.strip() and l[0] != "#"][0]
+    if cam[1] != "PINHOLE":
+        return "contours: a PINHOLE camera only, not " + cam[1]
+    fx, fy, cx, cy = map(float, cam[4:8])
+    rows = [l.split() for l in open(os.path.join(model, "images.txt")) if l[0] != "#"]
+    views = {}
+    for r in rows[0::2]:
+        w, x, y, z = map(float, r[1:5])
+        R = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+             [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+        views[int(r[0]) - 1] = (R, r[9])
+    worst, count = 0.0, 0
+    for line in open(scene):
+        if not line.startswith("contour"):
+            continue
+        f = line.split("#")[0].split()
+        d = list(map(float, f[4:7]))
+        k = int(line.split("# camera ")[1].split(":")[0])
+        R, name = views[k]
+        p = [sum(R[a][b] * d[b] for b in range(3)) for a in range(3)]
+        u, v = fx * p[0] / p[2] + cx, fy * p[1] / p[2] + cy
+        w, h, m = read_grey(os.path.join(masks, name))
+        x, y = u - 0.5, v - 0.5  # pixel centres at i + 0.5
+        i, j = int(x), int(y)
+        a, b = x - i, y - j
+        val = ((1 - a) * (1 - b) * m[j][i] + a * (1 - b) * m[j][i + 1] + (1 - a) * b * m[j + 1][i] +
+               a * b * m[j + 1][i + 1]) / 255.0
+        worst = max(worst, abs(val - 0.5))
+        count += 1
+    if count == 0:
+        return scene + ": no contour record"
+    if worst > 0.2:
+        return "contours: a mask reads %.3f at its silhouette, not 0.5 within 0.2" % (0.5 + worst)
+    print("%d contour rays on the masks' silhouettes: coverage 0.5 within %.3f" % (count, worst))
+    return None
+
+
 def main(argv):
     if len(argv) == 4 and argv[1] == "same":
         err = same(argv[2], argv[3])
     elif len(argv) == 5 and argv[1] == "highlights":
         err = highlights(argv[2], argv[3], argv[4])
+    elif len(argv) == 5 and argv[1] == "contours":
+        err = contours(argv[2], argv[3], argv[4])
     else:
         print(__doc__, file=sys.stderr)
         return 2

@@ -13,7 +13,8 @@
 # 17 the generator's numbers are exact and the differences are those of the
 # round trip alone (quaternion, pixel, back-projection: ~1e-15); at the
 # default 12 digits, its own rounding (~1e-12). Text and binary models import
-# to the same records. Then the reconstruction: from the imported file and
+# to the same records; the masks' silhouettes are where the generator's
+# contour rays graze the shape. Then the reconstruction: from the imported file and
 # from the generator's (both with the import's domain record, since the
 # generator's domain is the shape's box and the import's the points' box),
 # the level set is the same, byte for byte (the mesh), and the report's
@@ -80,6 +81,12 @@ awk '!/^#/ { n++; if ($8 > 0) pos++ } END { exit !(n == 30 && pos == 30) }' nois
 awk '!/^#/ { t = (NF - 8) / 2; if (t < 3) short++ } END { exit short > 0 }' text/points3D.txt &&
     ok "every point has a track of 3 or more images (the import's default --min-track)" ||
     bad "short tracks in points3D.txt"
+
+# The masks agree with the model: the generator's contour rays, projected
+# with the model's camera and poses, fall on the silhouettes (a quarter-pixel
+# shift of the pixel convention fails this).
+"$SCENE" $scene --contours 16 -o cont.txt --colmap cmodel --masks masks 2> log || { cat log; exit 1; }
+python3 "$HERE/photo_check.py" contours masks cmodel cont.txt > out && ok "$(cat out)" || bad "masks and contours"
 
 # The reconstruction from either file.
 dom=$(grep '^domain' text.txt)
