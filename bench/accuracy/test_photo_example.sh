@@ -67,4 +67,32 @@ if "$SCORE" --truth "$EX/truth.txt" --constraints c.txt object.vdb --expect 'rms
 else
     bad "the reconstruction: $(cat err)"
 fi
+
+# From the images themselves: the detector finds each image's one highlight
+# within a pixel of the true one, and the masks' contours join the records.
+"$VSI" highlights "$EX"/images/*.png -o found.txt --max-area 64 --quiet || bad "vsi highlights"
+m=$(awk 'FNR == 1 { f++ } /^#/ || NF < 3 { next }
+         f == 1 { u[$1] = $2; v[$1] = $3; n++; next }
+         { if (!($1 in u) || ($1 in seen)) { extra++; next }
+           seen[$1] = 1; d = sqrt(($2 - u[$1])^2 + ($3 - v[$1])^2); if (d > w) w = d }
+         END { k = 0; for (i in seen) k++
+               printf "%d of %d found, %d other, worst %.3f px", k, n, extra, w
+               exit !(k == n && extra == 0 && w < 1) }' "$EX/highlights.txt" found.txt) &&
+    ok "vsi highlights: $m" || bad "vsi highlights: $m"
+"$VSI" import colmap "$EX/model" --highlights found.txt --light flash --masks "$EX/masks" \
+    -o cm.txt --quiet || bad "vsi import colmap --masks"
+nc=$(grep -c '^contour' cm.txt)
+[ "$nc" -gt 200 ] && ok "$nc contour records from the masks" || bad "only $nc contour records"
+start=$(date +%s)
+"$VSI" reconstruct cm.txt -o masked.vdb --resolution 48 --iterations 1000 --quiet ||
+    bad "vsi reconstruct (masks)"
+secs=$(($(date +%s) - start))
+if "$SCORE" --truth "$EX/truth.txt" --constraints cm.txt masked.vdb --expect 'rms_voxels<0.35' \
+    --expect 'max_voxels<2' --expect 'completeness>0.95' --expect 'coverage_size>0.9' \
+    --expect 'points_max_voxels<0.2' > score_m.txt 2> err; then
+    ok "from the images, recovered in ${secs} s: $(grep -E '^(rms_voxels|max_voxels|completeness|coverage_size|rays_hit) ' score_m.txt |
+        awk '{ printf "%s %.3g  ", $1, $2 }')"
+else
+    bad "the reconstruction from the images: $(cat err)"
+fi
 exit $fail
