@@ -22,8 +22,6 @@ find_package(TBB REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
-# The bending model's solver (narrowband/bending.cpp only: sparse products, Cholesky).
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 if(VSI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
@@ -62,8 +60,6 @@ add_library(vsi_engine STATIC
 target_include_directories(vsi_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
                                       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(vsi_engine PRIVATE ${VSI_WARNINGS} ${VSI_CXX_QUIET})
-set_source_files_properties(narrowband/bending.cpp PROPERTIES INCLUDE_DIRECTORIES
-                            "$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>")
 target_link_libraries(vsi_engine PUBLIC OpenVDB::openvdb TBB::tbb OpenEXR::OpenEXR PNG::PNG
                       Threads::Threads m)
 # Not built with -fvisibility=hidden: OpenVDB's header templates then get
