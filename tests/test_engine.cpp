@@ -707,6 +707,19 @@ TEST(Bending, SphereStaysPutAtTwoRadii) {
         // Measured 0.14 (R = 12 voxels) and 0.28 (24 voxels) after 12 steps:
         // the 0.1 is not met yet (docs/method.md, "Bending model").
         EXPECT_LT(rms, 0.4) << "R = " << R;
+        // The radius itself stays (scale invariance): the mean of |x| - phi
+        // near the zero set, measured -0.05 and -0.04 voxel; the drift above
+        // is a change of shape, not a shrinking.
+        double sum = 0;
+        int cnt = 0;
+        for (auto v = phi->cbeginValueOn(); v; ++v)
+            if (std::fabs(*v) < h) {
+                sum += phi->indexToWorld(v.getCoord()).length() - *v - R;
+                ++cnt;
+            }
+        ASSERT_GT(cnt, 0);
+        RecordProperty(R < 1 ? "radius_small_mean" : "radius_large_mean", std::to_string(sum / cnt / h));
+        EXPECT_LT(std::fabs(sum / cnt / h), 0.1) << "R = " << R;
     }
 }
 
