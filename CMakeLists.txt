@@ -57,6 +57,7 @@ add_library(vsi_engine STATIC
   io/png.cpp
   io/report.cpp
   io/parse.c
+  io/message.c
   io/colmap.c
   io/image.cpp
   io/highlights.c

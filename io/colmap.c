@@ -10,6 +10,7 @@
  */
 #define _POSIX_C_SOURCE 200809L /* fileno, fstat, getpid */
 
+#include "message.h"
 #include "vsi.h"
 
 #include "io/image.h"
@@ -24,14 +25,6 @@
 #include <unistd.h>
 
 /* ---- messages ------------------------------------------------------------ */
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...) {
-    if (!err || errlen == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 /* A token as shown in a message: at most 40 bytes, "..." when cut, bytes that
  * are not printable ASCII as '?'. */
@@ -95,24 +88,24 @@ static void intrinsics(const vsi_colmap_camera *c, double *fx, double *fy, doubl
 static int check_camera(const vsi_colmap_camera *c, const char *where, char *err, size_t errlen) {
     const struct model_spec *ms = &MODELS[c->model];
     if (c->width < 1 || c->height < 1 || c->width > 1000000 || c->height > 1000000) {
-        set_err(err, errlen, "%s: camera %u: image size %llux%llu is not within 1..1000000", where,
-                c->id, (unsigned long long)c->width, (unsigned long long)c->height);
+        vsiio_set_err(err, errlen, "%s: camera %u: image size %llux%llu is not within 1..1000000",
+                      where, c->id, (unsigned long long)c->width, (unsigned long long)c->height);
         return 0;
     }
     for (int i = 0; i < ms->nparams; i++) {
         double v = c->params[i];
         if (!isfinite(v) || fabs(v) > VSI_PARSE_MAX_ABS) {
-            set_err(err, errlen,
-                    "%s: camera %u: parameter %s = %g is not a finite number of at most 1e15",
-                    where, c->id, ms->params[i], v);
+            vsiio_set_err(err, errlen,
+                          "%s: camera %u: parameter %s = %g is not a finite number of at most 1e15",
+                          where, c->id, ms->params[i], v);
             return 0;
         }
     }
     double fx, fy, cx, cy;
     intrinsics(c, &fx, &fy, &cx, &cy);
     if (!(fx > 0) || !(fy > 0)) {
-        set_err(err, errlen, "%s: camera %u: focal length %s = %.17g must be positive", where,
-                c->id, !(fx > 0) ? ms->params[0] : "fy", !(fx > 0) ? fx : fy);
+        vsiio_set_err(err, errlen, "%s: camera %u: focal length %s = %.17g must be positive", where,
+                      c->id, !(fx > 0) ? ms->params[0] : "fy", !(fx > 0) ? fx : fy);
         return 0;
     }
     return 1;
@@ -133,9 +126,10 @@ static int set_pose(vsi_colmap_image *im, const char *where, char *err, size_t e
     double n =
         sqrt(im->q[0] * im->q[0] + im->q[1] * im->q[1] + im->q[2] * im->q[2] + im->q[3] * im->q[3]);
     if (!(fabs(n - 1) <= 1e-6)) {
-        set_err(err, errlen,
-                "%s: image %u: quaternion (%g, %g, %g, %g) has length %.9g, not 1 (tolerance 1e-6)",
-                where, im->id, im->q[0], im->q[1], im->q[2], im->q[3], n);
+        vsiio_set_err(
+            err, errlen,
+            "%s: image %u: quaternion (%g, %g, %g, %g) has length %.9g, not 1 (tolerance 1e-6)",
+            where, im->id, im->q[0], im->q[1], im->q[2], im->q[3], n);
         return 0;
     }
     for (int i = 0; i < 4; i++) im->q[i] /= n;
@@ -188,7 +182,7 @@ vsi_status vsi_colmap_backproject(const vsi_colmap_camera *cam, const vsi_colmap
                                   double u, double v, double origin[3], double dir[3], char *err,
                                   size_t errlen) {
     if (!cam || !img || !origin || !dir || !isfinite(u) || !isfinite(v)) {
-        set_err(err, errlen, "backproject: bad argument");
+        vsiio_set_err(err, errlen, "backproject: bad argument");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     double fx, fy, cx, cy;
@@ -217,17 +211,18 @@ vsi_status vsi_colmap_backproject(const vsi_colmap_camera *cam, const vsi_colmap
             if (!isfinite(x) || !isfinite(y) || fabs(x) > 1e6 || fabs(y) > 1e6) break;
         }
         if (ok <= 0) {
-            set_err(err, errlen, "pixel (%.9g, %.9g) of image %s: %s", u, v, img->name,
-                    ok < 0 ? "lies beyond the fold of the camera's distortion (no unique ray)"
-                           : "undistortion does not converge in 100 Newton steps (distortion too "
-                             "strong there)");
+            vsiio_set_err(
+                err, errlen, "pixel (%.9g, %.9g) of image %s: %s", u, v, img->name,
+                ok < 0 ? "lies beyond the fold of the camera's distortion (no unique ray)"
+                       : "undistortion does not converge in 100 Newton steps (distortion too "
+                         "strong there)");
             return VSI_ERR_NUMERICAL;
         }
     }
     if (!isfinite(x) || !isfinite(y)) {
-        set_err(err, errlen,
-                "pixel (%.9g, %.9g) of image %s maps to no finite ray (focal length %g)", u, v,
-                img->name, fx < fy ? fx : fy);
+        vsiio_set_err(err, errlen,
+                      "pixel (%.9g, %.9g) of image %s maps to no finite ray (focal length %g)", u,
+                      v, img->name, fx < fy ? fx : fy);
         return VSI_ERR_NUMERICAL;
     }
     /* (x, y, 1) scaled to at most 1 first, so that its length cannot overflow */
@@ -283,8 +278,9 @@ static int next_line(text_in *in, tokens *t, int *comment, char *err, size_t err
     for (size_t k = 0; k < n; k++) {
         unsigned char c = (unsigned char)s[k];
         if ((c < 0x20 && c != '\t') || c == 0x7f) {
-            set_err(err, errlen, "%s:%zu: binary data (byte 0x%02x in column %zu is not text)",
-                    in->name, in->line, (unsigned)c, k + 1);
+            vsiio_set_err(err, errlen,
+                          "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", in->name,
+                          in->line, (unsigned)c, k + 1);
             return NEXT_ERROR;
         }
     }
@@ -334,8 +330,8 @@ static int num_field(const text_in *in, const char *tok, int i, const char *what
     case VSI_NUMBER_RANGE: why = "is out of range (|x| > 1e15)"; break;
     }
     char b[48];
-    set_err(err, errlen, "%s:%zu: field %d (%s) '%s' %s", in->name, in->line, i, what,
-            shown(tok, strlen(tok), b), why);
+    vsiio_set_err(err, errlen, "%s:%zu: field %d (%s) '%s' %s", in->name, in->line, i, what,
+                  shown(tok, strlen(tok), b), why);
     return 0;
 }
 
@@ -357,12 +353,12 @@ static int uint_field(const text_in *in, const char *tok, int i, const char *wha
     if (ok != 1) {
         char b[48];
         if (ok < 0)
-            set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is out of range (at most %llu)",
-                    in->name, in->line, i, what, shown(tok, strlen(tok), b),
-                    (unsigned long long)max);
+            vsiio_set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is out of range (at most %llu)",
+                          in->name, in->line, i, what, shown(tok, strlen(tok), b),
+                          (unsigned long long)max);
         else
-            set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is not an unsigned integer", in->name,
-                    in->line, i, what, shown(tok, strlen(tok), b));
+            vsiio_set_err(err, errlen, "%s:%zu: field %d (%s) '%s' is not an unsigned integer",
+                          in->name, in->line, i, what, shown(tok, strlen(tok), b));
         return 0;
     }
     *out = v;
@@ -379,7 +375,7 @@ typedef struct bin_in {
 
 static int bin_need(bin_in *b, size_t n, const char *what, char *err, size_t errlen) {
     if (b->len - b->pos >= n) return 1;
-    set_err(err, errlen, "%s: truncated at byte %zu (reading %s)", b->name, b->len, what);
+    vsiio_set_err(err, errlen, "%s: truncated at byte %zu (reading %s)", b->name, b->len, what);
     return 0;
 }
 
@@ -410,8 +406,9 @@ static int rd_doubles(bin_in *b, double *out, int n, const char *what, char *err
         uint64_t bits = le(b->data + b->pos + 8 * (size_t)i, 8);
         memcpy(&out[i], &bits, 8);
         if (!isfinite(out[i]) || fabs(out[i]) > VSI_PARSE_MAX_ABS) {
-            set_err(err, errlen, "%s: byte %zu: %s: %g is not a finite number of at most 1e15",
-                    b->name, b->pos + 8 * (size_t)i, what, out[i]);
+            vsiio_set_err(err, errlen,
+                          "%s: byte %zu: %s: %g is not a finite number of at most 1e15", b->name,
+                          b->pos + 8 * (size_t)i, what, out[i]);
             return 0;
         }
     }
@@ -424,17 +421,17 @@ static int check_count(bin_in *b, uint64_t count, size_t min_size, const char *i
                        size_t errlen) {
     uint64_t left = b->len - b->pos;
     if (count <= left / min_size) return 1;
-    set_err(err, errlen,
-            "%s: byte %zu: %llu %s need at least %llu bytes each, the file has %llu left", b->name,
-            b->pos - 8, (unsigned long long)count, items, (unsigned long long)min_size,
-            (unsigned long long)left);
+    vsiio_set_err(err, errlen,
+                  "%s: byte %zu: %llu %s need at least %llu bytes each, the file has %llu left",
+                  b->name, b->pos - 8, (unsigned long long)count, items,
+                  (unsigned long long)min_size, (unsigned long long)left);
     return 0;
 }
 
 static int bin_end(const bin_in *b, char *err, size_t errlen) {
     if (b->pos == b->len) return 1;
-    set_err(err, errlen, "%s: %zu bytes after the last record (from byte %zu)", b->name,
-            b->len - b->pos, b->pos);
+    vsiio_set_err(err, errlen, "%s: %zu bytes after the last record (from byte %zu)", b->name,
+                  b->len - b->pos, b->pos);
     return 0;
 }
 
@@ -489,22 +486,22 @@ static int grow(void **arr, size_t *cap, size_t need, size_t size) {
 }
 
 static vsi_status oom(reading *r) {
-    set_err(r->err, r->errlen, "out of memory reading the COLMAP model");
+    vsiio_set_err(r->err, r->errlen, "out of memory reading the COLMAP model");
     return VSI_ERR_OUT_OF_MEMORY;
 }
 
 static vsi_status finish_cameras(reading *r) {
     vsi_colmap *m = r->m;
     if (m->ncameras == 0) {
-        set_err(r->err, r->errlen, "%s: no cameras", r->names[0]);
+        vsiio_set_err(r->err, r->errlen, "%s: no cameras", r->names[0]);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     qsort(m->cameras, m->ncameras, sizeof *m->cameras, cmp_camera);
     for (size_t i = 1; i < m->ncameras; i++)
         if (m->cameras[i].id == m->cameras[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: camera %u is defined twice (%s %zu and %zu)",
-                    r->names[0], m->cameras[i].id, src_word(m), m->cameras[i - 1].source,
-                    m->cameras[i].source);
+            vsiio_set_err(r->err, r->errlen, "%s: camera %u is defined twice (%s %zu and %zu)",
+                          r->names[0], m->cameras[i].id, src_word(m), m->cameras[i - 1].source,
+                          m->cameras[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     return VSI_OK;
@@ -537,15 +534,15 @@ static const vsi_colmap_image *find_image_id(const vsi_colmap *m, uint32_t id) {
 static vsi_status finish_images(reading *r) {
     vsi_colmap *m = r->m;
     if (m->nimages == 0) {
-        set_err(r->err, r->errlen, "%s: no images", r->names[1]);
+        vsiio_set_err(r->err, r->errlen, "%s: no images", r->names[1]);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     qsort(m->images, m->nimages, sizeof *m->images, cmp_image);
     for (size_t i = 1; i < m->nimages; i++)
         if (m->images[i].id == m->images[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: image %u is defined twice (%s %zu and %zu)",
-                    r->names[1], m->images[i].id, src_word(m), m->images[i - 1].source,
-                    m->images[i].source);
+            vsiio_set_err(r->err, r->errlen, "%s: image %u is defined twice (%s %zu and %zu)",
+                          r->names[1], m->images[i].id, src_word(m), m->images[i - 1].source,
+                          m->images[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     const vsi_colmap_image **idx = malloc(m->nimages * sizeof *idx);
@@ -557,10 +554,10 @@ static vsi_status finish_images(reading *r) {
         const vsi_colmap_image *a = idx[i - 1], *b = idx[i];
         if (strcmp(a->name, b->name) == 0) {
             char sb[48];
-            set_err(r->err, r->errlen,
-                    "%s: images %u and %u have the same name '%s' (%s %zu and %zu)", r->names[1],
-                    a->id, b->id, shown(a->name, strlen(a->name), sb), src_word(m), a->source,
-                    b->source);
+            vsiio_set_err(r->err, r->errlen,
+                          "%s: images %u and %u have the same name '%s' (%s %zu and %zu)",
+                          r->names[1], a->id, b->id, shown(a->name, strlen(a->name), sb),
+                          src_word(m), a->source, b->source);
             st = VSI_ERR_INVALID_ARGUMENT;
         }
     }
@@ -573,9 +570,9 @@ static vsi_status finish_points(reading *r) {
     if (m->npoints > 1) qsort(m->points, m->npoints, sizeof *m->points, cmp_point);
     for (size_t i = 1; i < m->npoints; i++)
         if (m->points[i].id == m->points[i - 1].id) {
-            set_err(r->err, r->errlen, "%s: point %llu is defined twice (%s %zu and %zu)",
-                    r->names[2], (unsigned long long)m->points[i].id, src_word(m),
-                    m->points[i - 1].source, m->points[i].source);
+            vsiio_set_err(r->err, r->errlen, "%s: point %llu is defined twice (%s %zu and %zu)",
+                          r->names[2], (unsigned long long)m->points[i].id, src_word(m),
+                          m->points[i - 1].source, m->points[i].source);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     return VSI_OK;
@@ -586,16 +583,17 @@ static int model_by_name(const text_in *in, const char *tok, int *model, char *e
     for (int i = 0; i < (int)N_MODEL_NAMES; i++)
         if (strcmp(tok, MODEL_NAMES[i]) == 0) {
             if (i >= N_SUPPORTED) {
-                set_err(err, errlen, "%s:%zu: camera model %s is not supported (vsi reads %s)",
-                        in->name, in->line, MODEL_NAMES[i], SUPPORTED);
+                vsiio_set_err(err, errlen,
+                              "%s:%zu: camera model %s is not supported (vsi reads %s)", in->name,
+                              in->line, MODEL_NAMES[i], SUPPORTED);
                 return 0;
             }
             *model = i;
             return 1;
         }
     char b[48];
-    set_err(err, errlen, "%s:%zu: unknown camera model '%s' (vsi reads %s)", in->name, in->line,
-            shown(tok, strlen(tok), b), SUPPORTED);
+    vsiio_set_err(err, errlen, "%s:%zu: unknown camera model '%s' (vsi reads %s)", in->name,
+                  in->line, shown(tok, strlen(tok), b), SUPPORTED);
     return 0;
 }
 
@@ -606,9 +604,10 @@ static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t) {
     while ((rc = next_line(in, t, &comment, r->err, r->errlen)) == NEXT_LINE) {
         if (comment || t->n == 0) continue;
         if (t->n < 4) {
-            set_err(r->err, r->errlen,
-                    "%s:%zu: a camera needs CAMERA_ID MODEL WIDTH HEIGHT PARAMS[], got %zu fields",
-                    in->name, in->line, t->n);
+            vsiio_set_err(
+                r->err, r->errlen,
+                "%s:%zu: a camera needs CAMERA_ID MODEL WIDTH HEIGHT PARAMS[], got %zu fields",
+                in->name, in->line, t->n);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         vsi_colmap_camera c;
@@ -624,8 +623,8 @@ static vsi_status read_cameras_text(reading *r, text_in *in, tokens *t) {
         c.model = (vsi_colmap_camera_model)model;
         const struct model_spec *ms = &MODELS[model];
         if (t->n - 4 != (size_t)ms->nparams) {
-            set_err(r->err, r->errlen, "%s:%zu: camera model %s needs %d parameters, got %zu",
-                    in->name, in->line, MODEL_NAMES[model], ms->nparams, t->n - 4);
+            vsiio_set_err(r->err, r->errlen, "%s:%zu: camera model %s needs %d parameters, got %zu",
+                          in->name, in->line, MODEL_NAMES[model], ms->nparams, t->n - 4);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         c.nparams = ms->nparams;
@@ -653,10 +652,10 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t) {
     while ((rc = next_line(in, t, &comment, r->err, r->errlen)) == NEXT_LINE) {
         if (comment || t->n == 0) continue;
         if (t->n != 10) {
-            set_err(r->err, r->errlen,
-                    "%s:%zu: an image needs IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME (10 "
-                    "fields), got %zu",
-                    in->name, in->line, t->n);
+            vsiio_set_err(r->err, r->errlen,
+                          "%s:%zu: an image needs IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME (10 "
+                          "fields), got %zu",
+                          in->name, in->line, t->n);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         vsi_colmap_image im;
@@ -678,8 +677,9 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t) {
         snprintf(where, sizeof where, "%s:%zu", in->name, in->line);
         im.camera = find_camera_index(m, im.camera_id);
         if (im.camera == (size_t)-1) {
-            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define",
-                    where, im.id, im.camera_id, r->names[0]);
+            vsiio_set_err(r->err, r->errlen,
+                          "%s: image %u names camera %u, which %s does not define", where, im.id,
+                          im.camera_id, r->names[0]);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (!set_pose(&im, where, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
@@ -694,14 +694,15 @@ static vsi_status read_images_text(reading *r, text_in *in, tokens *t) {
         if (rc == NEXT_OOM) return oom(r);
         if (rc == NEXT_ERROR) return VSI_ERR_INVALID_ARGUMENT;
         if (rc == NEXT_EOF) {
-            set_err(r->err, r->errlen,
-                    "%s:%zu: image %u has no POINTS2D line (each image takes two lines; the second "
-                    "may be empty)",
-                    in->name, image_line, im.id);
+            vsiio_set_err(
+                r->err, r->errlen,
+                "%s:%zu: image %u has no POINTS2D line (each image takes two lines; the second "
+                "may be empty)",
+                in->name, image_line, im.id);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (comment || t->n % 3 != 0) {
-            set_err(
+            vsiio_set_err(
                 r->err, r->errlen,
                 "%s:%zu: image %u's POINTS2D line needs X Y POINT3D_ID triples, got %zu fields%s",
                 in->name, in->line, im.id, t->n, comment ? " (a comment)" : "");
@@ -732,10 +733,11 @@ static vsi_status read_points_text(reading *r, text_in *in, tokens *t) {
     while ((rc = next_line(in, t, &comment, r->err, r->errlen)) == NEXT_LINE) {
         if (comment || t->n == 0) continue;
         if (t->n < 8 || (t->n - 8) % 2 != 0) {
-            set_err(r->err, r->errlen,
-                    "%s:%zu: a point needs POINT3D_ID X Y Z R G B ERROR and (IMAGE_ID POINT2D_IDX) "
-                    "pairs, got %zu fields",
-                    in->name, in->line, t->n);
+            vsiio_set_err(
+                r->err, r->errlen,
+                "%s:%zu: a point needs POINT3D_ID X Y Z R G B ERROR and (IMAGE_ID POINT2D_IDX) "
+                "pairs, got %zu fields",
+                in->name, in->line, t->n);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         vsi_colmap_point p;
@@ -761,10 +763,11 @@ static vsi_status read_points_text(reading *r, text_in *in, tokens *t) {
                             r->errlen))
                 return VSI_ERR_INVALID_ARGUMENT;
             if (!find_image_id(m, (uint32_t)iid)) {
-                set_err(r->err, r->errlen,
-                        "%s:%zu: point %llu's track names image %llu, which %s does not define",
-                        in->name, in->line, (unsigned long long)p.id, (unsigned long long)iid,
-                        r->names[1]);
+                vsiio_set_err(
+                    r->err, r->errlen,
+                    "%s:%zu: point %llu's track names image %llu, which %s does not define",
+                    in->name, in->line, (unsigned long long)p.id, (unsigned long long)iid,
+                    r->names[1]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
         }
@@ -801,14 +804,15 @@ static vsi_status read_cameras_bin(reading *r, bin_in *b) {
         if (model >= N_SUPPORTED) {
             const char *nm = vsi_colmap_model_name((int)model);
             if (nm)
-                set_err(r->err, r->errlen,
-                        "%s: byte %zu: camera %u: camera model %s (id %u) is not supported (vsi "
-                        "reads %s)",
-                        b->name, c.source, id, nm, model, SUPPORTED);
+                vsiio_set_err(
+                    r->err, r->errlen,
+                    "%s: byte %zu: camera %u: camera model %s (id %u) is not supported (vsi "
+                    "reads %s)",
+                    b->name, c.source, id, nm, model, SUPPORTED);
             else
-                set_err(r->err, r->errlen,
-                        "%s: byte %zu: camera %u: unknown camera model id %d (vsi reads %s)",
-                        b->name, c.source, id, (int32_t)model, SUPPORTED);
+                vsiio_set_err(r->err, r->errlen,
+                              "%s: byte %zu: camera %u: unknown camera model id %d (vsi reads %s)",
+                              b->name, c.source, id, (int32_t)model, SUPPORTED);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         c.model = (vsi_colmap_camera_model)model;
@@ -852,21 +856,23 @@ static vsi_status read_images_bin(reading *r, bin_in *b) {
         const unsigned char *nul = memchr(s, 0, b->len - b->pos);
         snprintf(what, sizeof what, "image %u's name", id);
         if (!nul) {
-            set_err(r->err, r->errlen, "%s: truncated at byte %zu (reading %s: no terminating NUL)",
-                    b->name, b->len, what);
+            vsiio_set_err(r->err, r->errlen,
+                          "%s: truncated at byte %zu (reading %s: no terminating NUL)", b->name,
+                          b->len, what);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         size_t nl = (size_t)(nul - s);
         snprintf(where, sizeof where, "%s: byte %zu", b->name, im.source);
         if (nl == 0 || nl > 4096) {
-            set_err(r->err, r->errlen, "%s: image %u's name is %s", where, id,
-                    nl == 0 ? "empty" : "longer than 4096 bytes");
+            vsiio_set_err(r->err, r->errlen, "%s: image %u's name is %s", where, id,
+                          nl == 0 ? "empty" : "longer than 4096 bytes");
             return VSI_ERR_INVALID_ARGUMENT;
         }
         for (size_t k = 0; k < nl; k++)
             if (s[k] < 0x20 || s[k] == 0x7f) {
-                set_err(r->err, r->errlen, "%s: image %u's name holds the control byte 0x%02x",
-                        where, id, (unsigned)s[k]);
+                vsiio_set_err(r->err, r->errlen,
+                              "%s: image %u's name holds the control byte 0x%02x", where, id,
+                              (unsigned)s[k]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
         b->pos += nl + 1;
@@ -877,8 +883,9 @@ static vsi_status read_images_bin(reading *r, bin_in *b) {
         b->pos += (size_t)im.num_points2d * 24; /* x, y, point3D_id: not needed */
         im.camera = find_camera_index(m, im.camera_id);
         if (im.camera == (size_t)-1) {
-            set_err(r->err, r->errlen, "%s: image %u names camera %u, which %s does not define",
-                    where, im.id, im.camera_id, r->names[0]);
+            vsiio_set_err(r->err, r->errlen,
+                          "%s: image %u names camera %u, which %s does not define", where, im.id,
+                          im.camera_id, r->names[0]);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         if (!set_pose(&im, where, r->err, r->errlen)) return VSI_ERR_INVALID_ARGUMENT;
@@ -920,9 +927,10 @@ static vsi_status read_points_bin(reading *r, bin_in *b) {
         for (uint64_t k = 0; k < p.track_length; k++) {
             uint32_t iid = (uint32_t)le(b->data + b->pos, 4);
             if (!find_image_id(m, iid)) {
-                set_err(r->err, r->errlen,
-                        "%s: byte %zu: point %llu's track names image %u, which %s does not define",
-                        b->name, b->pos, (unsigned long long)p.id, iid, r->names[1]);
+                vsiio_set_err(
+                    r->err, r->errlen,
+                    "%s: byte %zu: point %llu's track names image %u, which %s does not define",
+                    b->name, b->pos, (unsigned long long)p.id, iid, r->names[1]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
             b->pos += 8;
@@ -946,7 +954,7 @@ vsi_status vsi_colmap_read_memory(int binary, const char *const names[3], const 
                                   const size_t len[3], vsi_colmap **out, char *err, size_t errlen) {
     if (err && errlen) err[0] = '\0';
     if (!out || !data || !len) {
-        set_err(err, errlen, "vsi_colmap_read_memory: NULL argument");
+        vsiio_set_err(err, errlen, "vsi_colmap_read_memory: NULL argument");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     *out = NULL;
@@ -994,13 +1002,13 @@ static int read_whole(const char *path, char **data, size_t *len, vsi_status *st
     *len = 0;
     FILE *fp = fopen(path, "rb");
     if (!fp) {
-        set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         *st = VSI_ERR_IO;
         return 0;
     }
     struct stat sb;
     if (fstat(fileno(fp), &sb) != 0 || !S_ISREG(sb.st_mode)) {
-        set_err(err, errlen, "%s: not a regular file", path);
+        vsiio_set_err(err, errlen, "%s: not a regular file", path);
         fclose(fp);
         *st = VSI_ERR_IO;
         return 0;
@@ -1009,7 +1017,7 @@ static int read_whole(const char *path, char **data, size_t *len, vsi_status *st
     char *buf = malloc(cap);
     if (!buf) {
         fclose(fp);
-        set_err(err, errlen, "%s: out of memory (%zu bytes)", path, cap);
+        vsiio_set_err(err, errlen, "%s: out of memory (%zu bytes)", path, cap);
         *st = VSI_ERR_OUT_OF_MEMORY;
         return 0;
     }
@@ -1019,7 +1027,7 @@ static int read_whole(const char *path, char **data, size_t *len, vsi_status *st
             if (!nb) {
                 free(buf);
                 fclose(fp);
-                set_err(err, errlen, "%s: out of memory", path);
+                vsiio_set_err(err, errlen, "%s: out of memory", path);
                 *st = VSI_ERR_OUT_OF_MEMORY;
                 return 0;
             }
@@ -1034,7 +1042,7 @@ static int read_whole(const char *path, char **data, size_t *len, vsi_status *st
     fclose(fp);
     if (bad) {
         free(buf);
-        set_err(err, errlen, "%s: read error", path);
+        vsiio_set_err(err, errlen, "%s: read error", path);
         *st = VSI_ERR_IO;
         return 0;
     }
@@ -1052,16 +1060,16 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
     static const char *const BASE[3] = {"cameras", "images", "points3D"};
     if (out) *out = NULL;
     if (!dir || !*dir || !out) {
-        set_err(err, errlen, "no COLMAP model directory given");
+        vsiio_set_err(err, errlen, "no COLMAP model directory given");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     struct stat sb;
     if (stat(dir, &sb) != 0) {
-        set_err(err, errlen, "%s: cannot open: %s", dir, strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot open: %s", dir, strerror(errno));
         return VSI_ERR_IO;
     }
     if (!S_ISDIR(sb.st_mode)) {
-        set_err(
+        vsiio_set_err(
             err, errlen,
             "%s: not a directory (a COLMAP model is a directory with cameras, images and points3D)",
             dir);
@@ -1084,7 +1092,7 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
         if (have[f] == 0) {
             char sub[4200];
             snprintf(sub, sizeof sub, "%s/0", dir);
-            set_err(
+            vsiio_set_err(
                 err, errlen,
                 "%s: no COLMAP model here (cameras, images and points3D as .bin or .txt)%s", dir,
                 file_exists(sub) ? "; COLMAP writes models into numbered subdirectories: try DIR/0"
@@ -1094,8 +1102,8 @@ vsi_status vsi_colmap_read_dir(const char *dir, vsi_colmap **out, char *err, siz
             while (!file_exists(paths[f][present])) present++;
             for (int k = 0; k < 3; k++)
                 if (!file_exists(paths[f][k])) {
-                    set_err(err, errlen, "%s: missing (the model has %s)", paths[f][k],
-                            paths[f][present]);
+                    vsiio_set_err(err, errlen, "%s: missing (the model has %s)", paths[f][k],
+                                  paths[f][present]);
                     break;
                 }
         }
@@ -1157,7 +1165,7 @@ int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, s
     else if (strncmp(text, "point:", 6) == 0)
         out->kind = VSI_COLMAP_LIGHT_POINT, rest = text + 6;
     else {
-        set_err(err, errlen, "light '%s': %s", shown(text, strlen(text), b), USAGE);
+        vsiio_set_err(err, errlen, "light '%s': %s", shown(text, strlen(text), b), USAGE);
         return -1;
     }
     char part[64];
@@ -1165,22 +1173,22 @@ int vsi_colmap_parse_light(const char *text, vsi_colmap_light *out, char *err, s
         const char *c = a < 2 ? strchr(rest, ',') : rest + strlen(rest);
         size_t n = c ? (size_t)(c - rest) : 0;
         if (!c || n >= sizeof part || (a == 2 && strchr(rest, ','))) {
-            set_err(err, errlen, "light '%s': %s", shown(text, strlen(text), b), USAGE);
+            vsiio_set_err(err, errlen, "light '%s': %s", shown(text, strlen(text), b), USAGE);
             return -1;
         }
         memcpy(part, rest, n);
         part[n] = '\0';
         if (vsi_parse_number(part, &out->v[a]) != VSI_NUMBER_OK) {
             char b2[48];
-            set_err(err, errlen, "light '%s': '%s' is not a finite decimal number",
-                    shown(text, strlen(text), b), shown(part, n, b2));
+            vsiio_set_err(err, errlen, "light '%s': '%s' is not a finite decimal number",
+                          shown(text, strlen(text), b), shown(part, n, b2));
             return -1;
         }
         rest = c + 1;
     }
     if (out->kind == VSI_COLMAP_LIGHT_SUN && out->v[0] == 0 && out->v[1] == 0 && out->v[2] == 0) {
-        set_err(err, errlen, "light '%s': the sun's direction has zero length",
-                shown(text, strlen(text), b));
+        vsiio_set_err(err, errlen, "light '%s': the sun's direction has zero length",
+                      shown(text, strlen(text), b));
         return -1;
     }
     return 0;
@@ -1271,15 +1279,16 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
         }
         if (nt == 0) continue;
         if (nt != 3 && nt != 4) {
-            set_err(err, errlen, "%s:%zu: a highlight needs IMAGE_NAME U V [LIGHT], got %zu fields",
-                    name, in.line, nt);
+            vsiio_set_err(err, errlen,
+                          "%s:%zu: a highlight needs IMAGE_NAME U V [LIGHT], got %zu fields", name,
+                          in.line, nt);
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
         const vsi_colmap_image *im = vsi_colmap_find_image(m, t.tok[0]);
         if (!im) {
-            set_err(err, errlen, "%s:%zu: no image named '%s' in the model", name, in.line,
-                    shown(t.tok[0], strlen(t.tok[0]), b));
+            vsiio_set_err(err, errlen, "%s:%zu: no image named '%s' in the model", name, in.line,
+                          shown(t.tok[0], strlen(t.tok[0]), b));
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
@@ -1292,25 +1301,27 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
         }
         if (!(uv[0] >= 0 && uv[0] <= (double)cam->width && uv[1] >= 0 &&
               uv[1] <= (double)cam->height)) {
-            set_err(err, errlen,
-                    "%s:%zu: pixel (%.17g, %.17g) is outside image %s (%llu x %llu; pixel centres "
-                    "at k + 0.5)",
-                    name, in.line, uv[0], uv[1], im->name, (unsigned long long)cam->width,
-                    (unsigned long long)cam->height);
+            vsiio_set_err(
+                err, errlen,
+                "%s:%zu: pixel (%.17g, %.17g) is outside image %s (%llu x %llu; pixel centres "
+                "at k + 0.5)",
+                name, in.line, uv[0], uv[1], im->name, (unsigned long long)cam->width,
+                (unsigned long long)cam->height);
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
         vsi_colmap_light light = o->light;
         if (nt == 4 && vsi_colmap_parse_light(t.tok[3], &light, msg, sizeof msg) != 0) {
-            set_err(err, errlen, "%s:%zu: %s", name, in.line, msg);
+            vsiio_set_err(err, errlen, "%s:%zu: %s", name, in.line, msg);
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
         if (light.kind == VSI_COLMAP_LIGHT_NONE) {
-            set_err(err, errlen,
-                    "%s:%zu: no light for this highlight (give --light, or flash, sun:X,Y,Z or "
-                    "point:X,Y,Z on the line)",
-                    name, in.line);
+            vsiio_set_err(
+                err, errlen,
+                "%s:%zu: no light for this highlight (give --light, or flash, sun:X,Y,Z or "
+                "point:X,Y,Z on the line)",
+                name, in.line);
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
@@ -1322,7 +1333,7 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
         r.uv[0] = uv[0], r.uv[1] = uv[1];
         st = vsi_colmap_backproject(cam, im, uv[0], uv[1], r.v, r.v + 3, msg, sizeof msg);
         if (st != VSI_OK) {
-            set_err(err, errlen, "%s:%zu: %s", name, in.line, msg);
+            vsiio_set_err(err, errlen, "%s:%zu: %s", name, in.line, msg);
             break;
         }
         double *O = r.v, *D = r.v + 3, *L = r.v + 6;
@@ -1337,27 +1348,28 @@ static vsi_status read_highlights(const vsi_colmap *m, const vsi_colmap_import_o
             if (have_centroid)
                 for (int a = 0; a < 3; a++) d += (centroid[a] - O[a]) * D[a];
             if (!have_centroid || !(d > 0)) {
-                set_err(err, errlen,
-                        "%s:%zu: a point light needs the kept points' centroid in front of camera "
-                        "%s to place the highlight",
-                        name, in.line, im->name);
+                vsiio_set_err(
+                    err, errlen,
+                    "%s:%zu: a point light needs the kept points' centroid in front of camera "
+                    "%s to place the highlight",
+                    name, in.line, im->name);
                 st = VSI_ERR_INVALID_ARGUMENT;
                 break;
             }
             for (int a = 0; a < 3; a++) L[a] = light.v[a] - (O[a] + d * D[a]);
         }
         if (vsi_add_specular(scratch, O, D, L, NULL) != VSI_OK) {
-            set_err(err, errlen, "%s:%zu: %s", name, in.line, vsi_last_error());
+            vsiio_set_err(err, errlen, "%s:%zu: %s", name, in.line, vsi_last_error());
             st = VSI_ERR_INVALID_ARGUMENT;
             break;
         }
         if (!recs_push(out, &r)) {
-            set_err(err, errlen, "%s:%zu: out of memory", name, in.line);
+            vsiio_set_err(err, errlen, "%s:%zu: out of memory", name, in.line);
             st = VSI_ERR_OUT_OF_MEMORY;
         }
     }
     if (st == VSI_OK && rc == NEXT_OOM) {
-        set_err(err, errlen, "%s:%zu: out of memory", name, in.line);
+        vsiio_set_err(err, errlen, "%s:%zu: out of memory", name, in.line);
         st = VSI_ERR_OUT_OF_MEMORY;
     }
     if (st == VSI_OK && rc == NEXT_ERROR) st = VSI_ERR_INVALID_ARGUMENT;
@@ -1377,7 +1389,7 @@ static int find_mask(const char *dir, const char *name, char *path, size_t n, ch
         snprintf(b, sizeof b, "%s/%.*s.png", dir, (int)(dot - name), name);
     int ha = file_exists(a), hb = b[0] && strcmp(a, b) != 0 && file_exists(b);
     if (ha && hb) {
-        set_err(err, errlen, "image %s has two masks, %s and %s: keep one", name, a, b);
+        vsiio_set_err(err, errlen, "image %s has two masks, %s and %s: keep one", name, a, b);
         return -1;
     }
     if (!ha && !hb) return 0;
@@ -1395,7 +1407,7 @@ static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_option
     char path[4200], msg[1024];
     struct stat sb;
     if (stat(o->masks, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
-        set_err(err, errlen, "%s: not a directory of masks", o->masks);
+        vsiio_set_err(err, errlen, "%s: not a directory of masks", o->masks);
         return VSI_ERR_IO;
     }
     *nmasks = 0;
@@ -1409,11 +1421,11 @@ static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_option
         int rc = vsiimg_read(path, VSIIMG_MASK, &mk, err, errlen);
         if (rc != 0) return rc == -2 ? VSI_ERR_OUT_OF_MEMORY : VSI_ERR_INVALID_ARGUMENT;
         if ((uint64_t)mk.w != cam->width || (uint64_t)mk.h != cam->height) {
-            set_err(err, errlen,
-                    "%s: the mask is %dx%d pixels, image %s is %llux%llu (camera %u): a mask "
-                    "must have its image's size",
-                    path, mk.w, mk.h, im->name, (unsigned long long)cam->width,
-                    (unsigned long long)cam->height, cam->id);
+            vsiio_set_err(err, errlen,
+                          "%s: the mask is %dx%d pixels, image %s is %llux%llu (camera %u): a mask "
+                          "must have its image's size",
+                          path, mk.w, mk.h, im->name, (unsigned long long)cam->width,
+                          (unsigned long long)cam->height, cam->id);
             vsiimg_free(&mk);
             return VSI_ERR_INVALID_ARGUMENT;
         }
@@ -1422,7 +1434,7 @@ static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_option
         rc = vsiimg_contours(&mk, o->mask_blur, o->contour_step, 2.0, &cp, &ncp);
         vsiimg_free(&mk);
         if (rc != 0) {
-            set_err(err, errlen, "%s: out of memory tracing the contours", path);
+            vsiio_set_err(err, errlen, "%s: out of memory tracing the contours", path);
             return VSI_ERR_OUT_OF_MEMORY;
         }
         (*nmasks)++;
@@ -1445,18 +1457,19 @@ static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_option
                 st = vsi_colmap_backproject(cam, im, c->u + e * c->tu, c->v + e * c->tv, ob, db,
                                             msg, sizeof msg);
             if (st != VSI_OK) {
-                set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v, msg);
+                vsiio_set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v,
+                              msg);
                 break;
             }
             for (int a = 0; a < 3; a++) r.v[6 + a] = db[a] - da[a];
             if (vsi_add_contour(scratch, r.v, r.v + 3, r.v + 6, NULL) != VSI_OK) {
-                set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v,
-                        vsi_last_error());
+                vsiio_set_err(err, errlen, "%s: contour point (%.6g, %.6g): %s", path, c->u, c->v,
+                              vsi_last_error());
                 st = VSI_ERR_INVALID_ARGUMENT;
                 break;
             }
             if (!recs_push(out, &r)) {
-                set_err(err, errlen, "%s: out of memory", path);
+                vsiio_set_err(err, errlen, "%s: out of memory", path);
                 st = VSI_ERR_OUT_OF_MEMORY;
             }
         }
@@ -1464,10 +1477,10 @@ static vsi_status read_masks(const vsi_colmap *m, const vsi_colmap_import_option
         if (st != VSI_OK) return st;
     }
     if (*nmasks == 0) {
-        set_err(err, errlen,
-                "%s: no mask for any of the model's %zu images (the mask of image NAME is "
-                "%s/NAME.png, or NAME with its extension replaced by .png)",
-                o->masks, m->nimages, o->masks);
+        vsiio_set_err(err, errlen,
+                      "%s: no mask for any of the model's %zu images (the mask of image NAME is "
+                      "%s/NAME.png, or NAME with its extension replaced by .png)",
+                      o->masks, m->nimages, o->masks);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     return VSI_OK;
@@ -1514,13 +1527,13 @@ static vsi_status write_file(const char *path, const char *header, const char *h
     size_t pl = strlen(path);
     char *tmp = malloc(pl + 64);
     if (!tmp) {
-        set_err(err, errlen, "%s: out of memory", path);
+        vsiio_set_err(err, errlen, "%s: out of memory", path);
         return VSI_ERR_OUT_OF_MEMORY;
     }
     snprintf(tmp, pl + 64, "%s.tmp-%ld", path, (long)getpid());
     FILE *fp = fopen(tmp, "wb");
     if (!fp) {
-        set_err(err, errlen, "%s: cannot write: %s", tmp, strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot write: %s", tmp, strerror(errno));
         free(tmp);
         return VSI_ERR_IO;
     }
@@ -1556,7 +1569,7 @@ static vsi_status write_file(const char *path, const char *header, const char *h
     int bad = ferror(fp);
     if (fclose(fp) != 0) bad = 1;
     if (bad || rename(tmp, path) != 0) {
-        set_err(err, errlen, "%s: cannot write: %s", bad ? tmp : path, strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot write: %s", bad ? tmp : path, strerror(errno));
         remove(tmp);
         free(tmp);
         return VSI_ERR_IO;
@@ -1572,26 +1585,27 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
     if (err && errlen) err[0] = '\0';
     if (info_out) memset(info_out, 0, sizeof *info_out);
     if (!m || !o) {
-        set_err(err, errlen, "vsi_colmap_import: no model or no options (NULL)");
+        vsiio_set_err(err, errlen, "vsi_colmap_import: no model or no options (NULL)");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (!(o->max_error >= 0) || !isfinite(o->max_error) || !(o->margin >= 0) ||
         !(o->margin <= 100)) {
-        set_err(err, errlen, "import options: max_error must be >= 0 and margin within [0, 100]");
+        vsiio_set_err(err, errlen,
+                      "import options: max_error must be >= 0 and margin within [0, 100]");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (o->masks && !(o->contour_step >= 0.5 && o->contour_step <= 1e6 && o->mask_blur >= 0 &&
                       o->mask_blur <= 100)) {
-        set_err(err, errlen,
-                "import options: contour_step must be within [0.5, 1e6] pixels and mask_blur "
-                "within [0, 100]");
+        vsiio_set_err(err, errlen,
+                      "import options: contour_step must be within [0.5, 1e6] pixels and mask_blur "
+                      "within [0, 100]");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (o->crop)
         for (int a = 0; a < 3; a++)
             if (!(o->crop_min[a] < o->crop_max[a])) {
-                set_err(err, errlen, "crop box: min must be below max on every axis (axis %c)",
-                        "xyz"[a]);
+                vsiio_set_err(err, errlen,
+                              "crop box: min must be below max on every axis (axis %c)", "xyz"[a]);
                 return VSI_ERR_INVALID_ARGUMENT;
             }
     const char *model = o->model_name ? o->model_name : "<model>";
@@ -1602,7 +1616,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
     vsi_status st = VSI_OK;
     vsi_problem *scratch = vsi_problem_new();
     if (!scratch) {
-        set_err(err, errlen, "out of memory");
+        vsiio_set_err(err, errlen, "out of memory");
         return VSI_ERR_OUT_OF_MEMORY;
     }
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
@@ -1631,7 +1645,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         memcpy(r.v, pt->xyz, sizeof pt->xyz);
         r.point_id = pt->id;
         if (!recs_push(&rs, &r)) {
-            set_err(err, errlen, "out of memory");
+            vsiio_set_err(err, errlen, "out of memory");
             st = VSI_ERR_OUT_OF_MEMORY;
         }
     }
@@ -1651,7 +1665,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
     }
     info.points_kept = rs.n;
     if (st == VSI_OK && rs.n == 0) {
-        set_err(
+        vsiio_set_err(
             err, errlen,
             "%s: no point passes the filters (%zu read: %zu with a track shorter than %llu images, "
             "%zu with an error above %g px, %zu outside the crop box)",
@@ -1666,8 +1680,8 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
             sum[a] += rs.r[i].v[a];
         }
         if (vsi_add_point(scratch, rs.r[i].v, NULL) != VSI_OK) {
-            set_err(err, errlen, "%s: point %llu: %s", model, (unsigned long long)rs.r[i].point_id,
-                    vsi_last_error());
+            vsiio_set_err(err, errlen, "%s: point %llu: %s", model,
+                          (unsigned long long)rs.r[i].point_id, vsi_last_error());
             st = VSI_ERR_INVALID_ARGUMENT;
         }
     }
@@ -1680,10 +1694,11 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
             info.domain_max[a] = hi[a] + o->margin * ext;
         }
         if (!(ext > 0) || vsi_set_domain(scratch, info.domain_min, info.domain_max) != VSI_OK) {
-            set_err(err, errlen,
-                    "%s: the %zu kept points span no box (%s); import without a domain record and "
-                    "let vsi choose one",
-                    model, rs.n, ext > 0 ? vsi_last_error() : "all at one place");
+            vsiio_set_err(
+                err, errlen,
+                "%s: the %zu kept points span no box (%s); import without a domain record and "
+                "let vsi choose one",
+                model, rs.n, ext > 0 ? vsi_last_error() : "all at one place");
             st = VSI_ERR_INVALID_ARGUMENT;
         }
         info.has_domain = 1;
@@ -1694,7 +1709,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
                              rs.n > 0, &rs, scratch, err, errlen);
         info.speculars = rs.n - npoints;
         if (st == VSI_OK && info.speculars == 0) {
-            set_err(err, errlen, "%s: no highlights", hl_name ? hl_name : "<highlights>");
+            vsiio_set_err(err, errlen, "%s: no highlights", hl_name ? hl_name : "<highlights>");
             st = VSI_ERR_INVALID_ARGUMENT;
         }
         if (st == VSI_OK && rs.n > npoints + 1) {
@@ -1703,7 +1718,7 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
             size_t ns = rs.n - npoints;
             record *copy = malloc(ns * sizeof *copy);
             if (!copy) {
-                set_err(err, errlen, "out of memory");
+                vsiio_set_err(err, errlen, "out of memory");
                 st = VSI_ERR_OUT_OF_MEMORY;
             } else {
                 memcpy(copy, sp, ns * sizeof *copy);
@@ -1714,9 +1729,9 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
                         worst = copy[i].line, first = copy[i - 1].line;
                 free(copy);
                 if (worst) {
-                    set_err(err, errlen,
-                            "%s:%zu: the same highlight as on line %zu (same ray and light)",
-                            hl_name ? hl_name : "<highlights>", worst, first);
+                    vsiio_set_err(err, errlen,
+                                  "%s:%zu: the same highlight as on line %zu (same ray and light)",
+                                  hl_name ? hl_name : "<highlights>", worst, first);
                     st = VSI_ERR_INVALID_ARGUMENT;
                 }
             }
@@ -1727,10 +1742,11 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
         st = read_masks(m, o, &rs, scratch, &info.masks, err, errlen);
         info.contours = rs.n - before;
         if (st == VSI_OK && info.contours == 0) {
-            set_err(err, errlen,
-                    "%s: the %zu masks give no contour (each is all object or all background, or "
-                    "its boundaries are shorter than 3 steps of %g pixels)",
-                    o->masks, info.masks, o->contour_step);
+            vsiio_set_err(
+                err, errlen,
+                "%s: the %zu masks give no contour (each is all object or all background, or "
+                "its boundaries are shorter than 3 steps of %g pixels)",
+                o->masks, info.masks, o->contour_step);
             st = VSI_ERR_INVALID_ARGUMENT;
         }
     }
@@ -1778,7 +1794,8 @@ static vsi_status import_common(const vsi_colmap *m, const vsi_colmap_import_opt
                  : rs.r[i].kind == R_CONTOUR
                      ? vsi_add_contour(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL)
                      : vsi_add_specular(p, rs.r[i].v, rs.r[i].v + 3, rs.r[i].v + 6, NULL);
-        if (st != VSI_OK) set_err(err, errlen, "adding the constraints: %s", vsi_last_error());
+        if (st != VSI_OK)
+            vsiio_set_err(err, errlen, "adding the constraints: %s", vsi_last_error());
     }
     free(rs.r);
     if (st == VSI_OK && info_out) *info_out = info;

@@ -11,6 +11,7 @@
  * blob's pixels weighted by how far they rise above the level, in COLMAP's
  * pixel convention: pixel (i, j) is centred at (i + 0.5, j + 0.5).
  */
+#include "message.h"
 #include "vsi.h"
 
 #include "io/image.h"
@@ -21,14 +22,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...) {
-    if (!err || errlen == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 void vsi_highlight_options_default(vsi_highlight_options *o) {
     if (!o) return;
@@ -49,26 +42,27 @@ static size_t max_area_of(const vsi_highlight_options *o, int w, int h) {
 
 static int check_options(const vsi_highlight_options *o, char *err, size_t errlen) {
     if (!o) {
-        set_err(err, errlen, "highlights: no options (NULL)");
+        vsiio_set_err(err, errlen, "highlights: no options (NULL)");
         return 0;
     }
     if (!(o->threshold > 0 && o->threshold <= 1)) {
-        set_err(err, errlen, "highlights: threshold %g is not within (0, 1]", o->threshold);
+        vsiio_set_err(err, errlen, "highlights: threshold %g is not within (0, 1]", o->threshold);
         return 0;
     }
     if (!(o->level >= 0) || !isfinite(o->level)) {
-        set_err(err, errlen,
-                "highlights: level %g must be a finite number >= 0 (0: use the threshold)",
-                o->level);
+        vsiio_set_err(err, errlen,
+                      "highlights: level %g must be a finite number >= 0 (0: use the threshold)",
+                      o->level);
         return 0;
     }
     if (o->min_area < 1 || (o->max_area && o->max_area < o->min_area)) {
-        set_err(err, errlen, "highlights: areas must be 1 <= min_area <= max_area (%zu, %zu)",
-                o->min_area, o->max_area);
+        vsiio_set_err(err, errlen, "highlights: areas must be 1 <= min_area <= max_area (%zu, %zu)",
+                      o->min_area, o->max_area);
         return 0;
     }
     if (!(o->min_contrast >= 0 && o->min_contrast <= 1)) {
-        set_err(err, errlen, "highlights: min_contrast %g is not within [0, 1]", o->min_contrast);
+        vsiio_set_err(err, errlen, "highlights: min_contrast %g is not within [0, 1]",
+                      o->min_contrast);
         return 0;
     }
     return 1;
@@ -97,7 +91,7 @@ static vsi_status detect(const vsiimg *im, const vsi_highlight_options *o, vsi_h
         free(done);
         free(stack);
         free(blob);
-        set_err(err, errlen, "highlights: out of memory (%dx%d image)", w, h);
+        vsiio_set_err(err, errlen, "highlights: out of memory (%dx%d image)", w, h);
         return VSI_ERR_OUT_OF_MEMORY;
     }
     vsi_status st = VSI_OK;
@@ -174,7 +168,7 @@ static vsi_status detect(const vsiimg *im, const vsi_highlight_options *o, vsi_h
             size_t nc = cap ? cap * 2 : 16;
             vsi_highlight *no = realloc(*out, nc * sizeof *no);
             if (!no) {
-                set_err(err, errlen, "highlights: out of memory");
+                vsiio_set_err(err, errlen, "highlights: out of memory");
                 st = VSI_ERR_OUT_OF_MEMORY;
                 break;
             }
@@ -195,7 +189,7 @@ static vsi_status find_common(const char *name, const void *data, size_t len, co
                               vsi_highlight_info *info, char *err, size_t errlen) {
     if (err && errlen) err[0] = '\0';
     if (!out || !n) {
-        set_err(err, errlen, "vsi_highlights_find: NULL output");
+        vsiio_set_err(err, errlen, "vsi_highlights_find: NULL output");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     *out = NULL;
@@ -225,7 +219,7 @@ vsi_status vsi_highlights_find(const char *image_path, const vsi_highlight_optio
                                vsi_highlight **out, size_t *n, vsi_highlight_info *info, char *err,
                                size_t errlen) {
     if (!image_path) {
-        set_err(err, errlen, "vsi_highlights_find: no image path (NULL)");
+        vsiio_set_err(err, errlen, "vsi_highlights_find: no image path (NULL)");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     return find_common(NULL, NULL, 0, image_path, o, out, n, info, err, errlen);
@@ -236,7 +230,7 @@ vsi_status vsi_highlights_find_memory(const char *name, const void *data, size_t
                                       size_t *n, vsi_highlight_info *info, char *err,
                                       size_t errlen) {
     if (!data && len) {
-        set_err(err, errlen, "vsi_highlights_find_memory: no data (NULL)");
+        vsiio_set_err(err, errlen, "vsi_highlights_find_memory: no data (NULL)");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     return find_common(name ? name : "<image>", data ? data : "", len, NULL, o, out, n, info, err,
@@ -255,7 +249,7 @@ vsi_status vsi_highlights_preview(const char *image_path, const vsi_highlight *h
                                   const char *png_path, char *err, size_t errlen) {
     if (err && errlen) err[0] = '\0';
     if (!image_path || !png_path || (n && !hl)) {
-        set_err(err, errlen, "vsi_highlights_preview: NULL argument");
+        vsiio_set_err(err, errlen, "vsi_highlights_preview: NULL argument");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     vsiimg im;
@@ -265,7 +259,7 @@ vsi_status vsi_highlights_preview(const char *image_path, const vsi_highlight *h
     unsigned char *rgb = malloc(np * 3);
     if (!rgb) {
         vsiimg_free(&im);
-        set_err(err, errlen, "%s: out of memory", png_path);
+        vsiio_set_err(err, errlen, "%s: out of memory", png_path);
         return VSI_ERR_OUT_OF_MEMORY;
     }
     /* grey, scaled so that the image's maximum is white (EXR values are linear, any range) */

@@ -9,6 +9,7 @@
  */
 #define _POSIX_C_SOURCE 200809L /* fileno, fstat */
 
+#include "message.h"
 #include "vsi.h"
 
 #include <errno.h>
@@ -22,14 +23,6 @@
 #include <sys/stat.h>
 
 /* ---- messages ------------------------------------------------------------ */
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...) {
-    if (!err || errlen == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 /* A token as shown in a message: at most 40 bytes, cut on a UTF-8 character
  * boundary, "..." appended when cut. Tokens are validated text already. */
@@ -344,14 +337,14 @@ static int push_line(parser *ps, size_t line) {
 }
 
 static vsi_status oom(parser *ps) {
-    set_err(ps->err, ps->errlen, "%s:%zu: out of memory", ps->name, ps->line);
+    vsiio_set_err(ps->err, ps->errlen, "%s:%zu: out of memory", ps->name, ps->line);
     return VSI_ERR_OUT_OF_MEMORY;
 }
 
 static vsi_status core_error(parser *ps, vsi_status st) {
     const char *msg = vsi_last_error();
-    set_err(ps->err, ps->errlen, "%s:%zu: %s", ps->name, ps->line,
-            msg && *msg ? msg : vsi_status_string(st));
+    vsiio_set_err(ps->err, ps->errlen, "%s:%zu: %s", ps->name, ps->line,
+                  msg && *msg ? msg : vsi_status_string(st));
     return st;
 }
 
@@ -377,15 +370,16 @@ static vsi_status parse_record(parser *ps, char *text) {
     for (int k = 0; k < K_COUNT; k++)
         if (strcmp(tok[0], KINDS[k].name) == 0) kind = k;
     if (kind < 0) {
-        set_err(ps->err, ps->errlen,
-                "%s:%zu: unknown record '%s' (expected point, normal, specular, contour or domain)",
-                ps->name, ps->line, shown(tok[0], shownbuf, sizeof shownbuf));
+        vsiio_set_err(
+            ps->err, ps->errlen,
+            "%s:%zu: unknown record '%s' (expected point, normal, specular, contour or domain)",
+            ps->name, ps->line, shown(tok[0], shownbuf, sizeof shownbuf));
         return VSI_ERR_INVALID_ARGUMENT;
     }
     const struct kind_spec *ks = &KINDS[kind];
     if (ntok - 1 != ks->numbers) {
-        set_err(ps->err, ps->errlen, "%s:%zu: '%s' needs %d numbers, got %d", ps->name, ps->line,
-                ks->name, ks->numbers, ntok - 1);
+        vsiio_set_err(ps->err, ps->errlen, "%s:%zu: '%s' needs %d numbers, got %d", ps->name,
+                      ps->line, ks->name, ks->numbers, ntok - 1);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     double v[9];
@@ -400,8 +394,8 @@ static vsi_status parse_record(parser *ps, char *text) {
         case VSI_NUMBER_RANGE: what = "is out of range (|x| > 1e15)"; break;
         }
         if (what) {
-            set_err(ps->err, ps->errlen, "%s:%zu: field %d (%s) '%s' %s", ps->name, ps->line, i + 2,
-                    ks->fields[i], shown(t, shownbuf, sizeof shownbuf), what);
+            vsiio_set_err(ps->err, ps->errlen, "%s:%zu: field %d (%s) '%s' %s", ps->name, ps->line,
+                          i + 2, ks->fields[i], shown(t, shownbuf, sizeof shownbuf), what);
             return VSI_ERR_INVALID_ARGUMENT;
         }
     }
@@ -409,9 +403,9 @@ static vsi_status parse_record(parser *ps, char *text) {
     vsi_status st;
     if (kind == K_DOMAIN) {
         if (ps->info.domain_line) {
-            set_err(ps->err, ps->errlen,
-                    "%s:%zu: second 'domain' record (the first is on line %zu)", ps->name, ps->line,
-                    ps->info.domain_line);
+            vsiio_set_err(ps->err, ps->errlen,
+                          "%s:%zu: second 'domain' record (the first is on line %zu)", ps->name,
+                          ps->line, ps->info.domain_line);
             return VSI_ERR_INVALID_ARGUMENT;
         }
         st = vsi_set_domain(ps->p, v, v + 3);
@@ -425,8 +419,8 @@ static vsi_status parse_record(parser *ps, char *text) {
     long long dup = seen_check(&ps->seen, kind, v, ps->line);
     if (dup < 0) return oom(ps);
     if (dup > 0) {
-        set_err(ps->err, ps->errlen, "%s:%zu: duplicate of the %s on line %lld", ps->name, ps->line,
-                ks->name, dup);
+        vsiio_set_err(ps->err, ps->errlen, "%s:%zu: duplicate of the %s on line %lld", ps->name,
+                      ps->line, ks->name, dup);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     switch (kind) {
@@ -449,7 +443,7 @@ static vsi_status parse_record(parser *ps, char *text) {
 /* After the last line: the whole-file checks. */
 static vsi_status finish(parser *ps, unsigned flags) {
     if (ps->info.count == 0) {
-        set_err(ps->err, ps->errlen, "%s: no constraints", ps->name);
+        vsiio_set_err(ps->err, ps->errlen, "%s: no constraints", ps->name);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     if (ps->info.domain_line) {
@@ -464,7 +458,7 @@ static vsi_status finish(parser *ps, unsigned flags) {
             for (int a = 0; a < 3; a++)
                 if (!(ci.position[a] >= ps->dmin[a] && ci.position[a] <= ps->dmax[a])) inside = 0;
             if (!inside) {
-                set_err(
+                vsiio_set_err(
                     ps->err, ps->errlen,
                     "%s:%zu: the point (%.17g, %.17g, %.17g) lies outside the domain on line %zu",
                     ps->name, ps->lines[k], ci.position[0], ci.position[1], ci.position[2],
@@ -501,20 +495,20 @@ static vsi_status run(parser *ps, reader *rd, unsigned flags) {
         }
         switch (lr) {
         case LR_TOO_LONG:
-            set_err(ps->err, ps->errlen, "%s:%zu: line is longer than %d bytes", ps->name, ps->line,
-                    VSI_PARSE_MAX_LINE);
+            vsiio_set_err(ps->err, ps->errlen, "%s:%zu: line is longer than %d bytes", ps->name,
+                          ps->line, VSI_PARSE_MAX_LINE);
             return VSI_ERR_INVALID_ARGUMENT;
         case LR_BINARY:
-            set_err(ps->err, ps->errlen,
-                    "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
-                    ps->line, (unsigned)bad, col);
+            vsiio_set_err(ps->err, ps->errlen,
+                          "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
+                          ps->line, (unsigned)bad, col);
             return VSI_ERR_INVALID_ARGUMENT;
         case LR_STRAY_CR:
-            set_err(ps->err, ps->errlen, CR_MSG, ps->name, ps->line, col);
+            vsiio_set_err(ps->err, ps->errlen, CR_MSG, ps->name, ps->line, col);
             return VSI_ERR_INVALID_ARGUMENT;
         case LR_READ_ERROR:
-            set_err(ps->err, ps->errlen, "%s:%zu: read error: %s", ps->name, ps->line,
-                    strerror(rd->err_no));
+            vsiio_set_err(ps->err, ps->errlen, "%s:%zu: read error: %s", ps->name, ps->line,
+                          strerror(rd->err_no));
             return VSI_ERR_IO;
         default: break;
         }
@@ -526,10 +520,10 @@ static vsi_status run(parser *ps, reader *rd, unsigned flags) {
         }
         size_t badat = utf8_invalid_at((const unsigned char *)text, n);
         if (badat < n) {
-            set_err(ps->err, ps->errlen,
-                    "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
-                    ps->line, (unsigned)(unsigned char)text[badat],
-                    badat + 1 + (size_t)(text - line));
+            vsiio_set_err(ps->err, ps->errlen,
+                          "%s:%zu: binary data (byte 0x%02x in column %zu is not text)", ps->name,
+                          ps->line, (unsigned)(unsigned char)text[badat],
+                          badat + 1 + (size_t)(text - line));
             return VSI_ERR_INVALID_ARGUMENT;
         }
         char *hash = memchr(text, '#', n);
@@ -552,7 +546,7 @@ static vsi_status parse_common(const char *name, reader *rd, unsigned flags, vsi
     ps.err = err;
     ps.errlen = errlen;
     if (!p) {
-        set_err(err, errlen, "%s: no problem to fill (NULL)", ps.name);
+        vsiio_set_err(err, errlen, "%s: no problem to fill (NULL)", ps.name);
         return VSI_ERR_INVALID_ARGUMENT;
     }
     ps.info.first_index = vsi_constraint_count(p);
@@ -580,20 +574,20 @@ vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p, v
                              char *err, size_t errlen) {
     if (info) memset(info, 0, sizeof *info);
     if (!path || !*path) {
-        set_err(err, errlen, "no constraint file given");
+        vsiio_set_err(err, errlen, "no constraint file given");
         return VSI_ERR_INVALID_ARGUMENT;
     }
     int is_stdin = strcmp(path, "-") == 0;
     const char *name = is_stdin ? "<stdin>" : path;
     FILE *fp = is_stdin ? stdin : fopen(path, "rb");
     if (!fp) {
-        set_err(err, errlen, "%s: cannot open: %s", name, strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot open: %s", name, strerror(errno));
         return VSI_ERR_IO;
     }
     struct stat sb;
     if (fstat(fileno(fp), &sb) == 0 && S_ISDIR(sb.st_mode)) {
         if (!is_stdin) fclose(fp);
-        set_err(err, errlen, "%s: is a directory, not a constraint file", name);
+        vsiio_set_err(err, errlen, "%s: is a directory, not a constraint file", name);
         return VSI_ERR_IO;
     }
     reader rd;
@@ -602,7 +596,7 @@ vsi_status vsi_parse_file_ex(const char *path, unsigned flags, vsi_problem *p, v
     rd.chunk = malloc(CHUNK);
     vsi_status st;
     if (!rd.chunk) {
-        set_err(err, errlen, "%s: out of memory", name);
+        vsiio_set_err(err, errlen, "%s: out of memory", name);
         st = VSI_ERR_OUT_OF_MEMORY;
     } else {
         st = parse_common(name, &rd, flags, p, info, err, errlen);
@@ -629,10 +623,11 @@ vsi_status vsi_parse_require_points(const char *name, const vsi_problem *p, char
         vsi_constraint_info ci;
         if (vsi_get_constraint(p, i, &ci) == VSI_OK && ci.kind == VSI_POINT) return VSI_OK;
     }
-    set_err(err, errlen,
-            "%s: no point constraint (normals alone fix no depth); give at least one point or an "
-            "initial surface with --init FILE.vdb",
-            name ? name : "<input>");
+    vsiio_set_err(
+        err, errlen,
+        "%s: no point constraint (normals alone fix no depth); give at least one point or an "
+        "initial surface with --init FILE.vdb",
+        name ? name : "<input>");
     return VSI_ERR_INVALID_ARGUMENT;
 }
 

@@ -54,7 +54,8 @@ set(VSI_FUZZ_LINK -fsanitize=fuzzer,address,undefined)
 
 # The constraint-file reader and the validation behind vsi_add_* /
 # vsi_set_param that it calls: libvsi's files, compiled here instrumented.
-add_library(vsi_fuzz_problem STATIC ${VSI_ROOT}/core/problem.cpp ${VSI_ROOT}/io/parse.c)
+add_library(vsi_fuzz_problem STATIC ${VSI_ROOT}/core/problem.cpp ${VSI_ROOT}/io/parse.c
+            ${VSI_ROOT}/io/message.c)
 # vsi_solve and the solver's setup (domain, voxel size, memory estimate): run
 # by fuzz_api, instrumented.
 add_library(vsi_fuzz_engine STATIC ${VSI_ROOT}/core/api.cpp ${VSI_ROOT}/core/solver.cpp)
@@ -102,7 +103,7 @@ target_compile_options(make_api_seeds PRIVATE -O1 -Wall -Wextra)
 
 # The image reader, the highlight detector and the mask contours (issue 15).
 add_library(vsi_fuzz_image STATIC ${VSI_ROOT}/io/image.cpp ${VSI_ROOT}/io/highlights.c
-            ${VSI_ROOT}/io/masks.c)
+            ${VSI_ROOT}/io/masks.c ${VSI_ROOT}/io/message.c)
 target_include_directories(vsi_fuzz_image PUBLIC ${VSI_ROOT}/core ${VSI_ROOT})
 target_compile_options(vsi_fuzz_image PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
 target_link_libraries(vsi_fuzz_image PUBLIC OpenEXR::OpenEXR OpenVDB::openvdb PNG::PNG JPEG::JPEG m)

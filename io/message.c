@@ -1,0 +1,12 @@
+#include "message.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+
+void vsiio_set_err(char *err, size_t errlen, const char *fmt, ...) {
+    if (!err || errlen == 0) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+}
