@@ -2,7 +2,6 @@
 // docs/method.md, "Bending model").
 #include "bending.hpp"
 
-#include <openvdb/tools/LevelSetRebuild.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -12,8 +11,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 namespace vsi {
 namespace nb {
@@ -372,14 +369,6 @@ void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<doub
 }
 
 void rebuildBand(FloatGrid &phi, const BendingParams &P) {
-    if (std::getenv(
-            "VSI_BEND_MESHREBUILD")) { // TEMPORARY (diagnosis): distance to the meshed zero set
-        const float w = float(P.rebuild.halfWidth);
-        FloatGrid::Ptr g = openvdb::tools::levelSetRebuild(phi, 0.f, w, w);
-        phi.setTree(g->treePtr());
-        applyNeumann(phi, P.interior);
-        return;
-    }
     rebuildBandInPlace(phi, P.rebuild);
     applyNeumann(phi, P.interior);
 #ifdef __GLIBC__
@@ -407,21 +396,6 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             st.faultKind = BendingFault::Vanished;
             break;
         }
-        if (std::getenv("VSI_BEND_DUMP")) { // TEMPORARY (diagnosis): the energy of phi^k itself
-            t.assign(n, 0.0);
-            laplacianS(s, s.phi0, t);
-            double eB = s.cB * reduce(n, [&](size_t i) { return t[i] * t[i]; }), eP = 0, eN = 0;
-            for (size_t k = 0; k < s.rows.size(); ++k)
-                (k < s.nPointRows ? eP : eN) +=
-                    s.rows[k].w * std::pow(s.rows[k].dot(s.phi0) - s.rows[k].b, 2);
-            double eb[4] = {0, 0, 0, 0}; // by |phi^k| / h: < 1, < 2, < 3, beyond
-            for (size_t i = 0; i < n; ++i)
-                eb[std::min(3, int(std::fabs(s.phi0[i]) / P.h))] += s.cB * t[i] * t[i];
-            std::fprintf(stderr,
-                         "DUMP it %d rho %g n %zu Ebend(phi^k) %.5f [%.3f %.3f %.3f %.3f] Enormal "
-                         "%.5f Epoint %.3g\n",
-                         it, rho, n, eB, eb[0], eb[1], eb[2], eb[3], eN, eP);
-        }
         b.assign(n, 0.0);
         forBlocks(n, [&](size_t lo, size_t hi) {
             for (size_t i = lo; i < hi; ++i) b[i] = s.cMu * s.phi0[i];
@@ -445,24 +419,6 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             }
             if (std::fabs(s.phi0[i]) < P.h)
                 mMax = std::max(mMax, std::fabs(x[i] - s.phi0[i]) / P.h);
-        }
-        if (std::getenv(
-                "VSI_BEND_DUMP")) { // TEMPORARY (diagnosis): where the largest change near the zero set is
-            size_t i = 0, best = 0;
-            double bm = -1;
-            Coord bc;
-            for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf)
-                for (auto v = leaf->cbeginValueOn(); v; ++v)
-                    if (P.interior.isInside(v.getCoord())) {
-                        if (std::fabs(s.phi0[i]) < P.h && std::fabs(x[i] - s.phi0[i]) > bm) {
-                            bm = std::fabs(x[i] - s.phi0[i]);
-                            best = i;
-                            bc = v.getCoord();
-                        }
-                        ++i;
-                    }
-            std::fprintf(stderr, "DUMPMAX it %d at %d %d %d phi0 %.3f x %.3f (voxels) cg %d\n", it,
-                         bc.x(), bc.y(), bc.z(), s.phi0[best] / P.h, x[best] / P.h, cg);
         }
         if (!finite) {
             st.fault = "NaN or infinity in the bending solve at iteration " + std::to_string(it);
@@ -494,15 +450,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
                 if (std::fabs(*v) < P.h) near.emplace_back(v.getCoord(), *v);
         }
         writeBack(phi, P.interior, x);
-        { // TEMPORARY (diagnosis): VSI_BEND_NOREBUILD=N rebuilds only every N steps
-            static const int every = std::getenv("VSI_BEND_NOREBUILD")
-                                         ? std::atoi(std::getenv("VSI_BEND_NOREBUILD"))
-                                         : 1;
-            if (every <= 1 || (it + 1) % every == 0)
-                rebuildBand(phi, P);
-            else
-                applyNeumann(phi, P.interior);
-        }
+        rebuildBand(phi, P);
         // The zero set's motion: the rebuilt phi^{k+1} against phi^k on the
         // voxels within a voxel of it (a distance function's change is the
         // normal displacement). The solve's own change there carries a
