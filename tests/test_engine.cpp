@@ -757,3 +757,52 @@ TEST(Bending, ThreadCountIndependent) {
         if (*it != b.getValue(it.getCoord())) ++diff;
     EXPECT_EQ(diff, 0u);
 }
+
+// A voxel-sized closed bubble with no datum is dropped (bending alone never
+// shrinks a sphere); one that holds a point stays, and the big sphere is
+// left as it is without the bubbles (docs/method.md, "Bending model").
+TEST(Bending, DataFreeBubblesAreRemoved) {
+    const double R = 1, h = 1.0 / 16, r = 1.3 * h;
+    const Vec3 cFree(1.5 + 0.3 * h, 0.2 * h, 0.1 * h), cHeld(-1.5 - 0.2 * h, 0.3 * h, -0.1 * h);
+    BendingParams bp = bendingParams(h, R);
+    bp.maxIterations = 8;
+    const int n = bp.interior.max().x();
+    const CoordBBox box(Coord(-n - 2), Coord(n + 2));
+    std::vector<Vec3> pts = spherePoints(30, R, 7);
+    FloatGrid::Ptr plain = bendSphere(R, h, n);
+    nb::bendingFlow(*plain, bp, pts, {}, nullptr);
+    for (int d = 0; d < 6; ++d) {
+        Vec3 e(0.0);
+        e[d >> 1] = (d & 1) ? r : -r;
+        pts.push_back(cHeld + e);
+    }
+    FloatGrid::Ptr phi = sampleFunction(
+        [&](const Vec3 &x) {
+            return std::min({sphereSdf(x, Vec3(0.0), R), sphereSdf(x, cFree, r), sphereSdf(x, cHeld, r)});
+        },
+        h, 4, box);
+    ASSERT_LT(sample(*phi, cFree), 0);
+    const BendingStats st = nb::bendingFlow(*phi, bp, pts, {}, nullptr);
+    EXPECT_GE(st.bubblesRemoved, 1);
+    EXPECT_GT(sample(*phi, cFree), 0) << "the data-free bubble stayed";
+    EXPECT_LT(sample(*phi, cHeld), 0) << "the bubble holding a point went";
+    for (size_t k = 30; k < pts.size(); ++k) EXPECT_LT(std::fabs(sample(*phi, pts[k])) / h, 0.25);
+    // Outside the bubble: distance to the big sphere (the band rebuilt).
+    for (auto v = phi->cbeginValueOn(); v; ++v) {
+        const Vec3 x = phi->indexToWorld(v.getCoord());
+        if ((x - cFree).length() < 2 * h) EXPECT_GT(*v, 0) << x;
+    }
+    // The big sphere as without the bubbles: the largest |phi - (|x| - R)|
+    // within a voxel of its zero set.
+    auto err = [&](const FloatGrid &g) {
+        double e = 0;
+        for (auto v = g.cbeginValueOn(); v; ++v) {
+            const Vec3 x = g.indexToWorld(v.getCoord());
+            if (x.length() < 1.25 && std::fabs(*v) < h) e = std::max(e, std::fabs(*v - (x.length() - R)) / h);
+        }
+        return e;
+    };
+    const double e0 = err(*plain), e1 = err(*phi);
+    RecordProperty("big_sphere_error_max", std::to_string(e1));
+    EXPECT_LT(std::fabs(e1 - e0), 0.2) << e0 << " without the bubbles";
+}
