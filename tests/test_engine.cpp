@@ -762,10 +762,10 @@ TEST(Bending, ThreadCountIndependent) {
 // shrinks a sphere); one that holds a point stays, and the big sphere is
 // left as it is without the bubbles (docs/method.md, "Bending model").
 TEST(Bending, DataFreeBubblesAreRemoved) {
-    const double R = 1, h = 1.0 / 16, r = 1.3 * h;
+    const double R = 1, h = 1.0 / 16, r = 1.45 * h;
     const Vec3 cFree(1.5 + 0.3 * h, 0.2 * h, 0.1 * h), cHeld(-1.5 - 0.2 * h, 0.3 * h, -0.1 * h);
     BendingParams bp = bendingParams(h, R);
-    bp.maxIterations = 8;
+    bp.maxIterations = 3;
     const int n = bp.interior.max().x();
     const CoordBBox box(Coord(-n - 2), Coord(n + 2));
     std::vector<Vec3> pts = spherePoints(30, R, 7);
