@@ -376,70 +376,6 @@ void rebuildBand(FloatGrid &phi, const BendingParams &P) {
 #endif
 }
 
-/// Closed components of {phi < 0} (6-connected active voxels) that lie wholly
-/// in the band, fit in a box of kBubbleSpan voxels a side and hold no datum
-/// (no point and no ray's first crossing within a voxel of their box): set to
-/// the outside value, the band to be rebuilt after. A sphere costs the
-/// bending 16 pi lambda_B at any radius, so the flow never shrinks such
-/// data-free bubbles (docs/method.md, "Bending model"). Serial, in the
-/// tree's order: deterministic. Returns how many were removed.
-constexpr int kBubbleSpan = 3;
-int removeBubbles(FloatGrid &phi, const BendingParams &P, const std::vector<Vec3> &points,
-                  const std::vector<BendingRay> &rays) {
-    openvdb::BoolTree seen(false);
-    openvdb::tree::ValueAccessor<openvdb::BoolTree> sa(seen);
-    openvdb::tree::ValueAccessor<FloatGrid::TreeType> pa(phi.tree());
-    std::vector<Vec3> data;
-    for (const Vec3 &y : points) data.push_back(y / P.h);
-    for (const BendingRay &ray : rays) {
-        const RayHit hit = firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
-        if (hit.hit) data.push_back(hit.position / P.h);
-    }
-    const float outside = float(P.rebuild.halfWidth * P.h);
-    std::vector<Coord> comp, stack;
-    int removed = 0;
-    for (auto v = phi.tree().cbeginValueOn(); v; ++v) {
-        if (!(*v < 0) || sa.getValue(v.getCoord())) continue;
-        comp.clear();
-        stack.assign(1, v.getCoord());
-        sa.setValueOn(v.getCoord(), true);
-        bool closed = true; // no inside value beyond the band next to it
-        while (!stack.empty()) {
-            const Coord c = stack.back();
-            stack.pop_back();
-            comp.push_back(c);
-            for (int d = 0; d < 6; ++d) {
-                Coord q = c;
-                q[d >> 1] += (d & 1) ? 1 : -1;
-                float w;
-                const bool on = pa.probeValue(q, w);
-                if (!(w < 0)) continue;
-                if (!on) {
-                    closed = false;
-                    continue;
-                }
-                if (sa.getValue(q)) continue;
-                sa.setValueOn(q, true);
-                stack.push_back(q);
-            }
-        }
-        if (!closed) continue;
-        CoordBBox box;
-        for (const Coord &c : comp) box.expand(c);
-        const Coord ext = box.extents();
-        if (std::max({ext.x(), ext.y(), ext.z()}) > kBubbleSpan) continue;
-        const Vec3 lo = box.min().asVec3d() - Vec3(1.0), hi = box.max().asVec3d() + Vec3(1.0);
-        bool held = false;
-        for (const Vec3 &y : data)
-            held = held || (y.x() >= lo.x() && y.y() >= lo.y() && y.z() >= lo.z() &&
-                            y.x() <= hi.x() && y.y() <= hi.y() && y.z() <= hi.z());
-        if (held) continue;
-        for (const Coord &c : comp) pa.setValueOnly(c, outside);
-        ++removed;
-    }
-    return removed;
-}
-
 } // namespace
 
 BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vector<Vec3> &points,
@@ -515,10 +451,6 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         }
         writeBack(phi, P.interior, x);
         rebuildBand(phi, P);
-        if (const int nb = removeBubbles(phi, P, points, rays)) {
-            st.bubblesRemoved += nb;
-            rebuildBand(phi, P);
-        }
         // The zero set's motion: the rebuilt phi^{k+1} against phi^k on the
         // voxels within a voxel of it (a distance function's change is the
         // normal displacement). The solve's own change there carries a

@@ -51,7 +51,6 @@ struct BendingStats {
     bool converged = false, cancelled = false;
     std::string fault; // non-empty: a numerical fault (phi is the last good state)
     BendingFault faultKind = BendingFault::None;
-    int bubblesRemoved = 0; // data-free voxel-sized closed components dropped
     BendingProgress last;
 };
 
