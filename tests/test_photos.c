@@ -227,6 +227,28 @@ static void write_png(const char *path, const double *v, int bits) {
     fclose(f);
 }
 
+/* A black 8-bit grey PNG of any size (bad-input cases: sizes the data or
+ * the model cannot hold). */
+static void write_blank_png(const char *path, int w, int h) {
+    FILE *f = fopen(path, "wb");
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png_create_info_struct(png);
+    if (!f || !png || !info || setjmp(png_jmpbuf(png))) {
+        fprintf(stderr, "cannot write %s\n", path);
+        exit(1);
+    }
+    png_init_io(png, f);
+    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8, PNG_COLOR_TYPE_GRAY,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    unsigned char *row = calloc((size_t)w, 1);
+    for (int j = 0; j < h; j++) png_write_row(png, row);
+    free(row);
+    png_write_end(png, info);
+    png_destroy_write_struct(&png, &info);
+    fclose(f);
+}
+
 /* A grey + alpha PNG: grey 0 everywhere, the values in the alpha channel. */
 static void write_png_alpha(const char *path, const double *v) {
     FILE *f = fopen(path, "wb");
@@ -485,19 +507,7 @@ static void test_bad(const vsi_colmap *m, double *lum, double *cover) {
     free(jpg);
     {
         /* a 4000 x 3000 PNG cut to 300 bytes: its header claims more than the data can hold */
-        FILE *f = fopen(path, "wb");
-        png_structp pw = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-        png_infop pi = png_create_info_struct(pw);
-        png_init_io(pw, f);
-        png_set_IHDR(pw, pi, 4000, 3000, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-                     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-        png_write_info(pw, pi);
-        unsigned char *row = calloc(4000, 1);
-        for (int j = 0; j < 3000; j++) png_write_row(pw, row);
-        free(row);
-        png_write_end(pw, pi);
-        png_destroy_write_struct(&pw, &pi);
-        fclose(f);
+        write_blank_png(path, 4000, 3000);
         unsigned char *big = slurp(path, &n);
         expect_image_error("a size the data cannot hold", big, 300,
                            "truncated PNG (300 bytes cannot hold 4000x3000 pixels)");
@@ -515,23 +525,7 @@ static void test_bad(const vsi_colmap *m, double *lum, double *cover) {
     snprintf(dir, sizeof dir, "%s/masks_size", g_dir);
     mkdir(dir, 0777);
     snprintf(path, sizeof path, "%s/%s.png", dir, m->images[1].name);
-    {
-        double *small = calloc(W * H, sizeof *small);
-        write_png(path, small, 8); /* written W x H, then cut: rewrite smaller below */
-        free(small);
-        FILE *f = fopen(path, "wb");
-        png_structp pw = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-        png_infop pi = png_create_info_struct(pw);
-        png_init_io(pw, f);
-        png_set_IHDR(pw, pi, 200, 150, 8, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
-                     PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-        png_write_info(pw, pi);
-        unsigned char row[200] = {0};
-        for (int j = 0; j < 150; j++) png_write_row(pw, row);
-        png_write_end(pw, pi);
-        png_destroy_write_struct(&pw, &pi);
-        fclose(f);
-    }
+    write_blank_png(path, 200, 150);
     expect_mask_error(m, dir, "the mask is 200x150 pixels, image shot_1.png is 400x300");
 
     snprintf(dir, sizeof dir, "%s/masks_full", g_dir);
