@@ -4,6 +4,7 @@
 // from memory with bounds checks, its errors caught: a corrupt file is a
 // message, never a crash.
 #include "io/image.h"
+#include "io/io_internal.hpp"
 
 #include <ImfIO.h>
 #include <ImfRgbaFile.h>
@@ -403,52 +404,17 @@ void vsiimg_free(vsiimg *im) {
     im->v = nullptr;
 }
 
-namespace {
-struct PngOut {
-    char msg[200];
-};
-void pngOutErr(png_structp png, png_const_charp m) {
-    PngOut *e = static_cast<PngOut *>(png_get_error_ptr(png));
-    std::snprintf(e->msg, sizeof e->msg, "%s", m ? m : "libpng error");
-    png_longjmp(png, 1);
-}
-bool pngWriteRgb(std::FILE *f, int w, int h, const unsigned char *rgb, PngOut *e) {
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, e, pngOutErr, pngWarn);
-    if (!png) return false;
-    png_infop info = png_create_info_struct(png);
-    if (!info) {
-        png_destroy_write_struct(&png, nullptr);
-        return false;
-    }
-    if (setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        return false;
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), 8, PNG_COLOR_TYPE_RGB,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    for (int y = 0; y < h; ++y)
-        png_write_row(png, const_cast<png_bytep>(rgb + size_t(y) * size_t(w) * 3));
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
-    return true;
-}
-} // namespace
-
 int vsiimg_write_png_rgb(const char *path, int w, int h, const unsigned char *rgb, char *err,
                          size_t errlen) {
-    std::FILE *f = std::fopen(path, "wb");
-    if (!f) {
-        setErr(err, errlen, "%s: cannot write: %s", path, std::strerror(errno));
-        return -1;
+    // Untagged: a preview's grey is the image's own values (linear for EXR).
+    std::string why;
+    try {
+        why = vsi::writePng8(path, w, h, 3, rgb, false);
+    } catch (const std::bad_alloc &) {
+        why = "out of memory";
     }
-    PngOut e{{0}};
-    const bool ok = pngWriteRgb(f, w, h, rgb, &e);
-    const bool bad = std::ferror(f) != 0;
-    const bool closed = std::fclose(f) == 0;
-    if (!ok || bad || !closed) {
-        setErr(err, errlen, "%s: cannot write: %s", path, ok ? std::strerror(errno) : e.msg);
+    if (!why.empty()) {
+        setErr(err, errlen, "%s: cannot write: %s", path, why.c_str());
         std::remove(path);
         return -1;
     }

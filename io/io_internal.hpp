@@ -21,10 +21,11 @@ vsi_status writeThroughTemp(const std::string &path,
 // The sRGB transfer function of a linear value, clamped to [0, 1] (io/png.cpp).
 double toSRGB(double linear);
 
-// Writes an 8-bit PNG (io/png.cpp): channels 1 (grey) or 4 (RGBA), rows top
-// to bottom, tagged sRGB. Returns what went wrong, "" on success.
+// Writes an 8-bit PNG (io/png.cpp): channels 1 (grey), 3 (RGB) or 4 (RGBA),
+// rows top to bottom, tagged sRGB unless srgb is false. Returns what went
+// wrong, "" on success.
 std::string writePng8(const std::string &path, int w, int h, int channels,
-                      const unsigned char *pixels);
+                      const unsigned char *pixels, bool srgb = true);
 
 // The lower-case extension of a path, with the dot (".ply"); "" if none.
 std::string fileExtension(const std::string &path);

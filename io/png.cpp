@@ -1,5 +1,6 @@
 // PNG encoding (libpng) for the io/ writers and the scene generator
-// (io_internal.hpp): 8-bit grey or RGBA rows, tagged sRGB; the sRGB encoding.
+// (io_internal.hpp) and the highlight previews (image.h): 8-bit grey, RGB or
+// RGBA rows, tagged sRGB or not; the sRGB encoding.
 #include "io_internal.hpp"
 
 #include <png.h>
@@ -26,7 +27,8 @@ void pngErrorFn(png_structp png, png_const_charp m) {
 void pngWarningFn(png_structp, png_const_charp) {}
 
 // The libpng calls, under setjmp: only trivially destructible locals here.
-bool pngEncode(std::FILE *f, int w, int h, int colorType, png_bytep *rows, PngError *err) {
+bool pngEncode(std::FILE *f, int w, int h, int colorType, bool srgb, png_bytep *rows,
+               PngError *err) {
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, pngErrorFn, pngWarningFn);
     if (!png) {
         std::snprintf(err->msg, sizeof(err->msg), "libpng: out of memory");
@@ -45,7 +47,7 @@ bool pngEncode(std::FILE *f, int w, int h, int colorType, png_bytep *rows, PngEr
     png_init_io(png, f);
     png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), 8, colorType, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
+    if (srgb) png_set_sRGB_gAMA_and_cHRM(png, info, PNG_sRGB_INTENT_PERCEPTUAL);
     png_write_info(png, info);
     png_write_image(png, rows);
     png_write_end(png, info);
@@ -61,16 +63,19 @@ double toSRGB(double v) {
 }
 
 std::string writePng8(const std::string &path, int w, int h, int channels,
-                      const unsigned char *pixels) {
-    if (w < 1 || h < 1 || (channels != 1 && channels != 4)) return "bad image size or channels";
+                      const unsigned char *pixels, bool srgb) {
+    if (w < 1 || h < 1 || channels < 1 || channels == 2 || channels > 4)
+        return "bad image size or channels";
     std::vector<png_bytep> rows(static_cast<size_t>(h));
     for (int y = 0; y < h; ++y)
         rows[size_t(y)] = const_cast<png_bytep>(pixels) + size_t(y) * size_t(w) * size_t(channels);
     std::FILE *f = std::fopen(path.c_str(), "wb");
     if (!f) return std::strerror(errno);
     PngError err{};
-    const bool ok = pngEncode(
-        f, w, h, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB_ALPHA, rows.data(), &err);
+    const int colorType = channels == 1   ? PNG_COLOR_TYPE_GRAY
+                          : channels == 3 ? PNG_COLOR_TYPE_RGB
+                                          : PNG_COLOR_TYPE_RGB_ALPHA;
+    const bool ok = pngEncode(f, w, h, colorType, srgb, rows.data(), &err);
     const bool bad = std::ferror(f) != 0;
     const int e = errno;
     const bool closed = std::fclose(f) == 0;

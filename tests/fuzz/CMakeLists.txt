@@ -9,7 +9,7 @@
 #   make_api_seeds  plain C, no sanitizers: seed programs from examples/*.txt
 #   fuzz_colmap  io/colmap.c + io/parse.c + core/problem.cpp (COLMAP models, highlights)
 #   make_colmap_seeds  plain C: the synthetic model of tests/colmap_synth.h
-#   fuzz_image   io/image.cpp + io/highlights.c + io/masks.c (the image reader: PNG,
+#   fuzz_image   io/image.cpp + png.cpp + highlights.c + masks.c (the image reader: PNG,
 #                JPEG, EXR; the highlight detector; the mask contours), also linked
 #                by fuzz_colmap (--masks)
 #   make_image_seeds  plain C: small PNGs and a JPEG
@@ -102,7 +102,8 @@ add_executable(make_api_seeds make_api_seeds.c)
 target_compile_options(make_api_seeds PRIVATE -O1 -Wall -Wextra)
 
 # The image reader, the highlight detector and the mask contours (issue 15).
-add_library(vsi_fuzz_image STATIC ${VSI_ROOT}/io/image.cpp ${VSI_ROOT}/io/highlights.c
+add_library(vsi_fuzz_image STATIC ${VSI_ROOT}/io/image.cpp ${VSI_ROOT}/io/png.cpp
+            ${VSI_ROOT}/io/highlights.c
             ${VSI_ROOT}/io/masks.c ${VSI_ROOT}/io/message.c)
 target_include_directories(vsi_fuzz_image PUBLIC ${VSI_ROOT}/core ${VSI_ROOT})
 target_compile_options(vsi_fuzz_image PRIVATE ${VSI_FUZZ_FLAGS} -fsanitize=fuzzer-no-link)
