@@ -4,6 +4,7 @@
 // from memory with bounds checks, its errors caught: a corrupt file is a
 // message, never a crash.
 #include "io/image.h"
+#include "io/message.h"
 #include "io/io_internal.hpp"
 
 #include <ImfIO.h>
@@ -28,14 +29,6 @@
 
 namespace {
 
-void setErr(char *err, size_t errlen, const char *fmt, ...) {
-    if (!err || errlen == 0) return;
-    va_list ap;
-    va_start(ap, fmt);
-    std::vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 float luminance(double r, double g, double b) {
     return float(0.2126 * r + 0.7152 * g + 0.0722 * b);
 }
@@ -44,8 +37,9 @@ float luminance(double r, double g, double b) {
 bool sizeOk(const char *name, long long w, long long h, char *err, size_t errlen) {
     if (w < 1 || h < 1 || w > VSIIMG_MAX_SIDE || h > VSIIMG_MAX_SIDE ||
         w * h > (long long)VSIIMG_MAX_PIXELS) {
-        setErr(err, errlen, "%s: image size %lldx%lld is not within 1..%d a side and %d pixels",
-               name, w, h, VSIIMG_MAX_SIDE, VSIIMG_MAX_PIXELS);
+        vsiio_set_err(err, errlen,
+                      "%s: image size %lldx%lld is not within 1..%d a side and %d pixels", name, w,
+                      h, VSIIMG_MAX_SIDE, VSIIMG_MAX_PIXELS);
         return false;
     }
     return true;
@@ -94,9 +88,10 @@ int pngDecode(PngIn *in, const char *name, int what, vsiimg *out, unsigned char 
         std::free(in->rows);
         in->rows = nullptr;
         if (in->truncated)
-            setErr(err, errlen, "%s: truncated PNG (the file ends at byte %zu)", name, in->len);
+            vsiio_set_err(err, errlen, "%s: truncated PNG (the file ends at byte %zu)", name,
+                          in->len);
         else if (!err || !err[0])
-            setErr(err, errlen, "%s: corrupt PNG: %s", name, in->msg);
+            vsiio_set_err(err, errlen, "%s: corrupt PNG: %s", name, in->msg);
         return -1;
     }
     png_set_user_limits(png, VSIIMG_MAX_SIDE, VSIIMG_MAX_SIDE);
@@ -117,8 +112,8 @@ int pngDecode(PngIn *in, const char *name, int what, vsiimg *out, unsigned char 
     const size_t rowbytes = png_get_rowbytes(png, info);
     // deflate cannot expand data by more than about 1032:1: a shorter file is truncated
     if ((double)in->len * 1100.0 < (double)h * (double)(rowbytes + 1)) {
-        setErr(err, errlen, "%s: truncated PNG (%zu bytes cannot hold %ux%u pixels)", name, in->len,
-               w, h);
+        vsiio_set_err(err, errlen, "%s: truncated PNG (%zu bytes cannot hold %ux%u pixels)", name,
+                      in->len, w, h);
         png_longjmp(png, 1);
     }
     unsigned char *buf = static_cast<unsigned char *>(std::malloc(rowbytes * h));
@@ -126,7 +121,7 @@ int pngDecode(PngIn *in, const char *name, int what, vsiimg *out, unsigned char 
     in->rows = rows;
     *buf_out = buf;
     if (!buf || !rows) {
-        setErr(err, errlen, "%s: out of memory (%ux%u pixels)", name, w, h);
+        vsiio_set_err(err, errlen, "%s: out of memory (%ux%u pixels)", name, w, h);
         png_longjmp(png, 1);
     }
     for (png_uint_32 y = 0; y < h; ++y) rows[y] = buf + y * rowbytes;
@@ -171,7 +166,7 @@ int readPng(const char *name, const void *data, size_t len, int what, vsiimg *ou
     if (err && errlen) err[0] = '\0';
     int rc = pngDecode(&in, name, what, out, &buf, err, errlen);
     std::free(buf);
-    if (rc == -2) setErr(err, errlen, "%s: out of memory", name);
+    if (rc == -2) vsiio_set_err(err, errlen, "%s: out of memory", name);
     return rc;
 }
 
@@ -205,7 +200,8 @@ int jpegDecode(const char *name, const unsigned char *data, size_t len, vsiimg *
         jpeg_destroy_decompress(&cinfo);
         if (!err || !err[0]) {
             const bool eof = std::strstr(je->msg, "Premature end") != nullptr;
-            setErr(err, errlen, "%s: %s JPEG: %s", name, eof ? "truncated" : "corrupt", je->msg);
+            vsiio_set_err(err, errlen, "%s: %s JPEG: %s", name, eof ? "truncated" : "corrupt",
+                          je->msg);
         }
         return -1;
     }
@@ -216,12 +212,12 @@ int jpegDecode(const char *name, const unsigned char *data, size_t len, vsiimg *
         std::longjmp(je->jump, 1);
     // a plausibility bound before allocating: even flat images need some bytes
     if ((double)cinfo.image_width * cinfo.image_height > 65536.0 + (double)len * 4096.0) {
-        setErr(err, errlen, "%s: truncated JPEG (%zu bytes cannot hold %ux%u pixels)", name, len,
-               cinfo.image_width, cinfo.image_height);
+        vsiio_set_err(err, errlen, "%s: truncated JPEG (%zu bytes cannot hold %ux%u pixels)", name,
+                      len, cinfo.image_width, cinfo.image_height);
         std::longjmp(je->jump, 1);
     }
     if (cinfo.jpeg_color_space == JCS_CMYK || cinfo.jpeg_color_space == JCS_YCCK) {
-        setErr(err, errlen, "%s: CMYK JPEG is not supported (grey or colour only)", name);
+        vsiio_set_err(err, errlen, "%s: CMYK JPEG is not supported (grey or colour only)", name);
         std::longjmp(je->jump, 1);
     }
     cinfo.out_color_space = cinfo.num_components == 1 ? JCS_GRAYSCALE : JCS_RGB;
@@ -232,7 +228,7 @@ int jpegDecode(const char *name, const unsigned char *data, size_t len, vsiimg *
     unsigned char *row = static_cast<unsigned char *>(std::malloc(size_t(w) * nc));
     *row_out = row;
     if (!out->v || !row) {
-        setErr(err, errlen, "%s: out of memory (%ux%u pixels)", name, w, h);
+        vsiio_set_err(err, errlen, "%s: out of memory (%ux%u pixels)", name, w, h);
         std::longjmp(je->jump, 1);
     }
     while (cinfo.output_scanline < h) {
@@ -299,8 +295,8 @@ int readExr(const char *name, const void *data, size_t len, int what, vsiimg *ou
                         h = (long long)dw.max.y - dw.min.y + 1;
         if (!sizeOk(name, w, h, err, errlen)) return -1;
         if ((double)w * h > 65536.0 + (double)len * 4096.0) {
-            setErr(err, errlen, "%s: truncated EXR (%zu bytes cannot hold %lldx%lld pixels)", name,
-                   len, w, h);
+            vsiio_set_err(err, errlen, "%s: truncated EXR (%zu bytes cannot hold %lldx%lld pixels)",
+                          name, len, w, h);
             return -1;
         }
         std::vector<Imf::Rgba> px(size_t(w) * size_t(h));
@@ -324,17 +320,18 @@ int readExr(const char *name, const void *data, size_t len, int what, vsiimg *ou
     } catch (const std::bad_alloc &) {
         std::free(out->v);
         out->v = nullptr;
-        setErr(err, errlen, "%s: out of memory", name);
+        vsiio_set_err(err, errlen, "%s: out of memory", name);
         return -2;
     } catch (const std::exception &e) {
         std::free(out->v);
         out->v = nullptr;
         const bool trunc = std::strstr(e.what(), "truncated") != nullptr ||
                            std::strstr(e.what(), "Early end") != nullptr;
-        setErr(err, errlen, "%s: %s EXR: %s", name, trunc ? "truncated" : "corrupt", e.what());
+        vsiio_set_err(err, errlen, "%s: %s EXR: %s", name, trunc ? "truncated" : "corrupt",
+                      e.what());
         return -1;
     } catch (...) {
-        setErr(err, errlen, "%s: corrupt EXR", name);
+        vsiio_set_err(err, errlen, "%s: corrupt EXR", name);
         return -1;
     }
 }
@@ -356,8 +353,8 @@ int vsiimg_read_memory(const char *name, const void *data, size_t len, int what,
     else if (len >= 4 && std::memcmp(b, "\x76\x2f\x31\x01", 4) == 0)
         rc = readExr(name, data, len, what, out, err, errlen);
     else {
-        setErr(err, errlen, "%s: not an image (vsi reads PNG, JPEG and EXR: %s)", name,
-               len == 0 ? "the file is empty" : "its first bytes are none of theirs");
+        vsiio_set_err(err, errlen, "%s: not an image (vsi reads PNG, JPEG and EXR: %s)", name,
+                      len == 0 ? "the file is empty" : "its first bytes are none of theirs");
         return -1;
     }
     if (rc != 0) {
@@ -371,13 +368,13 @@ int vsiimg_read(const char *path, int what, vsiimg *out, char *err, size_t errle
     std::memset(out, 0, sizeof *out);
     std::FILE *f = std::fopen(path, "rb");
     if (!f) {
-        setErr(err, errlen, "%s: cannot open: %s", path, std::strerror(errno));
+        vsiio_set_err(err, errlen, "%s: cannot open: %s", path, std::strerror(errno));
         return -1;
     }
     struct stat sb;
     if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
         std::fclose(f);
-        setErr(err, errlen, "%s: not a regular file", path);
+        vsiio_set_err(err, errlen, "%s: not a regular file", path);
         return -1;
     }
     std::vector<char> data;
@@ -385,14 +382,14 @@ int vsiimg_read(const char *path, int what, vsiimg *out, char *err, size_t errle
         data.resize(size_t(sb.st_size));
     } catch (...) {
         std::fclose(f);
-        setErr(err, errlen, "%s: out of memory", path);
+        vsiio_set_err(err, errlen, "%s: out of memory", path);
         return -2;
     }
     const size_t got = data.empty() ? 0 : std::fread(data.data(), 1, data.size(), f);
     const bool bad = std::ferror(f) != 0;
     std::fclose(f);
     if (bad || got != data.size()) {
-        setErr(err, errlen, "%s: read error", path);
+        vsiio_set_err(err, errlen, "%s: read error", path);
         return -1;
     }
     return vsiimg_read_memory(path, data.data(), data.size(), what, out, err, errlen);
@@ -414,7 +411,7 @@ int vsiimg_write_png_rgb(const char *path, int w, int h, const unsigned char *rg
         why = "out of memory";
     }
     if (!why.empty()) {
-        setErr(err, errlen, "%s: cannot write: %s", path, why.c_str());
+        vsiio_set_err(err, errlen, "%s: cannot write: %s", path, why.c_str());
         std::remove(path);
         return -1;
     }
