@@ -56,6 +56,14 @@ struct System {
     std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
     std::vector<double> diag; // Jacobi
     std::vector<Row> rows;    // points and normals
+    struct RowEntry {
+        uint32_t row;
+        double a;
+    };
+    std::vector<uint32_t> nbp;      // nb with "none" (-1) as the padding slot n
+    std::vector<uint8_t> face;      // a neighbour is the voxel itself (domain face)
+    std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
+    std::vector<RowEntry> rowEntry;
     size_t nPointRows = 0;
     double cB = 0, cMu = 0, cE = 0, h = 0;
     int raysHit = 0;
@@ -131,6 +139,8 @@ void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
         }
     }
 }
+
+void rowsTranspose(System &s);
 
 void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                  const std::vector<Vec3> &points, const std::vector<BendingRay> &rays, System &s) {
@@ -237,6 +247,15 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     });
     for (const Row &r : s.rows)
         for (size_t k = 0; k < r.idx.size(); ++k) s.diag[r.idx[k]] += r.w * r.a[k] * r.a[k];
+    rowsTranspose(s);
+    s.nbp.resize(6 * n);
+    s.face.assign(n, 0);
+    for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 6; ++k) {
+            const int32_t j = s.nb[6 * i + k];
+            s.nbp[6 * i + k] = j < 0 ? uint32_t(n) : uint32_t(j);
+            if (size_t(j) == i) s.face[i] = 1;
+        }
 }
 
 /// t = L_S x (the 7-point Laplacian where its stencil is in the band, else 0).
@@ -300,58 +319,139 @@ void addNormalDerivativeT(const System &s, const std::vector<double> &u, double 
     });
 }
 
-void apply(const System &s, const std::vector<double> &x, std::vector<double> &t,
-           std::vector<double> &y) {
-    laplacianS(s, x, t);
-    const double ih2 = 1.0 / (s.h * s.h);
-    forBlocks(s.n, [&](size_t lo, size_t hi) {
+/// The operator's passes fused (the same operations, in the same order,
+/// per unknown as laplacianS + the biharmonic's second pass +
+/// normalDerivative + addNormalDerivativeT + the rows: bit for bit the
+/// unfused product). Pass 1: t = L_S x and u = G x. The rows' values
+/// v_r = w (a . x) in row order. Pass 2: y = A x, each unknown's row
+/// contributions added in row order, and the blocks' partial sums of
+/// x . y (the CG's p . Ap) in block order.
+struct Work {
+    std::vector<double> t, w3, v, part;
+};
+
+void rowsTranspose(System &s) {
+    s.rowStart.assign(s.n + 1, 0);
+    for (const Row &r : s.rows)
+        for (int i : r.idx) ++s.rowStart[size_t(i) + 1];
+    for (size_t i = 0; i < s.n; ++i) s.rowStart[i + 1] += s.rowStart[i];
+    s.rowEntry.resize(s.rowStart[s.n]);
+    std::vector<uint32_t> fill(s.rowStart.begin(), s.rowStart.end() - 1);
+    for (size_t r = 0; r < s.rows.size(); ++r)
+        for (size_t k = 0; k < s.rows[r].idx.size(); ++k)
+            s.rowEntry[fill[size_t(s.rows[r].idx[k])]++] = {uint32_t(r), s.rows[r].a[k]};
+}
+
+/// y = A x = cB L_S^T L_S x + cMu x + cE G^T G x + sum_rows w a (a . x);
+/// returns x . y (per-block partial sums in block order). Pass 1 stores
+/// t = L_S x and w3 = n^k (G x) (zero off S and in the padding slot n, the
+/// neighbour "none" of nbp); pass 2 gathers them.
+double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
+    const size_t n = s.n;
+    w.t.resize(n + 1);
+    w.w3.resize(3 * (n + 1));
+    w.t[n] = 0;
+    w.w3[3 * n] = w.w3[3 * n + 1] = w.w3[3 * n + 2] = 0;
+    w.part.assign(s.blocks(), 0.0);
+    const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
+    forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
+            double *w3 = &w.w3[3 * i];
+            if (!s.inS[i]) {
+                w.t[i] = 0;
+                w3[0] = w3[1] = w3[2] = 0;
+                continue;
+            }
             const int32_t *q = &s.nb[6 * i];
-            double sum = -6 * t[i];
-            for (int k = 0; k < 6; ++k)
-                if (q[k] >= 0) sum += t[q[k]];
-            y[i] = s.cB * sum * ih2 + s.cMu * x[i];
+            const float *m = &s.n3[3 * i];
+            w.t[i] = (x[q[0]] + x[q[1]] + x[q[2]] + x[q[3]] + x[q[4]] + x[q[5]] - 6 * x[i]) * ih2;
+            const double u = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
+                              m[2] * (x[q[5]] - x[q[4]])) *
+                             i2h;
+            for (int a = 0; a < 3; ++a) w3[a] = m[a] * u;
         }
     });
-    normalDerivative(s, x, t);
-    addNormalDerivativeT(s, t, s.cE, y);
-    for (const Row &r : s.rows) {
-        const double v = r.w * r.dot(x);
-        for (size_t k = 0; k < r.idx.size(); ++k) y[r.idx[k]] += v * r.a[k];
-    }
+    w.v.resize(s.rows.size());
+    for (size_t r = 0; r < s.rows.size(); ++r) w.v[r] = s.rows[r].w * s.rows[r].dot(x);
+    const double *t = w.t.data(), *w3 = w.w3.data();
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        double dot = 0;
+        for (size_t j = lo; j < hi; ++j) {
+            const uint32_t *q = &s.nbp[6 * j];
+            double sum = -6 * t[j];
+            for (int k = 0; k < 6; ++k) sum += t[q[k]];
+            double yj = s.cB * sum * ih2 + s.cMu * x[j];
+            double g = 0;
+            if (!s.face[j]) {
+                for (int a = 0; a < 3; ++a) {
+                    g += w3[3 * q[2 * a] + a];
+                    g -= w3[3 * q[2 * a + 1] + a];
+                }
+            } else {
+                // At the domain's faces the ghost is the voxel itself: its
+                // column enters with the opposite sign.
+                for (int a = 0; a < 3; ++a) {
+                    const uint32_t im = q[2 * a], ip = q[2 * a + 1];
+                    g += im == j ? -w3[3 * j + a] : w3[3 * im + a];
+                    g -= ip == j ? -w3[3 * j + a] : w3[3 * ip + a];
+                }
+            }
+            yj += s.cE * g * i2h;
+            for (uint32_t e = s.rowStart[j]; e < s.rowStart[j + 1]; ++e)
+                yj += w.v[s.rowEntry[e].row] * s.rowEntry[e].a;
+            y[j] = yj;
+            dot += x[j] * yj;
+        }
+        w.part[lo / kBlock] = dot;
+    });
+    double d = 0;
+    for (double v : w.part) d += v;
+    return d;
 }
 
 /// Jacobi-preconditioned conjugate gradients from x (warm start).
 int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &x, int maxIt,
             double tol) {
     const size_t n = s.n;
-    std::vector<double> r(n), z(n), p(n), Ap(n), t(n);
-    apply(s, x, t, Ap);
+    std::vector<double> r(n), z(n), p(n), Ap(n);
+    Work w;
+    std::vector<double> part(s.blocks());
+    applyDot(s, x, w, Ap);
     forBlocks(n, [&](size_t lo, size_t hi) {
+        double rz = 0;
         for (size_t i = lo; i < hi; ++i) {
             r[i] = b[i] - Ap[i];
             z[i] = r[i] / s.diag[i];
             p[i] = z[i];
+            rz += r[i] * z[i];
         }
+        part[lo / kBlock] = rz;
     });
-    double rz = reduce(n, [&](size_t i) { return r[i] * z[i]; });
+    auto total = [&] {
+        double v = 0;
+        for (double q : part) v += q;
+        return v;
+    };
+    double rz = total();
     // Relative to the warm start's residual: b holds cMu phi^k, whose
     // scale says nothing of the step's.
     const double stop = tol * tol * rz;
     int it = 0;
     for (; it < maxIt && rz > stop; ++it) {
-        apply(s, p, t, Ap);
-        const double pAp = reduce(n, [&](size_t i) { return p[i] * Ap[i]; });
+        const double pAp = applyDot(s, p, w, Ap);
         if (!(pAp > 0)) break;
         const double a = rz / pAp;
         forBlocks(n, [&](size_t lo, size_t hi) {
+            double rz1 = 0;
             for (size_t i = lo; i < hi; ++i) {
                 x[i] += a * p[i];
                 r[i] -= a * Ap[i];
                 z[i] = r[i] / s.diag[i];
+                rz1 += r[i] * z[i];
             }
+            part[lo / kBlock] = rz1;
         });
-        const double rz1 = reduce(n, [&](size_t i) { return r[i] * z[i]; });
+        const double rz1 = total();
         const double beta = rz1 / rz;
         rz = rz1;
         forBlocks(n, [&](size_t lo, size_t hi) {
