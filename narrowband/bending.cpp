@@ -468,8 +468,12 @@ void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<doub
             if (interior.isInside(v.getCoord())) v.setValue(float(x[i++]));
 }
 
+/// The band rebuilt from the solve's values at the zero crossings, swept
+/// from them (docs/method.md, "Band rebuild from the pins").
 void rebuildBand(FloatGrid &phi, const BendingParams &P) {
-    rebuildBandInPlace(phi, P.rebuild);
+    RebuildOptions o = P.rebuild;
+    o.sweepFromPins = true;
+    rebuildBandInPlace(phi, o);
     applyNeumann(phi, P.interior);
 #ifdef __GLIBC__
     malloc_trim(0);

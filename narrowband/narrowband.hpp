@@ -78,6 +78,11 @@ struct RebuildOptions {
     /// their distance to the zero set: the supports of the point Gaussians
     std::vector<std::pair<Vec3, double>> keep;
     int extraDilation = 0; // grow the band by this much before sweeping
+    /// Sweep from the pinned values, so that the swept layers continue the
+    /// zero crossings' voxels (false: from sdfToSdf's per-axis crossing
+    /// estimates, the pins written over the result; the bending model sets
+    /// it: docs/method.md, "Band rebuild from the pins").
+    bool sweepFromPins = false;
 };
 /// Restores |grad phi| = 1 on a rebuilt band: grows the active set, solves
 /// the Eikonal equation by fast sweeping (tools::sdfToSdf's numbers, computed leaf by leaf:

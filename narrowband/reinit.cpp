@@ -417,22 +417,47 @@ void clipToBox(openvdb::tree::LeafManager<TreeT> &lm, const CoordBBox &box) {
     });
 }
 
+/// The pins of the leaf at o (nullptr: none).
+const Pins *findPins(const LeafPins &pins, const Coord &o) {
+    auto pit = std::lower_bound(
+        pins.begin(), pins.end(), o,
+        [](const std::pair<Coord, Pins> &a, const Coord &c) { return a.first < c; });
+    return pit != pins.end() && pit->first == o ? &pit->second : nullptr;
+}
+
 // Phase 3. Initial values (sdfToSdf's InitSdf): the voxels with a face
 // neighbour across the zero set get their per-axis distance estimate and
 // are not swept (swept: the others); the other active voxels and all
 // inactive ones start at +-kFar by sign. Computed first for all leaves
 // (reading neighbours), then written (each leaf its own). Whether there is
-// anything to sweep (FastSweeping::isValid).
+// anything to sweep (FastSweeping::isValid). fromPins: the pinned voxels
+// are the sources instead, with their pinned values (sweepFromPins).
 bool initialValues(openvdb::tree::LeafManager<TreeT> &lm, const TreeT &tree, float hf,
-                   std::vector<MaskT> &swept) {
+                   std::vector<MaskT> &swept, const LeafPins *fromPins) {
     const size_t nLeaves = lm.leafCount();
     std::vector<std::vector<float>> initial(nLeaves);
     std::vector<size_t> nSwept(nLeaves, 0), nBoundary(nLeaves, 0);
     lm.foreach ([&](const LeafT &leaf, size_t n) {
+        std::vector<float> &iv = initial[n];
+        if (fromPins) {
+            const Pins *P = findPins(*fromPins, leaf.origin());
+            size_t k = 0;
+            for (openvdb::Index off = 0; off < LeafT::SIZE; ++off) {
+                const bool pinned = P && P->mask.isOn(off);
+                if (pinned) {
+                    const float v = P->v[k++];
+                    if (leaf.isValueOn(off)) iv.push_back(v);
+                } else if (leaf.isValueOn(off)) {
+                    swept[n].setOn(off);
+                }
+            }
+            nBoundary[n] = iv.size();
+            nSwept[n] = swept[n].countOn();
+            return;
+        }
         auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
         Block B;
         loadBlock(acc, leaf.origin(), B);
-        std::vector<float> &iv = initial[n];
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const openvdb::Index off = it.pos();
             bool boundary;
@@ -580,10 +605,7 @@ void pinAndTrim(openvdb::tree::LeafManager<TreeT> &lm, const LeafPins &pins,
                 const RebuildOptions &opt, float bg, bool valid, float mn, float mx) {
     lm.foreach ([&](LeafT &leaf, size_t) {
         const Coord o = leaf.origin();
-        auto pit = std::lower_bound(
-            pins.begin(), pins.end(), o,
-            [](const std::pair<Coord, Pins> &a, const Coord &c) { return a.first < c; });
-        const Pins *P = pit != pins.end() && pit->first == o ? &pit->second : nullptr;
+        const Pins *P = findPins(pins, o);
         size_t k = 0;
         // Keep balls that can reach this leaf.
         std::vector<std::pair<Vec3, double>> keep;
@@ -652,7 +674,7 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     openvdb::tree::LeafManager<TreeT> lm(tree);
     clipToBox(lm, opt.box);
     std::vector<MaskT> swept(lm.leafCount());
-    const bool valid = initialValues(lm, tree, hf, swept); // leaves: initial values, +-kFar
+    const bool valid = initialValues(lm, tree, hf, swept, opt.sweepFromPins ? &pins : nullptr);
     float mn = kFar, mx = -kFar;
     if (valid) sweepAll(lm, swept, hf, sqrt2h, mn, mx); // leaves: distances
     pinAndTrim(lm, pins, opt, bg, valid, mn, mx);
