@@ -610,17 +610,8 @@ void Solver::explicitFlow(vsi_smoothing sm) {
 // The bending model (narrowband/bending.hpp): linearly implicit steps, the
 // band rebuilt and the rays re-intersected between them.
 void Solver::bendingFlow() {
-    nb::BendingParams bp;
-    bp.h = h_;
-    bp.L = L_;
-    bp.rebuild = rebuildOptions(0);
-    bp.interior = interior_;
-    bp.worldBox = worldBox_;
-    bp.lambdaB = P(VSI_PARAM_ALPHA);
-    bp.lambdaP = P(VSI_PARAM_WEIGHT_POINT);
-    bp.lambdaN = P(VSI_PARAM_WEIGHT_NORMAL);
-    bp.tolVoxels = 100 * P(VSI_PARAM_TOLERANCE);
-    bp.maxIterations = int(P(VSI_PARAM_MAX_ITERATIONS));
+    const nb::BendingParams bp =
+        bendingParams(par_, L_, h_, rebuildOptions(0), interior_, worldBox_);
     std::vector<nb::BendingRay> rays;
     for (size_t i : rays_) {
         const Constraint &c = prob_.constraints[i];

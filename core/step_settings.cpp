@@ -24,6 +24,23 @@ nb::StepParams flowStepParams(const Params &P, double L, double h, vsi_smoothing
     return sp;
 }
 
+nb::BendingParams bendingParams(const Params &P, double L, double h,
+                                const nb::RebuildOptions &rebuild, const nb::CoordBBox &interior,
+                                const openvdb::BBoxd &worldBox) {
+    nb::BendingParams bp;
+    bp.h = h;
+    bp.L = L;
+    bp.rebuild = rebuild;
+    bp.interior = interior;
+    bp.worldBox = worldBox;
+    bp.lambdaB = P[VSI_PARAM_ALPHA];
+    bp.lambdaP = P[VSI_PARAM_WEIGHT_POINT];
+    bp.lambdaN = P[VSI_PARAM_WEIGHT_NORMAL];
+    bp.tolVoxels = 100 * P[VSI_PARAM_TOLERANCE];
+    bp.maxIterations = int(P[VSI_PARAM_MAX_ITERATIONS]);
+    return bp;
+}
+
 nb::StepParams zhaoStepParams(const nb::CoordBBox &interior) {
     nb::StepParams sp;
     sp.interior = interior;

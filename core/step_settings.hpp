@@ -3,6 +3,7 @@
 #pragma once
 
 #include "internal.hpp"
+#include "narrowband/bending.hpp"
 #include "narrowband/narrowband.hpp"
 
 #include <vector>
@@ -22,6 +23,12 @@ nb::StepParams flowStepParams(const Params &P, double L, double h, vsi_smoothing
 
 /// Zhao's flow (15) alone with weight 1: the initial surface's flow.
 nb::StepParams zhaoStepParams(const nb::CoordBBox &interior);
+
+/// The bending model's parameters (narrowband/bending.hpp) on the domain:
+/// interior, its rebuild options and the box rays are marched in.
+nb::BendingParams bendingParams(const Params &P, double L, double h,
+                                const nb::RebuildOptions &rebuild, const nb::CoordBBox &interior,
+                                const openvdb::BBoxd &worldBox);
 
 /// One Gaussian kernel (width point_width voxels) per point.
 std::vector<nb::PointKernel> pointKernels(const std::vector<Vec3> &points, const Params &P,

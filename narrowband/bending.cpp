@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 namespace vsi {
 namespace nb {
@@ -321,44 +322,76 @@ void apply(const System &s, const std::vector<double> &x, std::vector<double> &t
     }
 }
 
-/// Jacobi-preconditioned conjugate gradients from x (warm start).
-int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &x, int maxIt,
-            double tol) {
-    const size_t n = s.n;
-    std::vector<double> r(n), z(n), p(n), Ap(n), t(n);
-    apply(s, x, t, Ap);
-    forBlocks(n, [&](size_t lo, size_t hi) {
-        for (size_t i = lo; i < hi; ++i) {
-            r[i] = b[i] - Ap[i];
-            z[i] = r[i] / s.diag[i];
-            p[i] = z[i];
-        }
-    });
-    double rz = reduce(n, [&](size_t i) { return r[i] * z[i]; });
-    // Relative to the warm start's residual: b holds cMu phi^k, whose
-    // scale says nothing of the step's.
-    const double stop = tol * tol * rz;
-    int it = 0;
-    for (; it < maxIt && rz > stop; ++it) {
+/// Jacobi-preconditioned conjugate gradients on s, one iteration at a time
+/// (solveCG; BendingCG times them).
+struct CG {
+    const System &s;
+    std::vector<double> r, z, p, Ap, t;
+    double rz = 0;
+    explicit CG(const System &sys) : s(sys), r(s.n), z(s.n), p(s.n), Ap(s.n), t(s.n) {}
+    /// The warm start x: r = b - A x, z = D^-1 r, p = z.
+    void start(const std::vector<double> &b, const std::vector<double> &x) {
+        apply(s, x, t, Ap);
+        forBlocks(s.n, [&](size_t lo, size_t hi) {
+            for (size_t i = lo; i < hi; ++i) {
+                r[i] = b[i] - Ap[i];
+                z[i] = r[i] / s.diag[i];
+                p[i] = z[i];
+            }
+        });
+        rz = reduce(s.n, [&](size_t i) { return r[i] * z[i]; });
+    }
+    /// One iteration on x: A p, the Jacobi step, the vector updates; false
+    /// (x unchanged) when p^T A p is not positive.
+    bool step(std::vector<double> &x) {
         apply(s, p, t, Ap);
-        const double pAp = reduce(n, [&](size_t i) { return p[i] * Ap[i]; });
-        if (!(pAp > 0)) break;
+        const double pAp = reduce(s.n, [&](size_t i) { return p[i] * Ap[i]; });
+        if (!(pAp > 0)) return false;
         const double a = rz / pAp;
-        forBlocks(n, [&](size_t lo, size_t hi) {
+        forBlocks(s.n, [&](size_t lo, size_t hi) {
             for (size_t i = lo; i < hi; ++i) {
                 x[i] += a * p[i];
                 r[i] -= a * Ap[i];
                 z[i] = r[i] / s.diag[i];
             }
         });
-        const double rz1 = reduce(n, [&](size_t i) { return r[i] * z[i]; });
+        const double rz1 = reduce(s.n, [&](size_t i) { return r[i] * z[i]; });
         const double beta = rz1 / rz;
         rz = rz1;
-        forBlocks(n, [&](size_t lo, size_t hi) {
+        forBlocks(s.n, [&](size_t lo, size_t hi) {
             for (size_t i = lo; i < hi; ++i) p[i] = z[i] + beta * p[i];
         });
+        return true;
     }
+};
+
+/// Jacobi-preconditioned conjugate gradients from x (warm start).
+int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &x, int maxIt,
+            double tol) {
+    CG cg(s);
+    cg.start(b, x);
+    // Relative to the warm start's residual: b holds cMu phi^k, whose
+    // scale says nothing of the step's.
+    const double stop = tol * tol * cg.rz;
+    int it = 0;
+    for (; it < maxIt && cg.rz > stop; ++it)
+        if (!cg.step(x)) break;
     return it;
+}
+
+/// The right-hand side of the step on phi^k: cMu phi^k, the rows' w b a,
+/// and the distance term's c_E G^T G phi^k (t: scratch).
+void rightHandSide(const System &s, std::vector<double> &b, std::vector<double> &t) {
+    const size_t n = s.n;
+    b.assign(n, 0.0);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) b[i] = s.cMu * s.phi0[i];
+    });
+    for (const Row &r : s.rows)
+        for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
+    t.assign(n, 0.0);
+    normalDerivative(s, s.phi0, t);
+    addNormalDerivativeT(s, t, s.cE, b);
 }
 
 void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<double> &x) {
@@ -396,15 +429,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             st.faultKind = BendingFault::Vanished;
             break;
         }
-        b.assign(n, 0.0);
-        forBlocks(n, [&](size_t lo, size_t hi) {
-            for (size_t i = lo; i < hi; ++i) b[i] = s.cMu * s.phi0[i];
-        });
-        for (const Row &r : s.rows)
-            for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
-        t.assign(n, 0.0);
-        normalDerivative(s, s.phi0, t);
-        addNormalDerivativeT(s, t, s.cE, b);
+        rightHandSide(s, b, t);
         x = s.phi0;
         const int cg = solveCG(s, b, x, P.cgMaxIterations, P.cgTol);
         st.cgIterations += cg;
@@ -487,6 +512,32 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     }
     return st;
 }
+
+struct BendingCG::Impl {
+    System s;
+    std::vector<double> b, x, t;
+    std::unique_ptr<CG> cg;
+};
+
+BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
+                     const std::vector<Vec3> &points, const std::vector<BendingRay> &rays)
+    : impl_(new Impl) {
+    buildSystem(phi, P, rho, points, rays, impl_->s);
+    rightHandSide(impl_->s, impl_->b, impl_->t);
+    impl_->cg.reset(new CG(impl_->s));
+    restart();
+}
+
+BendingCG::~BendingCG() = default;
+
+size_t BendingCG::unknowns() const { return impl_->s.n; }
+
+void BendingCG::restart() {
+    impl_->x = impl_->s.phi0;
+    impl_->cg->start(impl_->b, impl_->x);
+}
+
+bool BendingCG::iterate() { return impl_->cg->step(impl_->x); }
 
 } // namespace nb
 } // namespace vsi

@@ -7,6 +7,7 @@
 #include "narrowband.hpp"
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,27 @@ struct BendingStats {
 BendingStats bendingFlow(FloatGrid &phi, const BendingParams &p, const std::vector<Vec3> &points,
                          const std::vector<BendingRay> &rays,
                          const std::function<bool(const BendingProgress &)> &report);
+
+/// One outer step's linear system on phi at step length rho, built as
+/// bendingFlow builds it, and its CG iterations one at a time: the
+/// benchmark's entry point (bench/bench.cpp times an iteration).
+class BendingCG {
+public:
+    BendingCG(const FloatGrid &phi, const BendingParams &p, double rho,
+              const std::vector<Vec3> &points, const std::vector<BendingRay> &rays);
+    ~BendingCG();
+    size_t unknowns() const;
+    /// Back to the warm start phi^k (one operator application).
+    void restart();
+    /// One iteration: the operator on the search direction, the Jacobi
+    /// preconditioner, the vector updates; false when CG has broken down
+    /// (p^T A p not positive: restart).
+    bool iterate();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
 
 } // namespace nb
 } // namespace vsi
