@@ -15,15 +15,18 @@
 //   - in the same process on the same grid, the anchors: OpenVDB's
 //     LevelSetFilter::meanCurvature() (one step and its own tracking),
 //     tools::sdfToSdf, and a plain 19-point stencil pass through a
-//     ValueAccessor;
+//     ValueAccessor; and one CG iteration of the bending model's solve
+//     (nb::BendingCG) on the system it builds on that grid;
 // then time to solution of the sphere scene (default parameters) and of
-// each shipped example. Writes a CSV, docs/bench.md (tables, the machine,
+// each shipped example, with the default smoothing and with the bending
+// model (capped: iterations and seconds). Writes a CSV, docs/bench.md (tables, the machine,
 // the targets met and not met) and a PNG of time and memory against size.
 //
 // Every figure comes from a run; medians of repeated timings (the machine
 // is shared: the load average is recorded with the results).
 #include "core/internal.hpp"
 #include "core/step_settings.hpp"
+#include "narrowband/bending.hpp"
 #include "narrowband/narrowband.hpp"
 #include "vsi.h"
 #include "plot.hpp"
@@ -86,6 +89,11 @@ struct Options {
     int stages = 1;        // child: VSI_PARAM_MAX_STAGES
     std::vector<int> ttsSizes{64, 128, 256, 512};
     double ttsLimit = 300; // seconds: a solve still running is cancelled
+    // The bending model's time to solution: its outer iterations a level
+    // (VSI_PARAM_MAX_ITERATIONS; 0: not run) and its time limit.
+    int bendingIterations = 20;
+    double bendingLimit = 60;
+    int smoothing = -1; // child: VSI_PARAM_SMOOTHING (-1: the default)
     std::string command;   // how we were invoked (for the report)
     // internal: one measurement in this process, written to rowOut
     std::string childKind; // "size", "tts", "example"
@@ -104,6 +112,10 @@ const char *kHelp =
     "  --threads N             worker threads, 0 = all cores (default 0)\n"
     "  --tts LIST|none         sphere time-to-solution sizes (default 64,128,256,512)\n"
     "  --tts-limit S           cancel a time-to-solution solve after S seconds (default 300)\n"
+    "  --bending-iterations N  time to solution with --smoothing bending too (the sphere\n"
+    "                          sizes and the examples), capped at N outer iterations a\n"
+    "                          level; 0: not (default 20)\n"
+    "  --bending-limit S       cancel a bending solve after S seconds (default 60)\n"
     "  --examples DIR          the shipped examples (default the source tree's)\n"
     "  --example-resolution N  resolution of the example solves (default 128)\n"
     "  --no-examples           skip the examples\n"
@@ -171,6 +183,12 @@ Options parseArgs(int argc, char **argv) {
             o.ttsSizes = parseList(val());
         else if (a == "--tts-limit")
             o.ttsLimit = number("--tts-limit", val(), 1, 1e6);
+        else if (a == "--bending-iterations")
+            o.bendingIterations = int(number("--bending-iterations", val(), 0, 1e6));
+        else if (a == "--bending-limit")
+            o.bendingLimit = number("--bending-limit", val(), 1, 1e6);
+        else if (a == "--smoothing")
+            o.smoothing = int(number("--smoothing", val(), -1, VSI_SMOOTH_COUNT_ - 1));
         else if (a == "--examples")
             o.examplesDir = val();
         else if (a == "--example-resolution")
@@ -343,6 +361,7 @@ struct Setup {
     CoordBBox interior, box;
     openvdb::BBoxd worldBox;
     std::vector<Constraint> rays;
+    std::vector<Vec3> points;
     std::vector<nb::PointKernel> kernels;
     nb::StepParams sp;
     double ballRadius = 0;
@@ -365,12 +384,11 @@ Setup makeSetup(const vsi_result &r, const FloatGrid &phi) {
     s.box.expand(2);
     s.worldBox = openvdb::BBoxd(Vec3(sum.domain_min[0], sum.domain_min[1], sum.domain_min[2]),
                                 Vec3(sum.domain_max[0], sum.domain_max[1], sum.domain_max[2]));
-    std::vector<Vec3> points;
     for (const Constraint &c : r.constraints) {
-        if (c.kind == VSI_POINT) points.push_back(c.position);
+        if (c.kind == VSI_POINT) s.points.push_back(c.position);
         else s.rays.push_back(c);
     }
-    s.kernels = pointKernels(points, P, s.h);
+    s.kernels = pointKernels(s.points, P, s.h);
     s.ballRadius = ballRadius(P, s.h);
     // The solver's step parameters (core/step_settings.hpp) and time step.
     s.sp = flowStepParams(P, s.L, s.h, sum.smoothing_used, s.interior);
@@ -610,10 +628,40 @@ Row measureSize(const Options &o, int N) {
         openvdb::tree::LeafManager<TreeT> lm(r->grid->tree(), 1);
         timeInto(row, "stencil19", o.minSeconds, [&] { stencil19(grid, lm, s.sp.dt); });
     }
+    // The bending model's solver on the same grid: the system of one outer
+    // step (at its first step length, rho = 4: an iteration's cost does not
+    // depend on it), CG iterations in runs of 5 from the warm start.
+    {
+        const nb::BendingParams bp =
+            bendingParams(r->params, s.L, s.h, ro, s.interior, s.worldBox);
+        std::vector<nb::BendingRay> br;
+        for (const Constraint &c : s.rays)
+            br.push_back(nb::BendingRay{c.position, c.direction, c.normal});
+        nb::BendingCG cg(grid, bp, 4.0, s.points, br);
+        row["bending_unknowns"] = double(cg.unknowns());
+        const int k = 5;
+        int restarts = 0;
+        const Timing t = medianMs(o.minSeconds, [&] {
+            for (int i = 0; i < k; ++i)
+                if (!cg.iterate()) {
+                    cg.restart();
+                    ++restarts;
+                }
+        });
+        row["ms_bending_cg"] = t.wall / k;
+        row["cpu_ms_bending_cg"] = t.cpu / k;
+        row["bending_cg_restarts"] = restarts;
+        row["mvox_s_bending_cg"] = row["bending_unknowns"] / 1e6 / (row["ms_bending_cg"] / 1e3);
+    }
     const double mv = row["active_voxels"] / 1e6;
     for (const char *k : {"iteration", "solver_iteration", "kernel_loop_iteration", "flow_step",
                           "smoothing", "meancurvature", "sdftosdf", "stencil19", "rebuild"})
         row[std::string("mvox_s_") + k] = mv / (row[std::string("ms_") + k] / 1e3);
+    // Throughput ratios: band voxels a second, the CG's unknowns against
+    // the anchors' active voxels.
+    row["ratio_bending_cg_vs_stencil19"] = row["mvox_s_bending_cg"] / row["mvox_s_stencil19"];
+    row["ratio_bending_cg_vs_meancurvature"] =
+        row["mvox_s_bending_cg"] / row["mvox_s_meancurvature"];
     row["ratio_iteration_vs_meancurvature"] = row["ms_meancurvature"] / row["ms_iteration"];
     row["ratio_solver_vs_meancurvature"] = row["ms_meancurvature"] / row["ms_solver_iteration"];
     row["cpu_ratio_iteration_vs_meancurvature"] =
@@ -655,6 +703,7 @@ Row solveToEnd(vsi_problem *p, const Options &o) {
         vsi_summary s;
         vsi_result_summary(r, &s);
         row["converged"] = s.converged;
+        row["smoothing"] = s.smoothing_used;
         row["stop_reason"] = s.stop_reason;
         row["iterations"] = s.iterations;
         row["init_iterations"] = s.init_iterations;
@@ -673,9 +722,27 @@ Row solveToEnd(vsi_problem *p, const Options &o) {
     return row;
 }
 
+// The smoothing model asked for (--smoothing), the bending model with its
+// iteration cap.
+void setSmoothing(vsi_problem *p, const Options &o) {
+    if (o.smoothing < 0) return;
+    setParam(p, VSI_PARAM_SMOOTHING, o.smoothing);
+    if (o.smoothing == VSI_SMOOTH_BENDING)
+        setParam(p, VSI_PARAM_MAX_ITERATIONS, o.bendingIterations);
+}
+
+// The options of a bending measurement: its model and its time limit.
+Options bendingOptions(const Options &o) {
+    Options b = o;
+    b.smoothing = VSI_SMOOTH_BENDING;
+    b.ttsLimit = o.bendingLimit;
+    return b;
+}
+
 Row measureTts(const Options &o, int N) {
     vsi_problem *p = loadScene(o.scene);
     setParam(p, VSI_PARAM_RESOLUTION, N);
+    setSmoothing(p, o);
     Row row = solveToEnd(p, o);
     row["resolution"] = N;
     vsi_problem_free(p);
@@ -686,6 +753,7 @@ Row measureExample(const Options &o, const std::string &path) {
     vsi_problem *p = loadScene(path);
     setParam(p, VSI_PARAM_RESOLUTION, o.exampleResolution);
     setParam(p, VSI_PARAM_MAX_STAGES, o.stages);
+    setSmoothing(p, o);
     Row row = solveToEnd(p, o);
     row["stages"] = o.stages;
     row["resolution"] = o.exampleResolution;
@@ -702,9 +770,9 @@ void writeRow(const Row &row, const std::string &path) {
 Row readRow(const std::string &path) {
     Row row;
     std::ifstream f(path);
-    std::string k;
-    double v;
-    while (f >> k >> v) row[k] = v;
+    std::string k, v;
+    // strtod, not operator>>: it reads the "nan" and "inf" writeRow writes.
+    while (f >> k >> v) row[k] = std::strtod(v.c_str(), nullptr);
     return row;
 }
 
@@ -735,7 +803,11 @@ bool runChild(const Options &o, const std::string &kind, const std::string &arg,
                                      "--example-resolution",
                                      std::to_string(o.exampleResolution),
                                      "--stages",
-                                     std::to_string(o.stages)};
+                                     std::to_string(o.stages),
+                                     "--smoothing",
+                                     std::to_string(o.smoothing),
+                                     "--bending-iterations",
+                                     std::to_string(o.bendingIterations)};
     std::vector<char *> argv;
     for (std::string &a : args) argv.push_back(&a[0]);
     argv.push_back(nullptr);
@@ -823,6 +895,12 @@ const std::vector<std::string> kColumns = {"resolution",
                                            "grid_copies_at_peak",
                                            "ms_stencil19",
                                            "mvox_s_stencil19",
+                                           "bending_unknowns",
+                                           "ms_bending_cg",
+                                           "cpu_ms_bending_cg",
+                                           "mvox_s_bending_cg",
+                                           "ratio_bending_cg_vs_stencil19",
+                                           "ratio_bending_cg_vs_meancurvature",
                                            "points",
                                            "rays",
                                            "rays_hit",
@@ -833,7 +911,16 @@ const std::vector<std::string> kColumns = {"resolution",
                                            "tts_converged",
                                            "tts_iterations",
                                            "tts_coarse_levels",
-                                           "tts_max_point_residual_voxels"};
+                                           "tts_max_point_residual_voxels",
+                                           "bending_tts_seconds",
+                                           "bending_tts_converged",
+                                           "bending_tts_stop_reason",
+                                           "bending_tts_iterations",
+                                           "bending_tts_coarse_levels",
+                                           "bending_tts_coarse_iterations",
+                                           "bending_tts_max_point_residual_voxels",
+                                           "bending_tts_grid_bytes",
+                                           "bending_tts_rss_peak_bytes"};
 
 std::string fmt(double v, int prec = 3) {
     if (!std::isfinite(v)) return "n/a";
@@ -988,7 +1075,12 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
          "of the zero set every 5, the ray hits, the normal term's sub-steps);\n"
       << "- anchors on the same grid: `tools::LevelSetFilter::meanCurvature()` (one step and "
          "its own tracking), `tools::sdfToSdf`, and a plain 19-point stencil pass through a "
-         "`ValueAccessor`.\n\n"
+         "`ValueAccessor`;\n"
+      << "- *bending CG iteration*: one iteration of the bending model's conjugate gradients "
+         "(`nb::BendingCG`, `narrowband/bending.cpp`: the matrix-free normal-equations "
+         "operator, the Jacobi preconditioner and the vector updates) on the system its outer "
+         "loop builds on the same grid (its unknowns: the active voxels inside the domain), "
+         "median of runs of 5 iterations.\n\n"
       << "Peak RSS: the solve's peak resident set (VmHWM reset before it, after `malloc_trim`); "
          "*process*: the whole measurement process (solve, stages and anchors with their "
          "copies). Dense: a float per voxel of the domain.\n\n";
@@ -1022,6 +1114,24 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
           << fixed(get(r, "ratio_solver_vs_meancurvature"), 1) << "x | "
           << fixed(get(r, "cpu_ratio_iteration_vs_meancurvature"), 1) << "x | "
           << fmt(get(r, "mvox_s_stencil19")) << " | " << fmt(get(r, "mvox_s_sdftosdf")) << " |\n";
+
+    f << "\n## Bending model's solver\n\n"
+      << "One CG iteration of `--smoothing bending` (docs/method.md, \"Bending model\") on "
+         "the same grids, in the same process, against the anchors above: throughput in band "
+         "voxels a second (the CG's unknowns, the anchors' active voxels), and its ratio to "
+         "theirs (above 1: faster per voxel). A solve runs up to 1000 such iterations per "
+         "outer step.\n\n"
+      << "| across | unknowns | CG iteration ms | CPU ms | Mvox/s | 19-point stencil Mvox/s | "
+         "meanCurvature Mvox/s | CG / 19-point stencil | CG / meanCurvature |\n"
+      << "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+    for (const Row &r : rows)
+        if (std::isfinite(get(r, "ms_bending_cg")))
+            f << "| " << int(get(r, "resolution")) << " | " << fmt(get(r, "bending_unknowns"), 4)
+              << " | " << fmt(get(r, "ms_bending_cg")) << " | " << fmt(get(r, "cpu_ms_bending_cg"))
+              << " | " << fmt(get(r, "mvox_s_bending_cg")) << " | "
+              << fmt(get(r, "mvox_s_stencil19")) << " | " << fmt(get(r, "mvox_s_meancurvature"))
+              << " | " << fixed(get(r, "ratio_bending_cg_vs_stencil19"), 2) << "x | "
+              << fixed(get(r, "ratio_bending_cg_vs_meancurvature"), 2) << "x |\n";
 
     f << "\n## Band rebuild\n\n"
       << "`rebuildBand` now against the path it replaced (`bench/reference_rebuild.hpp`: "
@@ -1062,7 +1172,18 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
       << o.ttsLimit
       << " s. Iterations: the finest level's (coarser levels: how many, their iterations "
          "together). Rows with `--stages N`: the same solve with super-steps of up to N "
-         "stages (opt-in, docs/method.md); the speed is then per explicit step.\n\n"
+         "stages (opt-in, docs/method.md); the speed is then per explicit step. "
+      << (o.bendingIterations > 0
+              ? "Rows with `--smoothing bending`: the bending model (docs/method.md), capped "
+                "for this page at " +
+                    std::to_string(o.bendingIterations) +
+                    " outer iterations a level (`--iterations`; the default is 4000) and " +
+                    fixed(o.bendingLimit, 0) +
+                    " s (`--bending-limit`; tested after each outer iteration, so a run can "
+                    "pass it by one): *iteration cap* or *time limit* there means not "
+                    "solved, and its numbers are those of the state at the cap. "
+                    "Iterations are outer iterations (a CG solve and a band rebuild each).\n\n"
+              : std::string("\n\n"))
       << "| scene | across | seconds | stop | iterations (coarser: iterations) | Zhao "
          "iterations | max point residual (voxels) | rays hit | mean angle error (deg) | peak "
          "RSS MiB |\n"
@@ -1083,6 +1204,15 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
                 if (kv.first.compare(0, 4, "tts_") == 0) t[kv.first.substr(4)] = kv.second;
             t["resolution"] = get(r, "resolution");
             ttsLine(o.scene == "sphere" ? "sphere" : o.scene, t);
+        }
+    for (const Row &r : rows)
+        if (std::isfinite(get(r, "bending_tts_seconds"))) {
+            Row t;
+            for (const auto &kv : r)
+                if (kv.first.compare(0, 12, "bending_tts_") == 0)
+                    t[kv.first.substr(12)] = kv.second;
+            t["resolution"] = get(r, "resolution");
+            ttsLine((o.scene == "sphere" ? "sphere" : o.scene) + " `--smoothing bending`", t);
         }
     for (const auto &e : examples) ttsLine("`" + e.first + "`", e.second);
 
@@ -1153,7 +1283,8 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
     {
         const Row *w = nullptr, *ws = nullptr;
         for (const auto &e : examples)
-            if (e.first.find("window") != std::string::npos)
+            if (e.first.find("window") != std::string::npos &&
+                int(get(e.second, "smoothing")) != VSI_SMOOTH_BENDING)
                 (get(e.second, "stages") > 1 ? ws : w) = &e.second;
         if (w) {
             const double best = ws ? std::min(get(*w, "seconds"), get(*ws, "seconds")) : get(*w, "seconds");
@@ -1177,6 +1308,67 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
                          get(*s, "tts_seconds") < 60 && get(*s, "tts_converged") > 0 ? 1 : 0});
         else
             v.push_back({"sphere at 512 across converged < 60 s", "not measured", -1});
+    }
+    // The bending model's (issue 13): converged within the time, at 128
+    // across (512 for the sphere), under its cap for this page.
+    {
+        auto solved = [&](const Row &r) {
+            return fixed(get(r, "seconds"), 2) + " s, " + stopName(get(r, "stop_reason")) +
+                   " after " + std::to_string(int(get(r, "iterations"))) + " outer iterations";
+        };
+        auto met = [&](const Row &r, double seconds) {
+            return get(r, "converged") > 0 && get(r, "seconds") <= seconds ? 1 : 0;
+        };
+        const struct {
+            const char *file, *what;
+            double seconds;
+        } ex[] = {{"window.txt", "car window (`examples/window.txt`)", 0.3},
+                  {"object.txt", "`examples/object.txt`", 1},
+                  {"sphere_octant.txt", "octant (`examples/sphere_octant.txt`)", 1}};
+        for (const auto &x : ex) {
+            const Row *b = nullptr;
+            for (const auto &e : examples)
+                if (e.first.find(x.file) != std::string::npos &&
+                    int(get(e.second, "smoothing")) == VSI_SMOOTH_BENDING)
+                    b = &e.second;
+            const std::string t = std::string("bending: ") + x.what + " at 128 across <= " +
+                                  fmt(x.seconds) + " s, converged";
+            if (b && int(get(*b, "resolution")) == 128)
+                v.push_back({t, solved(*b), met(*b, x.seconds)});
+            else
+                v.push_back({t, b ? "run at " + std::to_string(int(get(*b, "resolution"))) +
+                                        " across only"
+                                  : std::string("not measured"),
+                             -1});
+        }
+        Row sb;
+        for (const Row &r : rows)
+            if (int(get(r, "resolution")) == 512 && std::isfinite(get(r, "bending_tts_seconds")))
+                for (const auto &kv : r)
+                    if (kv.first.compare(0, 12, "bending_tts_") == 0)
+                        sb[kv.first.substr(12)] = kv.second;
+        const std::string t = "bending: sphere at 512 across <= 10 s, converged";
+        if (!sb.empty())
+            v.push_back({t, solved(sb), met(sb, 10)});
+        else
+            v.push_back({t, "not measured", -1});
+        // Peak RSS over every bending solve.
+        int ok = 1, n = 0;
+        std::string m;
+        auto rss = [&](const std::string &name, const Row &r) {
+            const double lim = 2 * get(r, "grid_bytes") + 64 * 1048576.0,
+                         peak = get(r, "rss_peak_bytes");
+            if (!(peak > 0) || !(lim > 0)) return;
+            ++n;
+            if (peak > lim) ok = 0;
+            m += (m.empty() ? "" : ", ") + name + ": " + mib(peak) + " vs " + mib(lim) + " MiB";
+        };
+        if (!sb.empty()) rss("sphere 512", sb);
+        for (const auto &e : examples)
+            if (int(get(e.second, "smoothing")) == VSI_SMOOTH_BENDING)
+                rss(e.first.substr(9, e.first.find('`') - 9), e.second);
+        v.push_back({"bending: peak RSS <= 2 x the result's memUsage + 64 MiB",
+                     m.empty() ? "not measured" : m, n ? ok : -1});
     }
     // Where the time goes, at the largest size measured.
     const Row *big = nullptr;
@@ -1206,7 +1398,7 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
           << " band-sized buffers at its peak (peak RSS less the process's RSS before the "
              "solve, over memUsage).\n";
     }
-    f << "\n## Targets (issue 5)\n\n| target | measured | met |\n| --- | --- | --- |\n";
+    f << "\n## Targets (issue 5; bending: issue 13)\n\n| target | measured | met |\n| --- | --- | --- |\n";
     for (const Verdict &x : v)
         f << "| " << x.target << " | " << x.measured << " | "
           << (x.met == 1   ? "yes"
@@ -1243,6 +1435,7 @@ void writePlot(const Options &o, const std::vector<Row> &rows) {
     time.series.push_back(series("OPENVDB MEANCURVATURE", 0xd0302a, "ms_meancurvature", 1));
     time.series.push_back(series("VSI REBUILD", 0x8a4fbf, "ms_rebuild", 1));
     time.series.push_back(series("OPENVDB SDFTOSDF", 0xe08a1e, "ms_sdftosdf", 1));
+    time.series.push_back(series("VSI BENDING CG ITERATION", 0x20a0a0, "ms_bending_cg", 1));
     // N^2 through the first full-iteration point.
     if (!rows.empty()) {
         bench::Series ref;
@@ -1304,9 +1497,11 @@ int main(int argc, char **argv) {
         std::fprintf(
             stderr,
             " %.0f active voxels, full iteration %.2f ms (%.1f Mvox/s, %.1fx meanCurvature), "
-            "rebuild %.1f ms, peak RSS %.1f MiB\n",
+            "rebuild %.1f ms, bending CG iteration %.2f ms (%.2fx the 19-point stencil), "
+            "peak RSS %.1f MiB\n",
             get(r, "active_voxels"), get(r, "ms_iteration"), get(r, "mvox_s_iteration"),
             get(r, "ratio_iteration_vs_meancurvature"), get(r, "ms_rebuild"),
+            get(r, "ms_bending_cg"), get(r, "ratio_bending_cg_vs_stencil19"),
             get(r, "rss_peak_bytes") / 1048576.0);
         rows.push_back(r);
     }
@@ -1335,6 +1530,23 @@ int main(int argc, char **argv) {
         (*target)["tts_mean_angle_deg"] = get(t, "mean_angle_deg");
         (*target)["tts_rss_peak_bytes"] = get(t, "rss_peak_bytes");
     }
+    // The same sizes with the bending model, capped.
+    const Options ob = bendingOptions(o);
+    for (int N : o.bendingIterations > 0 ? o.ttsSizes : std::vector<int>()) {
+        std::fprintf(stderr, "vsi_bench: bending time to solution at %d ...", N);
+        Row t;
+        if (!runChild(ob, "tts", std::to_string(N), t, argv[0])) return 1;
+        std::fprintf(stderr, " %.2f s (%s)\n", get(t, "seconds"), stopName(get(t, "stop_reason")));
+        Row *target = nullptr;
+        for (Row &r : rows)
+            if (int(get(r, "resolution")) == N) target = &r;
+        if (!target) {
+            rows.push_back(Row{{"resolution", double(N)}});
+            target = &rows.back();
+        }
+        for (const auto &kv : t)
+            if (kv.first != "resolution") (*target)["bending_tts_" + kv.first] = kv.second;
+    }
     std::sort(rows.begin(), rows.end(), [](const Row &a, const Row &b) {
         return get(a, "resolution") < get(b, "resolution");
     });
@@ -1343,20 +1555,24 @@ int main(int argc, char **argv) {
         for (const char *name : {"object.txt", "sphere_octant.txt", "window.txt"}) {
             const std::string path = o.examplesDir + "/" + name;
             if (access(path.c_str(), R_OK) != 0) continue;
+            // Variants: 1 stage, --stages N, the bending model (stages 0 here).
             std::vector<int> variants{1};
             if (o.exampleStages > 1) variants.push_back(o.exampleStages);
+            if (o.bendingIterations > 0) variants.push_back(0);
             for (int stages : variants) {
-                std::fprintf(stderr, "vsi_bench: %s at %d, %d stage(s) ...", name,
-                             o.exampleResolution, stages);
-                Options oc = o;
-                oc.stages = stages;
+                std::fprintf(stderr, "vsi_bench: %s at %d, %s ...", name, o.exampleResolution,
+                             stages ? (std::to_string(stages) + " stage(s)").c_str()
+                                    : "bending");
+                Options oc = stages ? o : ob;
+                oc.stages = std::max(1, stages);
                 Row e;
                 if (!runChild(oc, "example", path, e, argv[0])) return 1;
                 std::fprintf(stderr, " %.2f s (%s)\n", get(e, "seconds"),
                              stopName(get(e, "stop_reason")));
                 examples.emplace_back(std::string("examples/") + name +
-                                          (stages > 1 ? "` `--stages " + std::to_string(stages)
-                                                      : std::string()),
+                                          (stages > 1    ? "` `--stages " + std::to_string(stages)
+                                           : stages == 0 ? std::string("` `--smoothing bending")
+                                                         : std::string()),
                                       e);
             }
         }
@@ -1366,7 +1582,7 @@ int main(int argc, char **argv) {
         std::vector<Row> er;
         for (auto &e : examples) er.push_back(e.second);
         writeCsv(o.examplesCsv, er,
-                 {"resolution", "stages", "seconds", "converged", "stop_reason", "iterations",
+                 {"resolution", "stages", "smoothing", "seconds", "converged", "stop_reason", "iterations",
                   "coarse_levels", "coarse_iterations", "init_iterations", "seconds_init",
                   "seconds_flow", "active_voxels", "grid_bytes", "rss_peak_bytes",
                   "max_point_residual_voxels", "mean_angle_deg", "rays_hit", "rays_total"});
