@@ -32,8 +32,9 @@ accuracy: build
 
 # Regenerates docs/bench.md, bench/results.csv, bench/examples.csv and
 # docs/bench.png (bench/, issue 5): grid sizes 64..1024 with the OpenVDB
-# anchors, time to solution of the sphere and the examples (~15 minutes on
-# 2 cores, 1.2 GB). Options: BENCH_ARGS="--sizes 64,128,256 --tts none"
+# anchors and the bending model's CG iteration, time to solution of the
+# sphere and the examples, also with --smoothing bending capped at 20 outer
+# iterations a level and 60 s (~15-20 minutes on 2 cores, 2 GB). Options: BENCH_ARGS="--sizes 64,128,256 --tts none"
 # (build/bench/vsi_bench --help).
 bench: build
 	$(BUILD)/bench/vsi_bench $(BENCH_ARGS)
