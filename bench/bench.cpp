@@ -104,7 +104,8 @@ struct Options {
 const char *kHelp =
     "usage: vsi_bench [options]\n"
     "  --sizes LIST            resolutions, voxels across (default 64,128,256,512,1024;\n"
-    "                          1024 takes ~1.2 GB and ~2 minutes)\n"
+    "                          1024 takes ~2.2 GB with the bending system and ~2\n"
+    "                          minutes on a quiet machine)\n"
     "  --scene sphere|FILE     scene: 30 points and 12 normals on the unit sphere, or a\n"
     "                          constraint file (default sphere)\n"
     "  --iterations N          iterations timed per size (default 40)\n"
