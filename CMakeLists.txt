@@ -27,6 +27,11 @@ find_package(Threads REQUIRED)
 if(VSI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_C_COMPILER_ID MATCHES "Clang")
+    # The C programs run libvsi's C++ code: clang links UBSan's C++ part (the
+    # vptr check's handlers) only into C++ links unless asked to.
+    add_link_options("$<$<LINK_LANGUAGE:C>:-fsanitize-link-c++-runtime;-lstdc++>")
+  endif()
 endif()
 
 set(VSI_WARNINGS -Wall -Wextra)

@@ -21,8 +21,10 @@ build:
 demo: setup build
 	$(BUILD)/vsi demo -o out
 
+# JOBS tests at a time: most are short single-process runs that leave a core
+# idle, and none depends on timing or on another's files (docs/robustness.md).
 test: build
-	cd $(BUILD) && ctest --output-on-failure
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
 # Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
 # ACC_ONLY=study make accuracy: only the smoothing models against the oracle

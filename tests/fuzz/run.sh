@@ -13,6 +13,7 @@
 #                 0 lets libFuzzer pick one, for longer local runs)
 #   FUZZ_TARGETS  which targets (default "parse api colmap image")
 #   JOBS          build parallelism (default 2)
+#   FUZZ_JOBS     targets fuzzed at once (default JOBS)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 root=$PWD
@@ -21,6 +22,7 @@ RUNS=${FUZZ_RUNS:-200000}
 SEED=${FUZZ_SEED:-1}
 TARGETS=${FUZZ_TARGETS:-parse api colmap image}
 JOBS=${JOBS:-2}
+FUZZ_JOBS=${FUZZ_JOBS:-$JOBS}
 
 t0=$(date +%s)
 # The compiler is chosen when the build directory is new (naming it again
@@ -68,9 +70,8 @@ seed_corpus() { # TARGET DIR
   esac
 }
 
-status=0
-summary=()
-for t in $TARGETS; do
+run_target() { # TARGET: regressions, then the bounded run; prints its report, returns non-zero on a finding
+  local t=$1 bin art corpus regs f extra t1 log dt execs cov
   bin="$B/fuzz_$t"
   art="$B/artifacts/$t"
   corpus="$B/corpus/$t"
@@ -87,8 +88,7 @@ for t in $TARGETS; do
     if ! "$bin" -artifact_prefix="$art/" "${regs[@]}" >"$B/regressions-$t.log" 2>&1; then
       tail -n 60 "$B/regressions-$t.log"
       echo "fuzz: FAILED: a regression input of fuzz_$t fails again (log: $B/regressions-$t.log)"
-      status=1
-      continue
+      return 1
     fi
   fi
   echo "fuzz: fuzz_$t: ${#regs[@]} regression inputs pass"
@@ -110,18 +110,41 @@ for t in $TARGETS; do
     execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
     cov=$(grep -o 'cov: [0-9]*' "$log" | tail -n 1)
     echo "fuzz: fuzz_$t: ${execs:-?} executions in ${dt}s, ${cov:-cov: ?}, corpus $(ls "$corpus" | wc -l) inputs: no finding"
-    summary+=("fuzz_$t ${execs:-?} execs ${dt}s")
+    echo "fuzz_$t ${execs:-?} execs ${dt}s" >"$B/summary-$t.txt"
     if [ -n "$execs" ] && [ "$execs" -lt "$RUNS" ]; then
       echo "fuzz: FAILED: fuzz_$t stopped after $execs of $RUNS executions"
-      status=1
+      return 1
     fi
   else
     tail -n 80 "$log"
     echo "fuzz: FAILED: fuzz_$t found something (log: $log); the input:"
     ls -l "$art"/ || true
     echo "fuzz: reproduce with $bin ARTIFACT; once fixed, copy it to tests/fuzz/regressions/$t/"
-    status=1
+    return 1
   fi
+}
+
+# Each libFuzzer process runs on one core: FUZZ_JOBS targets at a time (each
+# with its own seed, corpus and execution count, so a target's run is the
+# same as alone), their reports printed in target order when all are done.
+running=0
+for t in $TARGETS; do
+  if [ "$running" -ge "$FUZZ_JOBS" ]; then
+    wait -n || true
+    running=$((running - 1))
+  fi
+  rm -f "$B/summary-$t.txt" "$B/run-$t.status"
+  # set -e holds in the subshell: any failing step leaves no status file.
+  ( run_target "$t" >"$B/run-$t.out" 2>&1; echo 0 >"$B/run-$t.status" ) &
+  running=$((running + 1))
+done
+wait
+status=0
+summary=()
+for t in $TARGETS; do
+  cat "$B/run-$t.out"
+  [ "$(cat "$B/run-$t.status" 2>/dev/null)" = 0 ] || status=1
+  [ -f "$B/summary-$t.txt" ] && summary+=("$(cat "$B/summary-$t.txt")")
 done
 echo "fuzz: ${summary[*]:-nothing run}; total $(( $(date +%s) - t0 ))s"
 [ $status -eq 0 ] && echo "fuzz: all targets clean" || echo "fuzz: FAILED"

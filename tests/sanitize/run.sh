@@ -10,7 +10,7 @@
 # Environment:
 #   SANITIZE_CTEST_ARGS  extra ctest arguments (e.g. "-R engine")
 #   SANITIZE_FULL=1      also the three longest engine tests (see below)
-#   JOBS                 build parallelism (default 2)
+#   JOBS                 build and ctest parallelism (default 2)
 #
 # The bench/ tools and their tests are left out (VSI_BUILD_BENCH=OFF): they
 # run long solves that add nothing the engine tests do not cover. -O1 -g1
@@ -22,10 +22,10 @@ JOBS=${JOBS:-2}
 here=$PWD/tests/sanitize
 
 t0=$(date +%s)
-# gcc's sanitizers; the compiler is chosen when the build directory is new
+# clang's sanitizers (it builds this ~2x faster than gcc); the compiler is chosen when the build directory is new
 # (naming it again later would make CMake drop the cache and these options).
 compilers=()
-[ -f "$B/CMakeCache.txt" ] || compilers=(-DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++)
+[ -f "$B/CMakeCache.txt" ] || compilers=(-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++)
 cmake -S . -B "$B" "${compilers[@]}" -DVSI_SANITIZE=ON -DVSI_BUILD_BENCH=OFF -DVSI_BUILD_TESTS=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
@@ -56,7 +56,7 @@ fi
 t1=$(date +%s)
 status=0
 # shellcheck disable=SC2086
-(cd "$B" && ctest --output-on-failure ${SANITIZE_CTEST_ARGS:-}) || status=$?
+(cd "$B" && ctest --output-on-failure -j"$JOBS" ${SANITIZE_CTEST_ARGS:-}) || status=$?
 t_test=$(( $(date +%s) - t1 ))
 echo "sanitize: build ${t_build}s, tests ${t_test}s, total $(( $(date +%s) - t0 ))s"
 if [ $status -ne 0 ]; then
