@@ -9,9 +9,9 @@ pkgs=(cmake g++ gcc make libopenvdb-dev libtbb-dev libopenexr-dev libimath-dev l
       libeigen3-dev
       # the Blender add-on's test (tests/blender: about a minute, skipped without it)
       blender
-      # `make sanitize` (gcc's ASan/UBSan runtimes) and `make fuzz` (clang, libFuzzer,
-      # clang's sanitizer runtimes, llvm-symbolizer for the reports)
-      libasan8 libubsan1 clang libclang-rt-14-dev llvm)
+      # `make sanitize` and `make fuzz` (clang, its sanitizer runtimes and libFuzzer,
+      # llvm-symbolizer for the reports)
+      clang libclang-rt-14-dev llvm)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
