@@ -46,7 +46,7 @@ bench: build
 fuzz:
 	bash tests/fuzz/run.sh $(FUZZ_BUILD)
 
-# The library and the ctest suite under AddressSanitizer + UBSan (gcc,
+# The library and the ctest suite under AddressSanitizer + UBSan (clang,
 # VSI_SANITIZE; tests/sanitize/, docs/robustness.md).
 sanitize:
 	bash tests/sanitize/run.sh $(ASAN_BUILD)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the library, the program and the test suite with AddressSanitizer +
-# UndefinedBehaviorSanitizer (gcc, CMake option VSI_SANITIZE) and runs the
+# UndefinedBehaviorSanitizer (clang, CMake option VSI_SANITIZE) and runs the
 # ctest suite under them. Any report fails the run: ASan and LeakSanitizer
 # stop the process, UBSan is made to (halt_on_error). The suppressions in
 # tests/sanitize/*.supp cover code that is not ours; each line says why.
@@ -22,7 +22,8 @@ JOBS=${JOBS:-2}
 here=$PWD/tests/sanitize
 
 t0=$(date +%s)
-# clang's sanitizers (it builds this ~2x faster than gcc); the compiler is chosen when the build directory is new
+# clang's sanitizers (it builds this in less than half gcc's CPU time); the
+# compiler is chosen when the build directory is new
 # (naming it again later would make CMake drop the cache and these options).
 compilers=()
 [ -f "$B/CMakeCache.txt" ] || compilers=(-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++)
