@@ -21,8 +21,10 @@ build:
 demo: setup build
 	$(BUILD)/vsi demo -o out
 
+# JOBS tests at a time: most are short single-process runs that leave a core
+# idle, and none depends on timing or on another's files (docs/robustness.md).
 test: build
-	cd $(BUILD) && ctest --output-on-failure
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
 # Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
 # ACC_ONLY=study make accuracy: only the smoothing models against the oracle
@@ -45,7 +47,7 @@ bench: build
 fuzz:
 	bash tests/fuzz/run.sh $(FUZZ_BUILD)
 
-# The library and the ctest suite under AddressSanitizer + UBSan (gcc,
+# The library and the ctest suite under AddressSanitizer + UBSan (clang,
 # VSI_SANITIZE; tests/sanitize/, docs/robustness.md).
 sanitize:
 	bash tests/sanitize/run.sh $(ASAN_BUILD)
