@@ -1506,18 +1506,19 @@ int main(int argc, char **argv) {
             get(r, "rss_peak_bytes") / 1048576.0);
         rows.push_back(r);
     }
+    // The size's row (a new one when that size was not measured).
+    auto rowAt = [&rows](int N) -> Row & {
+        for (Row &r : rows)
+            if (int(get(r, "resolution")) == N) return r;
+        rows.push_back(Row{{"resolution", double(N)}});
+        return rows.back();
+    };
     for (int N : o.ttsSizes) {
         std::fprintf(stderr, "vsi_bench: time to solution at %d ...", N);
         Row t;
         if (!runChild(o, "tts", std::to_string(N), t, argv[0])) return 1;
         std::fprintf(stderr, " %.2f s (%s)\n", get(t, "seconds"), stopName(get(t, "stop_reason")));
-        Row *target = nullptr;
-        for (Row &r : rows)
-            if (int(get(r, "resolution")) == N) target = &r;
-        if (!target) {
-            rows.push_back(Row{{"resolution", double(N)}});
-            target = &rows.back();
-        }
+        Row *target = &rowAt(N);
         (*target)["tts_seconds"] = get(t, "seconds");
         (*target)["tts_converged"] = get(t, "converged");
         (*target)["tts_stop_reason"] = get(t, "stop_reason");
@@ -1538,13 +1539,7 @@ int main(int argc, char **argv) {
         Row t;
         if (!runChild(ob, "tts", std::to_string(N), t, argv[0])) return 1;
         std::fprintf(stderr, " %.2f s (%s)\n", get(t, "seconds"), stopName(get(t, "stop_reason")));
-        Row *target = nullptr;
-        for (Row &r : rows)
-            if (int(get(r, "resolution")) == N) target = &r;
-        if (!target) {
-            rows.push_back(Row{{"resolution", double(N)}});
-            target = &rows.back();
-        }
+        Row *target = &rowAt(N);
         for (const auto &kv : t)
             if (kv.first != "resolution") (*target)["bending_tts_" + kv.first] = kv.second;
     }
