@@ -196,7 +196,9 @@ static int true_specular(const vsi_colmap *m, const vsi_colmap_image *im, light_
 
 /* ---- writers (8/16-bit grey PNG, JPEG) ------------------------------------ */
 
-static void write_png(const char *path, const double *v, int bits) {
+/* One grey PNG writer: w x h values v in [0, 1] (NULL: all black) at 8 or
+ * 16 bits, or with alpha (grey 0 everywhere, v in the 8-bit alpha). */
+static void write_grey_png(const char *path, int w, int h, const double *v, int bits, int alpha) {
     FILE *f = fopen(path, "wb");
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png_create_info_struct(png);
@@ -205,15 +207,18 @@ static void write_png(const char *path, const double *v, int bits) {
         exit(1);
     }
     png_init_io(png, f);
-    png_set_IHDR(png, info, W, H, bits, PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, bits,
+                 alpha ? PNG_COLOR_TYPE_GRAY_ALPHA : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
-    unsigned char row[W * 2];
-    for (int j = 0; j < H; j++) {
-        for (int i = 0; i < W; i++) {
-            double x = v[j * W + i];
+    unsigned char *row = calloc((size_t)w, 2);
+    for (int j = 0; j < h; j++) {
+        for (int i = 0; v && i < w; i++) {
+            double x = v[j * w + i];
             x = x < 0 ? 0 : x > 1 ? 1 : x;
-            if (bits == 16) {
+            if (alpha) {
+                row[2 * i] = 0, row[2 * i + 1] = (unsigned char)lround(x * 255);
+            } else if (bits == 16) {
                 unsigned q = (unsigned)lround(x * 65535);
                 row[2 * i] = (unsigned char)(q >> 8), row[2 * i + 1] = (unsigned char)(q & 255);
             } else {
@@ -222,55 +227,25 @@ static void write_png(const char *path, const double *v, int bits) {
         }
         png_write_row(png, row);
     }
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
-    fclose(f);
-}
-
-/* A black 8-bit grey PNG of any size (bad-input cases: sizes the data or
- * the model cannot hold). */
-static void write_blank_png(const char *path, int w, int h) {
-    FILE *f = fopen(path, "wb");
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-    png_infop info = png_create_info_struct(png);
-    if (!f || !png || !info || setjmp(png_jmpbuf(png))) {
-        fprintf(stderr, "cannot write %s\n", path);
-        exit(1);
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8, PNG_COLOR_TYPE_GRAY,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    unsigned char *row = calloc((size_t)w, 1);
-    for (int j = 0; j < h; j++) png_write_row(png, row);
     free(row);
     png_write_end(png, info);
     png_destroy_write_struct(&png, &info);
     fclose(f);
 }
 
+static void write_png(const char *path, const double *v, int bits) {
+    write_grey_png(path, W, H, v, bits, 0);
+}
+
+/* A black 8-bit grey PNG of any size (bad-input cases: sizes the data or
+ * the model cannot hold). */
+static void write_blank_png(const char *path, int w, int h) {
+    write_grey_png(path, w, h, NULL, 8, 0);
+}
+
 /* A grey + alpha PNG: grey 0 everywhere, the values in the alpha channel. */
 static void write_png_alpha(const char *path, const double *v) {
-    FILE *f = fopen(path, "wb");
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
-    png_infop info = png_create_info_struct(png);
-    if (!f || !png || !info || setjmp(png_jmpbuf(png))) exit(1);
-    png_init_io(png, f);
-    png_set_IHDR(png, info, W, H, 8, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_INTERLACE_NONE,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    unsigned char row[W * 2];
-    for (int j = 0; j < H; j++) {
-        for (int i = 0; i < W; i++) {
-            double x = v[j * W + i];
-            row[2 * i] = 0;
-            row[2 * i + 1] = (unsigned char)lround((x < 0 ? 0 : x > 1 ? 1 : x) * 255);
-        }
-        png_write_row(png, row);
-    }
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
-    fclose(f);
+    write_grey_png(path, W, H, v, 8, 1);
 }
 
 static void write_jpeg(const char *path, const double *v, int quality) {
