@@ -78,6 +78,13 @@ template <typename F> void forBlocks(size_t n, const F &f) {
     });
 }
 
+/// The blocks' partial sums added in block order.
+double sumParts(const std::vector<double> &part) {
+    double s = 0;
+    for (double v : part) s += v;
+    return s;
+}
+
 /// sum_i f(i), per-block partial sums added in block order.
 template <typename F> double reduce(size_t n, const F &f) {
     std::vector<double> part((n + kBlock - 1) / kBlock, 0.0);
@@ -86,9 +93,7 @@ template <typename F> double reduce(size_t n, const F &f) {
         for (size_t i = lo; i < hi; ++i) s += f(i);
         part[lo / kBlock] = s;
     });
-    double s = 0;
-    for (double v : part) s += v;
-    return s;
+    return sumParts(part);
 }
 
 /// The unknowns: the active voxels inside the interior, leaf by leaf in
@@ -259,74 +264,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         }
 }
 
-/// t = L_S x (the 7-point Laplacian where its stencil is in the band, else 0).
-void laplacianS(const System &s, const std::vector<double> &x, std::vector<double> &t) {
-    const double ih2 = 1.0 / (s.h * s.h);
-    forBlocks(s.n, [&](size_t lo, size_t hi) {
-        for (size_t i = lo; i < hi; ++i) {
-            if (!s.inS[i]) {
-                t[i] = 0;
-                continue;
-            }
-            const int32_t *q = &s.nb[6 * i];
-            t[i] = (x[q[0]] + x[q[1]] + x[q[2]] + x[q[3]] + x[q[4]] + x[q[5]] - 6 * x[i]) * ih2;
-        }
-    });
-}
-
-/// y = A x = cB L_S^T L_S x + cMu x + sum_rows w a (a . x). L_S^T = L on t
-/// (zero outside S): the neighbour table is symmetric, the Neumann ghosts
-/// are self-loops.
-/// u = G x = n^k . grad_h x (central differences) on S, else 0.
-void normalDerivative(const System &s, const std::vector<double> &x, std::vector<double> &u) {
-    const double i2h = 0.5 / s.h;
-    forBlocks(s.n, [&](size_t lo, size_t hi) {
-        for (size_t i = lo; i < hi; ++i) {
-            if (!s.inS[i]) {
-                u[i] = 0;
-                continue;
-            }
-            const int32_t *q = &s.nb[6 * i];
-            const float *m = &s.n3[3 * i];
-            u[i] = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
-                    m[2] * (x[q[5]] - x[q[4]])) *
-                   i2h;
-        }
-    });
-}
-
-/// y += c G^T u (u zero outside S; the Neumann self-loops handled).
-void addNormalDerivativeT(const System &s, const std::vector<double> &u, double c,
-                          std::vector<double> &y) {
-    const double i2h = 0.5 / s.h;
-    forBlocks(s.n, [&](size_t lo, size_t hi) {
-        for (size_t j = lo; j < hi; ++j) {
-            const int32_t *q = &s.nb[6 * j];
-            double sum = 0;
-            for (int a = 0; a < 3; ++a) {
-                const int im = q[2 * a], ip = q[2 * a + 1]; // j - e_a, j + e_a
-                // rows i whose +a neighbour is j: i = j - e_a (or j itself at the face)
-                if (im == int(j))
-                    sum -= s.n3[3 * j + a] * u[j];
-                else if (im >= 0)
-                    sum += s.n3[3 * size_t(im) + a] * u[im];
-                if (ip == int(j))
-                    sum += s.n3[3 * j + a] * u[j];
-                else if (ip >= 0)
-                    sum -= s.n3[3 * size_t(ip) + a] * u[ip];
-            }
-            y[j] += c * sum * i2h;
-        }
-    });
-}
-
-/// The operator's passes fused (the same operations, in the same order,
-/// per unknown as laplacianS + the biharmonic's second pass +
-/// normalDerivative + addNormalDerivativeT + the rows: bit for bit the
-/// unfused product). Pass 1: t = L_S x and u = G x. The rows' values
-/// v_r = w (a . x) in row order. Pass 2: y = A x, each unknown's row
-/// contributions added in row order, and the blocks' partial sums of
-/// x . y (the CG's p . Ap) in block order.
+/// Scratch of the operator's passes: t = L_S x, w3 = n^k (G x) (both with
+/// a zero padding slot n, the neighbour "none" of nbp), the rows' values,
+/// the blocks' partial sums.
 struct Work {
     std::vector<double> t, w3, v, part;
 };
@@ -343,17 +283,15 @@ void rowsTranspose(System &s) {
             s.rowEntry[fill[size_t(s.rows[r].idx[k])]++] = {uint32_t(r), s.rows[r].a[k]};
 }
 
-/// y = A x = cB L_S^T L_S x + cMu x + cE G^T G x + sum_rows w a (a . x);
-/// returns x . y (per-block partial sums in block order). Pass 1 stores
-/// t = L_S x and w3 = n^k (G x) (zero off S and in the padding slot n, the
-/// neighbour "none" of nbp); pass 2 gathers them.
-double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
+/// Pass 1 on x: t = L_S x (the 7-point Laplacian where its stencil is in
+/// the band, else 0) and w3 = n^k (G x), G x = n^k . grad_h x (central
+/// differences) on S, else 0.
+void firstPass(const System &s, const std::vector<double> &x, Work &w) {
     const size_t n = s.n;
     w.t.resize(n + 1);
     w.w3.resize(3 * (n + 1));
     w.t[n] = 0;
     w.w3[3 * n] = w.w3[3 * n + 1] = w.w3[3 * n + 2] = 0;
-    w.part.assign(s.blocks(), 0.0);
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
@@ -372,6 +310,38 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
             for (int a = 0; a < 3; ++a) w3[a] = m[a] * u;
         }
     });
+}
+
+/// (G^T u)_j times 2h, from w3 = n^k u: the rows whose -a / +a neighbour
+/// is j. At the domain's faces the ghost is the voxel itself: its column
+/// enters with the opposite sign.
+inline double gradT(const System &s, const double *w3, size_t j) {
+    const uint32_t *q = &s.nbp[6 * j];
+    double g = 0;
+    if (!s.face[j]) {
+        for (int a = 0; a < 3; ++a) {
+            g += w3[3 * q[2 * a] + a];
+            g -= w3[3 * q[2 * a + 1] + a];
+        }
+    } else {
+        for (int a = 0; a < 3; ++a) {
+            const uint32_t im = q[2 * a], ip = q[2 * a + 1];
+            g += im == j ? -w3[3 * j + a] : w3[3 * im + a];
+            g -= ip == j ? -w3[3 * j + a] : w3[3 * ip + a];
+        }
+    }
+    return g;
+}
+
+/// y = A x = cB L_S^T L_S x + cMu x + cE G^T G x + sum_rows w a (a . x)
+/// (L_S^T = L on t: the neighbour table is symmetric, the Neumann ghosts
+/// self-loops); returns x . y. Pass 2 adds each unknown's row
+/// contributions in row order and the blocks' partial sums of x . y.
+double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
+    const size_t n = s.n;
+    firstPass(s, x, w);
+    w.part.assign(s.blocks(), 0.0);
+    const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     w.v.resize(s.rows.size());
     for (size_t r = 0; r < s.rows.size(); ++r) w.v[r] = s.rows[r].w * s.rows[r].dot(x);
     const double *t = w.t.data(), *w3 = w.w3.data();
@@ -382,22 +352,7 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
             double sum = -6 * t[j];
             for (int k = 0; k < 6; ++k) sum += t[q[k]];
             double yj = s.cB * sum * ih2 + s.cMu * x[j];
-            double g = 0;
-            if (!s.face[j]) {
-                for (int a = 0; a < 3; ++a) {
-                    g += w3[3 * q[2 * a] + a];
-                    g -= w3[3 * q[2 * a + 1] + a];
-                }
-            } else {
-                // At the domain's faces the ghost is the voxel itself: its
-                // column enters with the opposite sign.
-                for (int a = 0; a < 3; ++a) {
-                    const uint32_t im = q[2 * a], ip = q[2 * a + 1];
-                    g += im == j ? -w3[3 * j + a] : w3[3 * im + a];
-                    g -= ip == j ? -w3[3 * j + a] : w3[3 * ip + a];
-                }
-            }
-            yj += s.cE * g * i2h;
+            yj += s.cE * gradT(s, w3, j) * i2h;
             for (uint32_t e = s.rowStart[j]; e < s.rowStart[j + 1]; ++e)
                 yj += w.v[s.rowEntry[e].row] * s.rowEntry[e].a;
             y[j] = yj;
@@ -405,9 +360,7 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
         }
         w.part[lo / kBlock] = dot;
     });
-    double d = 0;
-    for (double v : w.part) d += v;
-    return d;
+    return sumParts(w.part);
 }
 
 /// Jacobi-preconditioned conjugate gradients on s, one iteration at a time
@@ -419,11 +372,6 @@ struct CG {
     Work w;
     double rz = 0;
     explicit CG(const System &sys) : s(sys), r(s.n), z(s.n), p(s.n), Ap(s.n), part(sys.blocks()) {}
-    double total() const {
-        double v = 0;
-        for (double q : part) v += q;
-        return v;
-    }
     /// The warm start x: r = b - A x, z = D^-1 r, p = z.
     void start(const std::vector<double> &b, const std::vector<double> &x) {
         applyDot(s, x, w, Ap);
@@ -437,7 +385,7 @@ struct CG {
             }
             part[lo / kBlock] = sum;
         });
-        rz = total();
+        rz = sumParts(part);
     }
     /// One iteration on x: A p, the Jacobi step, the vector updates; false
     /// (x unchanged) when p^T A p is not positive.
@@ -455,7 +403,7 @@ struct CG {
             }
             part[lo / kBlock] = rz1;
         });
-        const double rz1 = total();
+        const double rz1 = sumParts(part);
         const double beta = rz1 / rz;
         rz = rz1;
         forBlocks(s.n, [&](size_t lo, size_t hi) {
@@ -480,8 +428,8 @@ int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &
 }
 
 /// The right-hand side of the step on phi^k: cMu phi^k, the rows' w b a,
-/// and the distance term's c_E G^T G phi^k (t: scratch).
-void rightHandSide(const System &s, std::vector<double> &b, std::vector<double> &t) {
+/// and the distance term's c_E G^T G phi^k (w: scratch).
+void rightHandSide(const System &s, std::vector<double> &b, Work &w) {
     const size_t n = s.n;
     b.assign(n, 0.0);
     forBlocks(n, [&](size_t lo, size_t hi) {
@@ -489,9 +437,11 @@ void rightHandSide(const System &s, std::vector<double> &b, std::vector<double> 
     });
     for (const Row &r : s.rows)
         for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
-    t.assign(n, 0.0);
-    normalDerivative(s, s.phi0, t);
-    addNormalDerivativeT(s, t, s.cE, b);
+    firstPass(s, s.phi0, w);
+    const double i2h = 0.5 / s.h;
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t j = lo; j < hi; ++j) b[j] += s.cE * gradT(s, w.w3.data(), j) * i2h;
+    });
 }
 
 void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<double> &x) {
@@ -524,7 +474,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     double prevMean = -1;
     int calm = 0;
     System s;
-    std::vector<double> b, x, t;
+    std::vector<double> b, x;
+    Work w;
     for (int it = 0; it < P.maxIterations; ++it) {
         buildSystem(phi, P, rho, points, rays, s);
         const size_t n = s.n;
@@ -533,7 +484,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             st.faultKind = BendingFault::Vanished;
             break;
         }
-        rightHandSide(s, b, t);
+        rightHandSide(s, b, w);
         x = s.phi0;
         const int cg = solveCG(s, b, x, P.cgMaxIterations, P.cgTol);
         st.cgIterations += cg;
@@ -567,8 +518,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.rho = rho;
         pr.cgIterations = cg;
         pr.raysHit = s.raysHit;
-        laplacianS(s, x, t);
-        pr.eBend = s.cB * reduce(n, [&](size_t i) { return t[i] * t[i]; });
+        firstPass(s, x, w);
+        pr.eBend = s.cB * reduce(n, [&](size_t i) { return w.t[i] * w.t[i]; });
         for (size_t k = 0; k < s.rows.size(); ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
             (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
@@ -619,7 +570,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
 
 struct BendingCG::Impl {
     System s;
-    std::vector<double> b, x, t;
+    std::vector<double> b, x;
+    Work w;
     std::unique_ptr<CG> cg;
 };
 
@@ -627,7 +579,7 @@ BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
                      const std::vector<Vec3> &points, const std::vector<BendingRay> &rays)
     : impl_(new Impl) {
     buildSystem(phi, P, rho, points, rays, impl_->s);
-    rightHandSide(impl_->s, impl_->b, impl_->t);
+    rightHandSide(impl_->s, impl_->b, impl_->w);
     impl_->cg.reset(new CG(impl_->s));
     restart();
 }
