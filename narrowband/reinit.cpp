@@ -451,22 +451,20 @@ bool initialValues(openvdb::tree::LeafManager<TreeT> &lm, const TreeT &tree, flo
                     swept[n].setOn(off);
                 }
             }
-            nBoundary[n] = iv.size();
-            nSwept[n] = swept[n].countOn();
-            return;
-        }
-        auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
-        Block B;
-        loadBlock(acc, leaf.origin(), B);
-        for (auto it = leaf.cbeginValueOn(); it; ++it) {
-            const openvdb::Index off = it.pos();
-            bool boundary;
-            const float v =
-                initialValue(B, int(off >> 6), int((off >> 3) & 7), int(off & 7), hf, boundary);
-            if (boundary)
-                iv.push_back(v);
-            else
-                swept[n].setOn(off);
+        } else {
+            auto acc = openvdb::tree::ValueAccessor<const TreeT>(tree);
+            Block B;
+            loadBlock(acc, leaf.origin(), B);
+            for (auto it = leaf.cbeginValueOn(); it; ++it) {
+                const openvdb::Index off = it.pos();
+                bool boundary;
+                const float v =
+                    initialValue(B, int(off >> 6), int((off >> 3) & 7), int(off & 7), hf, boundary);
+                if (boundary)
+                    iv.push_back(v);
+                else
+                    swept[n].setOn(off);
+            }
         }
         nBoundary[n] = iv.size();
         nSwept[n] = swept[n].countOn();
