@@ -645,6 +645,7 @@ void Solver::bendingFlow() {
     sum_.stop_reason = fault_.any()   ? VSI_STOP_FAULT
                        : st.cancelled ? VSI_STOP_CANCELLED
                        : st.converged ? VSI_STOP_CONVERGED
+                       : st.settled   ? VSI_STOP_SETTLED
                                       : VSI_STOP_MAX_ITERATIONS;
 }
 

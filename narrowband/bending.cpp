@@ -52,6 +52,7 @@ constexpr double kEikonal = 4;
 struct System {
     size_t n = 0;
     std::vector<double> phi0; // phi^k at the unknowns
+    std::vector<Coord> ijk;   // their voxels
     std::vector<int32_t> nb;  // 6 neighbours an unknown (clamped to the interior), -1: none
     std::vector<uint8_t> inS; // the Laplacian's stencil is in the band
     std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
@@ -65,7 +66,9 @@ struct System {
     std::vector<uint8_t> face;      // a neighbour is the voxel itself (domain face)
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
-    size_t nPointRows = 0;
+    size_t nPointRows = 0;     // rows [0, nPointRows): points; then the normals'
+    size_t nDataRows = 0;      // rows [nDataRows, end): the band edge's (not data)
+    std::vector<openvdb::Vec3f> nrm;    // unit grad phi^k at every unknown (the grid's central differences)
     double cB = 0, cMu = 0, cE = 0, h = 0;
     int raysHit = 0;
     size_t blocks() const { return (n + kBlock - 1) / kBlock; }
@@ -100,12 +103,14 @@ template <typename F> double reduce(size_t n, const F &f) {
 /// the tree's order; idx holds each one's number (-1 elsewhere).
 void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, System &s) {
     s.phi0.clear();
+    s.ijk.clear();
     for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf) {
         auto *il = idx.probeLeaf(leaf->origin());
         for (auto v = leaf->cbeginValueOn(); v; ++v) {
             if (!interior.isInside(v.getCoord())) continue;
             il->setValueOnly(v.pos(), int(s.phi0.size()));
             s.phi0.push_back(*v);
+            s.ijk.push_back(v.getCoord());
         }
     }
     s.n = s.phi0.size();
@@ -147,6 +152,56 @@ void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
 }
 
 void rowsTranspose(System &s);
+
+/// s.nrm from phi's central differences (the band's inactive values
+/// beyond its edge), and the band edge's rows: an unknown outside S has
+/// no bending and no distance term, so its value would be held only by
+/// the proximal term, a mode of energy ~ 1/rho (measured: CG's iterations
+/// grew as sqrt(rho), docs/method.md). Its change is kept constant along
+/// the normal instead, one-sided towards the zero set:
+/// c_E (sum_a |n_a| (x_e - x_a) / h)^2, x_a its neighbour on axis a on the
+/// zero set's side (at a domain's face, where that one is missing, the
+/// other side's with the opposite sign: a row missing an axis would hold
+/// the change constant along the wrong direction), the change of phi^k
+/// (b = a . phi^k).
+void edgeRows(const FloatGrid &phi, System &s) {
+    const size_t n = s.n;
+    s.nrm.assign(n, openvdb::Vec3f(0.f));
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        ConstAccessor pa(phi.tree());
+        for (size_t i = lo; i < hi; ++i) {
+            const Coord q = s.ijk[i];
+            Vec3 g(pa.getValue(q.offsetBy(1, 0, 0)) - pa.getValue(q.offsetBy(-1, 0, 0)),
+                   pa.getValue(q.offsetBy(0, 1, 0)) - pa.getValue(q.offsetBy(0, -1, 0)),
+                   pa.getValue(q.offsetBy(0, 0, 1)) - pa.getValue(q.offsetBy(0, 0, -1)));
+            const double l = g.length();
+            if (l > 0) s.nrm[i] = openvdb::Vec3f(g / l);
+        }
+    });
+    for (size_t i = 0; i < n; ++i) {
+        if (s.inS[i]) continue;
+        Row r;
+        r.w = s.cE;
+        const double sgn = s.phi0[i] > 0 ? 1.0 : -1.0;
+        for (int a = 0; a < 3; ++a) {
+            const double na = s.nrm[i][a];
+            if (na == 0) continue;
+            const int k = 2 * a + ((-sgn * na) > 0 ? 1 : 0); // towards the zero set
+            int32_t j = s.nb[6 * i + k];
+            double c = std::fabs(na) / s.h;
+            if (j < 0 || size_t(j) == i) { // at a domain face: the other side, the other sign
+                j = s.nb[6 * i + (k ^ 1)];
+                c = -c;
+            }
+            if (j < 0 || size_t(j) == i) continue;
+            r.add(int(i), c);
+            r.add(j, -c);
+        }
+        if (r.idx.empty()) continue;
+        for (size_t e = 0; e < r.idx.size(); ++e) r.b += r.a[e] * s.phi0[size_t(r.idx[e])];
+        s.rows.push_back(std::move(r));
+    }
+}
 
 void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                  const std::vector<Vec3> &points, const std::vector<BendingRay> &rays, System &s) {
@@ -238,6 +293,8 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 if (!r.idx.empty()) s.rows.push_back(std::move(r));
             }
     }
+    s.nDataRows = s.rows.size();
+    edgeRows(phi, s);
     // Jacobi: the diagonal of L_S^T L_S, the proximal term and the rows.
     s.diag.assign(n, 0.0);
     const double ih4 = 1.0 / (h * h * h * h);
@@ -363,47 +420,294 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     return sumParts(w.part);
 }
 
+/// A sparse vector over the coarse unknowns, duplicates merged.
+struct SparseVec {
+    std::vector<uint32_t> j;
+    std::vector<double> v;
+    void clear() {
+        j.clear();
+        v.clear();
+    }
+    void add(uint32_t k, double c) {
+        for (size_t e = 0; e < j.size(); ++e)
+            if (j[e] == k) {
+                v[e] += c;
+                return;
+            }
+        j.push_back(k);
+        v.push_back(c);
+    }
+};
+
+/// The two-level preconditioner's coarse space (docs/method.md, "Two-level
+/// preconditioner"): the trilinear hats of a grid M voxels apart, read at
+/// each unknown's closest point on the zero set of phi^k. The coarse
+/// functions are constant along the normals (the distance term's near-null
+/// directions) and smooth along the surface: the slow modes of the step.
+/// A_c = P^T A P exactly (Galerkin), factored by a banded Cholesky.
+struct Coarse {
+    size_t m = 0;              // coarse unknowns
+    size_t bw = 0;             // A_c's half bandwidth
+    std::vector<uint32_t> pj;  // 8 an unknown: its hats' coarse numbers (m: none)
+    std::vector<double> pw;    // their weights
+    std::vector<uint32_t> tStart; // P^T by rows: hat J's entries tStart[J] .. tStart[J + 1]
+    std::vector<uint32_t> tIdx;   // their unknowns, in increasing order
+    std::vector<double> tW;       // and weights
+    std::vector<double> chol;  // the factor: row I, column J at I (bw + 1) + I - J
+    bool ok = false;           // factored: use it
+    /// u += c P(i, :)
+    void addRow(SparseVec &u, size_t i, double c) const {
+        for (int k = 0; k < 8; ++k) {
+            const uint32_t J = pj[8 * i + k];
+            if (J < m) u.add(J, c * pw[8 * i + k]);
+        }
+    }
+    double &at(size_t I, size_t J) { return chol[I * (bw + 1) + (I - J)]; }
+    double at(size_t I, size_t J) const { return chol[I * (bw + 1) + (I - J)]; }
+};
+
+/// f(c, u) for the terms c u u^T whose sum is P^T A P: A's terms (as
+/// applyDot applies them) one row at a time, each row pushed through P.
+template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, const F &f) {
+    SparseVec u;
+    const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
+    for (size_t i = 0; i < s.n; ++i) {
+        u.clear();
+        c.addRow(u, i, 1.0);
+        f(s.cMu, u);
+        if (!s.inS[i]) continue;
+        const int32_t *q = &s.nb[6 * i];
+        u.clear();
+        c.addRow(u, i, -6 * ih2);
+        for (int k = 0; k < 6; ++k) c.addRow(u, size_t(q[k]), ih2);
+        f(s.cB, u);
+        const float *mm = &s.n3[3 * i];
+        u.clear();
+        for (int a = 0; a < 3; ++a) {
+            c.addRow(u, size_t(q[2 * a + 1]), mm[a] * i2h);
+            c.addRow(u, size_t(q[2 * a]), -mm[a] * i2h);
+        }
+        f(s.cE, u);
+    }
+    for (const Row &r : s.rows) {
+        u.clear();
+        for (size_t k = 0; k < r.idx.size(); ++k) c.addRow(u, size_t(r.idx[k]), r.a[k]);
+        f(r.w, u);
+    }
+}
+
+/// The coarse space of spacing M voxels on s, A_c assembled and factored; c.ok false when
+/// M <= 0 or the factor breaks down (then the preconditioner is Jacobi).
+void buildCoarse(const System &s, int M, Coarse &c) {
+    c.ok = false;
+    c.m = 0;
+    const size_t n = s.n;
+    if (M <= 0 || n == 0) return;
+    // Closest points on the zero set, in coarse grid units.
+    std::vector<Vec3> cp(n);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            const Coord q = s.ijk[i];
+            const Vec3 p = Vec3(q.x(), q.y(), q.z()) - (s.phi0[i] / s.h) * Vec3(s.nrm[i]);
+            cp[i] = p / double(M);
+        }
+    });
+    // The hats touched, on a dense grid over their box, numbered with the
+    // closest points' longest extent outermost (a small bandwidth).
+    std::vector<Coord> base(n);
+    Coord lo(INT32_MAX), hi(INT32_MIN);
+    for (size_t i = 0; i < n; ++i) {
+        base[i] = Coord(int(std::floor(cp[i].x())), int(std::floor(cp[i].y())),
+                        int(std::floor(cp[i].z())));
+        lo.minComponent(base[i]);
+        hi.maxComponent(base[i]);
+    }
+    const Coord ext = hi - lo + Coord(2);
+    int ax[3] = {0, 1, 2};
+    std::sort(ax, ax + 3, [&](int a, int b) { return ext[a] > ext[b] || (ext[a] == ext[b] && a < b); });
+    auto cell = [&](const Coord &q) {
+        return (size_t(q[ax[0]] - lo[ax[0]]) * size_t(ext[ax[1]]) + size_t(q[ax[1]] - lo[ax[1]])) *
+                   size_t(ext[ax[2]]) +
+               size_t(q[ax[2]] - lo[ax[2]]);
+    };
+    std::vector<uint32_t> number(size_t(ext[0]) * size_t(ext[1]) * size_t(ext[2]), 0);
+    c.pj.assign(8 * n, 0);
+    c.pw.assign(8 * n, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+        const Vec3 f = cp[i] - Vec3(base[i].x(), base[i].y(), base[i].z());
+        for (int k = 0; k < 8; ++k) {
+            const size_t J = cell(base[i].offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1));
+            number[J] = 1;
+            c.pj[8 * i + k] = uint32_t(J); // the cell until numbered below
+            c.pw[8 * i + k] = ((k & 1) ? f.x() : 1 - f.x()) * (((k >> 1) & 1) ? f.y() : 1 - f.y()) *
+                              (((k >> 2) & 1) ? f.z() : 1 - f.z());
+        }
+    }
+    std::vector<uint32_t> keys; // the touched cells, in order
+    for (size_t J = 0; J < number.size(); ++J)
+        if (number[J]) {
+            number[J] = uint32_t(keys.size());
+            keys.push_back(uint32_t(J));
+        }
+    for (size_t e = 0; e < 8 * n; ++e) c.pj[e] = number[c.pj[e]];
+    std::vector<double> mass(keys.size(), 0.0);
+    for (size_t e = 0; e < 8 * n; ++e) mass[c.pj[e]] += c.pw[e];
+    // Hats that barely touch the band (less than a voxel's worth) are left
+    // out: their columns would make A_c near-singular.
+    std::vector<uint32_t> renum(keys.size());
+    size_t m = 0;
+    for (size_t J = 0; J < keys.size(); ++J) renum[J] = mass[J] >= 1.0 ? uint32_t(m++) : UINT32_MAX;
+    for (size_t e = 0; e < 8 * n; ++e) {
+        const uint32_t J = renum[c.pj[e]];
+        c.pj[e] = J == UINT32_MAX ? uint32_t(m) : J;
+    }
+    c.m = m;
+    // P^T row by row (a counting sort: each hat's unknowns in order).
+    c.tStart.assign(m + 2, 0);
+    for (size_t e = 0; e < 8 * n; ++e) ++c.tStart[c.pj[e] + 1];
+    for (size_t J = 0; J <= m; ++J) c.tStart[J + 1] += c.tStart[J];
+    c.tIdx.resize(8 * n);
+    c.tW.resize(8 * n);
+    {
+        std::vector<uint32_t> fill(c.tStart.begin(), c.tStart.end() - 1);
+        for (size_t e = 0; e < 8 * n; ++e) {
+            const uint32_t f = fill[c.pj[e]]++;
+            c.tIdx[f] = uint32_t(e / 8);
+            c.tW[f] = c.pw[e];
+        }
+    }
+    if (m == 0) return;
+    // A_c = sum c u u^T (serial, in a fixed order: thread-count independent).
+    // Its bandwidth: the spread of the hats of an unknown and its
+    // neighbours (the rows of L_S and G), and of each row's unknowns.
+    size_t bw = 0;
+    auto spread = [&](const int32_t *ids, size_t count) {
+        uint32_t a = UINT32_MAX, b = 0;
+        for (size_t e = 0; e < count; ++e)
+            for (int k = 0; k < 8; ++k) {
+                const uint32_t J = c.pj[8 * size_t(ids[e]) + k];
+                if (J < m) {
+                    a = std::min(a, J);
+                    b = std::max(b, J);
+                }
+            }
+        if (a <= b) bw = std::max(bw, size_t(b - a));
+    };
+    for (size_t i = 0; i < n; ++i) {
+        int32_t ids[7];
+        size_t count = 0;
+        ids[count++] = int32_t(i);
+        if (s.inS[i])
+            for (int k = 0; k < 6; ++k) ids[count++] = s.nb[6 * i + k];
+        spread(ids, count);
+    }
+    for (const Row &r : s.rows) spread(r.idx.data(), r.idx.size());
+    c.bw = bw;
+    c.chol.assign(m * (bw + 1), 0.0);
+    forEachCoarseTerm(s, c, [&](double w, const SparseVec &u) {
+        for (size_t e1 = 0; e1 < u.j.size(); ++e1) {
+            const double a = w * u.v[e1];
+            for (size_t e2 = 0; e2 < u.j.size(); ++e2)
+                if (u.j[e1] >= u.j[e2]) c.at(u.j[e1], u.j[e2]) += a * u.v[e2];
+        }
+    });
+    // Banded Cholesky in place.
+    for (size_t I = 0; I < m; ++I) {
+        const size_t J0 = I > bw ? I - bw : 0;
+        for (size_t J = J0; J <= I; ++J) {
+            double sum = c.at(I, J);
+            const size_t K0 = std::max(J0, J > bw ? J - bw : 0);
+            for (size_t K = K0; K < J; ++K) sum -= c.at(I, K) * c.at(J, K);
+            if (J < I) {
+                c.at(I, J) = sum / c.at(J, J);
+            } else {
+                if (!(sum > 1e-12 * c.at(I, I))) return; // not positive: Jacobi only
+                c.at(I, I) = std::sqrt(sum);
+            }
+        }
+    }
+    c.ok = true;
+}
+
+/// y = A_c^-1 y with the banded factor.
+void coarseSolve(const Coarse &c, std::vector<double> &y) {
+    const size_t m = c.m, bw = c.bw;
+    for (size_t I = 0; I < m; ++I) {
+        double sum = y[I];
+        for (size_t K = I > bw ? I - bw : 0; K < I; ++K) sum -= c.at(I, K) * y[K];
+        y[I] = sum / c.at(I, I);
+    }
+    for (size_t I = m; I-- > 0;) {
+        double sum = y[I];
+        for (size_t K = I + 1; K <= std::min(m - 1, I + bw); ++K) sum -= c.at(K, I) * y[K];
+        y[I] = sum / c.at(I, I);
+    }
+}
+
+/// z = D^-1 r + P A_c^-1 P^T r (Jacobi alone without a coarse space);
+/// returns r . z, per-block partial sums in block order.
+double precondition(const System &s, const Coarse *c, const std::vector<double> &r,
+                    std::vector<double> &z, std::vector<double> &rc, std::vector<double> &part) {
+    const bool two = c && c->ok;
+    if (two) {
+        rc.assign(c->m + 1, 0.0); // slot m: the hats left out
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, c->m), [&](const tbb::blocked_range<size_t> &R) {
+            for (size_t J = R.begin(); J != R.end(); ++J) {
+                double sum = 0;
+                for (uint32_t e = c->tStart[J]; e < c->tStart[J + 1]; ++e) sum += c->tW[e] * r[c->tIdx[e]];
+                rc[J] = sum;
+            }
+        });
+        coarseSolve(*c, rc);
+        rc[c->m] = 0;
+    }
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        double sum = 0;
+        for (size_t i = lo; i < hi; ++i) {
+            double zi = r[i] / s.diag[i];
+            if (two)
+                for (int k = 0; k < 8; ++k) zi += c->pw[8 * i + k] * rc[c->pj[8 * i + k]];
+            z[i] = zi;
+            sum += r[i] * zi;
+        }
+        part[lo / kBlock] = sum;
+    });
+    return sumParts(part);
+}
+
 /// Jacobi-preconditioned conjugate gradients on s, one iteration at a time
 /// (solveCG; BendingCG times them). Reductions are per-block partial sums
 /// added in block order.
 struct CG {
     const System &s;
-    std::vector<double> r, z, p, Ap, part;
+    const Coarse *coarse; // null or not factored: Jacobi alone
+    std::vector<double> r, z, p, Ap, part, rc;
     Work w;
     double rz = 0;
-    explicit CG(const System &sys) : s(sys), r(s.n), z(s.n), p(s.n), Ap(s.n), part(sys.blocks()) {}
-    /// The warm start x: r = b - A x, z = D^-1 r, p = z.
+    CG(const System &sys, const Coarse *c)
+        : s(sys), coarse(c), r(s.n), z(s.n), p(s.n), Ap(s.n), part(sys.blocks()) {}
+    /// The warm start x: r = b - A x, z = M^-1 r, p = z.
     void start(const std::vector<double> &b, const std::vector<double> &x) {
         applyDot(s, x, w, Ap);
         forBlocks(s.n, [&](size_t lo, size_t hi) {
-            double sum = 0;
-            for (size_t i = lo; i < hi; ++i) {
-                r[i] = b[i] - Ap[i];
-                z[i] = r[i] / s.diag[i];
-                p[i] = z[i];
-                sum += r[i] * z[i];
-            }
-            part[lo / kBlock] = sum;
+            for (size_t i = lo; i < hi; ++i) r[i] = b[i] - Ap[i];
         });
-        rz = sumParts(part);
+        rz = precondition(s, coarse, r, z, rc, part);
+        p = z;
     }
-    /// One iteration on x: A p, the Jacobi step, the vector updates; false
-    /// (x unchanged) when p^T A p is not positive.
+    /// One iteration on x: A p, the vector updates, the preconditioner;
+    /// false (x unchanged) when p^T A p is not positive.
     bool step(std::vector<double> &x) {
         const double pAp = applyDot(s, p, w, Ap);
         if (!(pAp > 0)) return false;
         const double a = rz / pAp;
         forBlocks(s.n, [&](size_t lo, size_t hi) {
-            double rz1 = 0;
             for (size_t i = lo; i < hi; ++i) {
                 x[i] += a * p[i];
                 r[i] -= a * Ap[i];
-                z[i] = r[i] / s.diag[i];
-                rz1 += r[i] * z[i];
             }
-            part[lo / kBlock] = rz1;
         });
-        const double rz1 = sumParts(part);
+        const double rz1 = precondition(s, coarse, r, z, rc, part);
         const double beta = rz1 / rz;
         rz = rz1;
         forBlocks(s.n, [&](size_t lo, size_t hi) {
@@ -413,10 +717,10 @@ struct CG {
     }
 };
 
-/// Jacobi-preconditioned conjugate gradients from x (warm start).
-int solveCG(const System &s, const std::vector<double> &b, std::vector<double> &x, int maxIt,
-            double tol) {
-    CG cg(s);
+/// Preconditioned conjugate gradients from x (warm start).
+int solveCG(const System &s, const Coarse *c, const std::vector<double> &b, std::vector<double> &x,
+            int maxIt, double tol) {
+    CG cg(s, c);
     cg.start(b, x);
     // Relative to the warm start's residual: b holds cMu phi^k, whose
     // scale says nothing of the step's.
@@ -469,8 +773,11 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
                          const std::vector<BendingRay> &rays,
                          const std::function<bool(const BendingProgress &)> &report) {
     BendingStats st;
-    const double rhoMin = 1, rhoMax = 1024;
+    const double rhoMin = 1, rhoMax = P.rhoMax;
     double rho = 4;
+    Coarse coarse;
+    std::vector<std::pair<double, double>> atLong; // (energy, motion) of the long steps
+    bool reachedMax = false;
     double prevMean = -1;
     int calm = 0;
     System s;
@@ -486,7 +793,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         }
         rightHandSide(s, b, w);
         x = s.phi0;
-        const int cg = solveCG(s, b, x, P.cgMaxIterations, P.cgTol);
+        buildCoarse(s, P.coarseSpacing, coarse);
+        const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol);
         st.cgIterations += cg;
         // The solve's change |x - phi^k| on the voxels within a voxel of the
         // zero set (the step's length: its largest value).
@@ -520,9 +828,9 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.raysHit = s.raysHit;
         firstPass(s, x, w);
         pr.eBend = s.cB * reduce(n, [&](size_t i) { return w.t[i] * w.t[i]; });
-        for (size_t k = 0; k < s.rows.size(); ++k) {
+        for (size_t k = 0; k < s.nDataRows; ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
-            (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
+            if (k < s.nDataRows) (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
         }
         std::vector<std::pair<Coord, float>> near;
         {
@@ -553,14 +861,42 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             break;
         }
         // Tested only at full step length, on two estimates in a row.
-        calm = rho >= rhoMax && pr.left < P.tolVoxels ? calm + 1 : 0;
+        calm = rho >= rhoMax && (pr.left < P.tolVoxels || pr.motionMean < 0.1 * P.tolVoxels)
+                   ? calm + 1
+                   : 0;
         if (calm >= 2) {
             st.converged = true;
             break;
         }
+        // Settled: once at the longest step, and at steps of 1024 or more
+        // since (a flicker that moves a voxel halves rho now and then), the
+        // energy no longer falls over two windows of 10 steps and the zero
+        // set moves back and forth by less than 10 times the tolerance a
+        // step (a floor the band rebuild keeps, not a descent;
+        // docs/method.md).
+        reachedMax = reachedMax || rho >= rhoMax;
+        if (reachedMax && rho >= 1024) {
+            atLong.emplace_back(pr.eBend + pr.ePoint + pr.eNormal, pr.motionMean);
+            if (atLong.size() >= 20) {
+                double eA = 0, eB = 0, mA = 0;
+                for (size_t k = atLong.size() - 20; k < atLong.size() - 10; ++k) eB += atLong[k].first;
+                for (size_t k = atLong.size() - 10; k < atLong.size(); ++k) {
+                    eA += atLong[k].first;
+                    mA += atLong[k].second;
+                }
+                if (eA >= (1 - 1e-3) * eB && mA < 10 * 10 * P.tolVoxels) {
+                    st.settled = true;
+                    break;
+                }
+            }
+        } else {
+            atLong.clear();
+        }
         // Step length: longer while the zero set moves little, shorter when
         // the motion nears the band's half-width.
-        if (pr.motionMax < 0.5)
+        if (pr.motionMax < 0.25)
+            rho = std::min(rhoMax, rho * 8);
+        else if (pr.motionMax < 0.5)
             rho = std::min(rhoMax, rho * 2);
         else if (pr.motionMax > 1.0)
             rho = std::max(rhoMin, rho / 2);
@@ -570,6 +906,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
 
 struct BendingCG::Impl {
     System s;
+    Coarse coarse;
     std::vector<double> b, x;
     Work w;
     std::unique_ptr<CG> cg;
@@ -580,7 +917,8 @@ BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
     : impl_(new Impl) {
     buildSystem(phi, P, rho, points, rays, impl_->s);
     rightHandSide(impl_->s, impl_->b, impl_->w);
-    impl_->cg.reset(new CG(impl_->s));
+    buildCoarse(impl_->s, P.coarseSpacing, impl_->coarse);
+    impl_->cg.reset(new CG(impl_->s, &impl_->coarse));
     restart();
 }
 

@@ -1,7 +1,8 @@
 // The bending model (docs/method.md, "Bending model"): linearly implicit
 // steps of E = lambda_B/T sum_S (Lap_h phi)^2 h^3 + the points' and the
-// normals' least squares + a proximal term, each solved by preconditioned
-// conjugate gradients on the band, the band rebuilt between solves.
+// normals' least squares + a proximal term, each solved by conjugate
+// gradients on the band with a two-level preconditioner (Jacobi and a
+// coarse space of closest-point hats), the band rebuilt between solves.
 #pragma once
 
 #include "narrowband.hpp"
@@ -32,6 +33,8 @@ struct BendingParams {
     int maxIterations = 500; // outer iterations (band rebuilds)
     int cgMaxIterations = 1000;
     double cgTol = 1e-4; // preconditioned residual of a solve, relative to the warm start's
+    int coarseSpacing = 4; // the two-level preconditioner's coarse grid, voxels (0: Jacobi)
+    double rhoMax = 1e8;   // longest step (rho)
 };
 
 struct BendingProgress {
@@ -50,6 +53,7 @@ struct BendingStats {
     int iterations = 0;    // outer iterations done
     long cgIterations = 0; // over all solves
     bool converged = false, cancelled = false;
+    bool settled = false; // at rest to the band rebuild's floor, above the tolerance
     std::string fault; // non-empty: a numerical fault (phi is the last good state)
     BendingFault faultKind = BendingFault::None;
     BendingProgress last;
@@ -72,9 +76,10 @@ public:
     size_t unknowns() const;
     /// Back to the warm start phi^k (one operator application).
     void restart();
-    /// One iteration: the operator on the search direction, the Jacobi
-    /// preconditioner, the vector updates; false when CG has broken down
-    /// (p^T A p not positive: restart).
+    /// One iteration: the operator on the search direction, the vector
+    /// updates, the two-level preconditioner (Jacobi plus the coarse
+    /// correction); false when CG has broken down (p^T A p not positive:
+    /// restart).
     bool iterate();
 
 private:

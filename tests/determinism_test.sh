@@ -6,7 +6,8 @@
 #
 # Two shipped examples (Zhao's start, fixed volume, coarse-to-fine; a plane
 # start, area, a clipped OBJ and an EXR) are reconstructed with --threads 1,
-# --threads 2 and --threads 2 again (the window also with --stages 8), each
+# --threads 2 and --threads 2 again (the window also with --stages 8, the
+# object also with --smoothing bending), each
 # run in its own directory with the
 # same relative paths (the report records the paths it was given); every
 # output (.vdb, mesh, report, picture) and a `vsi render` of the .vdb must be
@@ -76,6 +77,9 @@ for run in t1:1 t2:2 t2again:2; do
     # The super-steps too (RKL stages, the normal and point terms in each).
     reconstruct "$dir" ../window.txt -o s.vdb --report s.json --resolution 24 --stages 8 \
         --iterations 40 --threads "$n"
+    # The bending model (its two-level CG, the band rebuilt between solves).
+    reconstruct "$dir" ../object.txt -o b.vdb --report b.json --resolution 40 --coarse 0 \
+        --smoothing bending --iterations 30 --threads "$n"
     (cd "$dir" && "$VSI" render o.vdb -o r.png --constraints ../object.txt --size 120x90 -q) ||
         bad "(in $dir) vsi render o.vdb failed"
 done

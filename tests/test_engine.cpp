@@ -727,6 +727,12 @@ TEST(Bending, SphereStaysPutAtTwoRadii) {
         const double h = 0.05;
         BendingParams bp = bendingParams(h, R);
         bp.maxIterations = 12;
+        // Steps as long as 1024 (the Jacobi CG's old cap): with no data the
+        // radius is a null direction of the stationary problem, and at the
+        // default 1e8 one long step moves it by 0.25 (R = 12 voxels) and 0.7
+        // voxel (24) before the loop stops; the energy's rest is what this
+        // measures (docs/method.md, "Two-level preconditioner").
+        bp.rhoMax = 1024;
         FloatGrid::Ptr phi = bendSphere(R, h, bp.interior.max().x());
         nb::bendingFlow(*phi, bp, {}, {}, nullptr);
         double rms, mx;
@@ -767,6 +773,42 @@ TEST(Bending, PointsOnASphereGiveTheSphere) {
     RecordProperty("iterations", std::to_string(st.iterations));
     EXPECT_LT(rms, 0.5);
     for (const Vec3 &y : pts) EXPECT_LT(std::fabs(sample(*phi, y)) / h, 0.25);
+}
+
+// The two-level preconditioner (docs/method.md, "Two-level preconditioner"):
+// a solve's CG iterations do not grow with the step length rho, and the
+// long steps converge the loop. Jacobi alone needs several times more at
+// the long steps (measured: 86 iterations a solve at rho = 1e8 against
+// Jacobi's 253 at the longest step it reaches in 8 steps).
+TEST(Bending, TwoLevelSolvesDoNotSlowWithTheStep) {
+    const double R = 1, h = 1.0 / 16;
+    const std::vector<Vec3> pts = spherePoints(30, R, 7);
+    int atShort[2] = {0, 0}, atLong[2] = {0, 0};
+    double rhoLong[2] = {0, 0};
+    BendingStats st[2];
+    for (int k = 0; k < 2; ++k) {
+        BendingParams bp = bendingParams(h, R);
+        bp.maxIterations = k == 0 ? 60 : 8;
+        bp.coarseSpacing = k == 0 ? 4 : 0;
+        FloatGrid::Ptr phi = bendSphere(1.12, h, bp.interior.max().x());
+        st[k] = nb::bendingFlow(*phi, bp, pts, {}, [&](const nb::BendingProgress &g) {
+            if (g.iteration == 0) atShort[k] = g.cgIterations;
+            if (g.rho >= rhoLong[k]) {
+                rhoLong[k] = g.rho;
+                atLong[k] = std::max(atLong[k], g.cgIterations);
+            }
+            return true;
+        });
+    }
+    RecordProperty("two_level_short", std::to_string(atShort[0]));
+    RecordProperty("two_level_long", std::to_string(atLong[0]));
+    RecordProperty("jacobi_short", std::to_string(atShort[1]));
+    RecordProperty("jacobi_long", std::to_string(atLong[1]));
+    RecordProperty("jacobi_long_rho", std::to_string(rhoLong[1]));
+    EXPECT_GE(rhoLong[0], 1e8);
+    EXPECT_LE(atLong[0], 2 * atShort[0] + 20) << "two-level CG grew with rho";
+    EXPECT_GT(atLong[1], 2 * atLong[0]) << "Jacobi at rho " << rhoLong[1];
+    EXPECT_TRUE(st[0].converged) << st[0].iterations << " steps";
 }
 
 // 1 and 2 threads give the same grid, bit for bit.
