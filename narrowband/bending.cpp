@@ -66,9 +66,10 @@ struct System {
     std::vector<uint8_t> face;      // a neighbour is the voxel itself (domain face)
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
-    size_t nPointRows = 0;     // rows [0, nPointRows): points; then the normals'
-    size_t nDataRows = 0;      // rows [nDataRows, end): the band edge's (not data)
-    std::vector<openvdb::Vec3f> nrm;    // unit grad phi^k at every unknown (the grid's central differences)
+    size_t nPointRows = 0; // rows [0, nPointRows): points; then the normals'
+    size_t nDataRows = 0;  // rows [nDataRows, end): the band edge's (not data)
+    std::vector<openvdb::Vec3f>
+        nrm; // unit grad phi^k at every unknown (the grid's central differences)
     double cB = 0, cMu = 0, cE = 0, h = 0;
     int raysHit = 0;
     size_t blocks() const { return (n + kBlock - 1) / kBlock; }
@@ -420,25 +421,6 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     return sumParts(w.part);
 }
 
-/// A sparse vector over the coarse unknowns, duplicates merged.
-struct SparseVec {
-    std::vector<uint32_t> j;
-    std::vector<double> v;
-    void clear() {
-        j.clear();
-        v.clear();
-    }
-    void add(uint32_t k, double c) {
-        for (size_t e = 0; e < j.size(); ++e)
-            if (j[e] == k) {
-                v[e] += c;
-                return;
-            }
-        j.push_back(k);
-        v.push_back(c);
-    }
-};
-
 /// The two-level preconditioner's coarse space (docs/method.md, "Two-level
 /// preconditioner"): the trilinear hats of a grid M voxels apart, read at
 /// each unknown's closest point on the zero set of phi^k. The coarse
@@ -446,20 +428,20 @@ struct SparseVec {
 /// directions) and smooth along the surface: the slow modes of the step.
 /// A_c = P^T A P exactly (Galerkin), factored by a banded Cholesky.
 struct Coarse {
-    size_t m = 0;              // coarse unknowns
-    size_t bw = 0;             // A_c's half bandwidth
-    std::vector<uint32_t> pj;  // 8 an unknown: its hats' coarse numbers (m: none)
-    std::vector<double> pw;    // their weights
+    size_t m = 0;                 // coarse unknowns
+    size_t bw = 0;                // A_c's half bandwidth
+    std::vector<uint32_t> pj;     // 8 an unknown: its hats' coarse numbers (m: none)
+    std::vector<double> pw;       // their weights
     std::vector<uint32_t> tStart; // P^T by rows: hat J's entries tStart[J] .. tStart[J + 1]
     std::vector<uint32_t> tIdx;   // their unknowns, in increasing order
     std::vector<double> tW;       // and weights
-    std::vector<double> chol;  // the factor: row I, column J at I (bw + 1) + I - J
-    bool ok = false;           // factored: use it
+    std::vector<double> chol;     // the factor: row I, column J at I (bw + 1) + I - J
+    bool ok = false;              // factored: use it
     /// u += c P(i, :)
-    void addRow(SparseVec &u, size_t i, double c) const {
+    void addRow(Row &u, size_t i, double c) const {
         for (int k = 0; k < 8; ++k) {
             const uint32_t J = pj[8 * i + k];
-            if (J < m) u.add(J, c * pw[8 * i + k]);
+            if (J < m) u.add(int(J), c * pw[8 * i + k]);
         }
     }
     double &at(size_t I, size_t J) { return chol[I * (bw + 1) + (I - J)]; }
@@ -467,22 +449,27 @@ struct Coarse {
 };
 
 /// f(c, u) for the terms c u u^T whose sum is P^T A P: A's terms (as
-/// applyDot applies them) one row at a time, each row pushed through P.
+/// applyDot applies them) one row at a time, each row pushed through P
+/// (u: a Row over the coarse unknowns).
 template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, const F &f) {
-    SparseVec u;
+    Row u;
+    auto clear = [&]() {
+        u.idx.clear();
+        u.a.clear();
+    };
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     for (size_t i = 0; i < s.n; ++i) {
-        u.clear();
+        clear();
         c.addRow(u, i, 1.0);
         f(s.cMu, u);
         if (!s.inS[i]) continue;
         const int32_t *q = &s.nb[6 * i];
-        u.clear();
+        clear();
         c.addRow(u, i, -6 * ih2);
         for (int k = 0; k < 6; ++k) c.addRow(u, size_t(q[k]), ih2);
         f(s.cB, u);
         const float *mm = &s.n3[3 * i];
-        u.clear();
+        clear();
         for (int a = 0; a < 3; ++a) {
             c.addRow(u, size_t(q[2 * a + 1]), mm[a] * i2h);
             c.addRow(u, size_t(q[2 * a]), -mm[a] * i2h);
@@ -490,7 +477,7 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         f(s.cE, u);
     }
     for (const Row &r : s.rows) {
-        u.clear();
+        clear();
         for (size_t k = 0; k < r.idx.size(); ++k) c.addRow(u, size_t(r.idx[k]), r.a[k]);
         f(r.w, u);
     }
@@ -524,7 +511,8 @@ void buildCoarse(const System &s, int M, Coarse &c) {
     }
     const Coord ext = hi - lo + Coord(2);
     int ax[3] = {0, 1, 2};
-    std::sort(ax, ax + 3, [&](int a, int b) { return ext[a] > ext[b] || (ext[a] == ext[b] && a < b); });
+    std::sort(ax, ax + 3,
+              [&](int a, int b) { return ext[a] > ext[b] || (ext[a] == ext[b] && a < b); });
     auto cell = [&](const Coord &q) {
         return (size_t(q[ax[0]] - lo[ax[0]]) * size_t(ext[ax[1]]) + size_t(q[ax[1]] - lo[ax[1]])) *
                    size_t(ext[ax[2]]) +
@@ -604,11 +592,12 @@ void buildCoarse(const System &s, int M, Coarse &c) {
     for (const Row &r : s.rows) spread(r.idx.data(), r.idx.size());
     c.bw = bw;
     c.chol.assign(m * (bw + 1), 0.0);
-    forEachCoarseTerm(s, c, [&](double w, const SparseVec &u) {
-        for (size_t e1 = 0; e1 < u.j.size(); ++e1) {
-            const double a = w * u.v[e1];
-            for (size_t e2 = 0; e2 < u.j.size(); ++e2)
-                if (u.j[e1] >= u.j[e2]) c.at(u.j[e1], u.j[e2]) += a * u.v[e2];
+    forEachCoarseTerm(s, c, [&](double w, const Row &u) {
+        for (size_t e1 = 0; e1 < u.idx.size(); ++e1) {
+            const double a = w * u.a[e1];
+            for (size_t e2 = 0; e2 < u.idx.size(); ++e2)
+                if (u.idx[e1] >= u.idx[e2])
+                    c.at(size_t(u.idx[e1]), size_t(u.idx[e2])) += a * u.a[e2];
         }
     });
     // Banded Cholesky in place.
@@ -651,13 +640,15 @@ double precondition(const System &s, const Coarse *c, const std::vector<double> 
     const bool two = c && c->ok;
     if (two) {
         rc.assign(c->m + 1, 0.0); // slot m: the hats left out
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, c->m), [&](const tbb::blocked_range<size_t> &R) {
-            for (size_t J = R.begin(); J != R.end(); ++J) {
-                double sum = 0;
-                for (uint32_t e = c->tStart[J]; e < c->tStart[J + 1]; ++e) sum += c->tW[e] * r[c->tIdx[e]];
-                rc[J] = sum;
-            }
-        });
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, c->m),
+                          [&](const tbb::blocked_range<size_t> &R) {
+                              for (size_t J = R.begin(); J != R.end(); ++J) {
+                                  double sum = 0;
+                                  for (uint32_t e = c->tStart[J]; e < c->tStart[J + 1]; ++e)
+                                      sum += c->tW[e] * r[c->tIdx[e]];
+                                  rc[J] = sum;
+                              }
+                          });
         coarseSolve(*c, rc);
         rc[c->m] = 0;
     }
@@ -879,7 +870,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             atLong.emplace_back(pr.eBend + pr.ePoint + pr.eNormal, pr.motionMean);
             if (atLong.size() >= 20) {
                 double eA = 0, eB = 0, mA = 0;
-                for (size_t k = atLong.size() - 20; k < atLong.size() - 10; ++k) eB += atLong[k].first;
+                for (size_t k = atLong.size() - 20; k < atLong.size() - 10; ++k)
+                    eB += atLong[k].first;
                 for (size_t k = atLong.size() - 10; k < atLong.size(); ++k) {
                     eA += atLong[k].first;
                     mA += atLong[k].second;

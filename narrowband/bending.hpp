@@ -32,7 +32,7 @@ struct BendingParams {
     double tolVoxels = 0.02; // stop: displacement left under this (voxels)
     int maxIterations = 500; // outer iterations (band rebuilds)
     int cgMaxIterations = 1000;
-    double cgTol = 1e-4; // preconditioned residual of a solve, relative to the warm start's
+    double cgTol = 1e-4;   // preconditioned residual of a solve, relative to the warm start's
     int coarseSpacing = 4; // the two-level preconditioner's coarse grid, voxels (0: Jacobi)
     double rhoMax = 1e8;   // longest step (rho)
 };
@@ -54,7 +54,7 @@ struct BendingStats {
     long cgIterations = 0; // over all solves
     bool converged = false, cancelled = false;
     bool settled = false; // at rest to the band rebuild's floor, above the tolerance
-    std::string fault; // non-empty: a numerical fault (phi is the last good state)
+    std::string fault;    // non-empty: a numerical fault (phi is the last good state)
     BendingFault faultKind = BendingFault::None;
     BendingProgress last;
 };
