@@ -483,13 +483,10 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
     }
 }
 
-/// The coarse space of spacing M voxels on s, A_c assembled and factored; c.ok false when
-/// M <= 0 or the factor breaks down (then the preconditioner is Jacobi).
-void buildCoarse(const System &s, int M, Coarse &c) {
-    c.ok = false;
-    c.m = 0;
+/// P for the hats M voxels apart (c.pj, c.pw, c.m); returns A_c's half
+/// bandwidth.
+size_t layoutCoarse(const System &s, int M, Coarse &c) {
     const size_t n = s.n;
-    if (M <= 0 || n == 0) return;
     // Closest points on the zero set, in coarse grid units.
     std::vector<Vec3> cp(n);
     forBlocks(n, [&](size_t lo, size_t hi) {
@@ -550,23 +547,8 @@ void buildCoarse(const System &s, int M, Coarse &c) {
         c.pj[e] = J == UINT32_MAX ? uint32_t(m) : J;
     }
     c.m = m;
-    // P^T row by row (a counting sort: each hat's unknowns in order).
-    c.tStart.assign(m + 2, 0);
-    for (size_t e = 0; e < 8 * n; ++e) ++c.tStart[c.pj[e] + 1];
-    for (size_t J = 0; J <= m; ++J) c.tStart[J + 1] += c.tStart[J];
-    c.tIdx.resize(8 * n);
-    c.tW.resize(8 * n);
-    {
-        std::vector<uint32_t> fill(c.tStart.begin(), c.tStart.end() - 1);
-        for (size_t e = 0; e < 8 * n; ++e) {
-            const uint32_t f = fill[c.pj[e]]++;
-            c.tIdx[f] = uint32_t(e / 8);
-            c.tW[f] = c.pw[e];
-        }
-    }
-    if (m == 0) return;
-    // A_c = sum c u u^T (serial, in a fixed order: thread-count independent).
-    // Its bandwidth: the spread of the hats of an unknown and its
+    if (m == 0) return 0;
+    // A_c's bandwidth: the spread of the hats of an unknown and its
     // neighbours (the rows of L_S and G), and of each row's unknowns.
     size_t bw = 0;
     auto spread = [&](const int32_t *ids, size_t count) {
@@ -590,6 +572,43 @@ void buildCoarse(const System &s, int M, Coarse &c) {
         spread(ids, count);
     }
     for (const Row &r : s.rows) spread(r.idx.data(), r.idx.size());
+    return bw;
+}
+
+/// The coarse space of spacing M voxels on s, A_c assembled and factored;
+/// c.ok false when M <= 0 or the factor breaks down (then the
+/// preconditioner is Jacobi). Where the banded factor would hold more than
+/// 8 numbers an unknown or cost more than 4000 flops an unknown (a large
+/// surface: its bandwidth grows with the surface's cross-section), the
+/// spacing is doubled until it does not.
+void buildCoarse(const System &s, int M, Coarse &c) {
+    c.ok = false;
+    c.m = 0;
+    const size_t n = s.n;
+    if (M <= 0 || n == 0) return;
+    size_t bw = 0;
+    for (int Mi = M;; Mi *= 2) {
+        bw = layoutCoarse(s, Mi, c);
+        const double m = double(c.m), b = double(bw + 1);
+        if (c.m == 0) return;
+        if ((m * b <= 8.0 * double(n) && m * b * b <= 4000.0 * double(n)) || Mi >= 64) break;
+    }
+    const size_t m = c.m;
+    // P^T row by row (a counting sort: each hat's unknowns in order).
+    c.tStart.assign(m + 2, 0);
+    for (size_t e = 0; e < 8 * n; ++e) ++c.tStart[c.pj[e] + 1];
+    for (size_t J = 0; J <= m; ++J) c.tStart[J + 1] += c.tStart[J];
+    c.tIdx.resize(8 * n);
+    c.tW.resize(8 * n);
+    {
+        std::vector<uint32_t> fill(c.tStart.begin(), c.tStart.end() - 1);
+        for (size_t e = 0; e < 8 * n; ++e) {
+            const uint32_t f = fill[c.pj[e]]++;
+            c.tIdx[f] = uint32_t(e / 8);
+            c.tW[f] = c.pw[e];
+        }
+    }
+    // A_c = sum c u u^T (serial, in a fixed order: thread-count independent).
     c.bw = bw;
     c.chol.assign(m * (bw + 1), 0.0);
     forEachCoarseTerm(s, c, [&](double w, const Row &u) {
