@@ -273,7 +273,9 @@ typedef enum vsi_stop_reason {
     VSI_STOP_FAULT = 3,     /* numerical fault: this is the last good state */
     VSI_STOP_SETTLED = 4    /* the mean interface speed stopped falling (over 200
                                 iterations, by less than 3%): at the floor the normal
-                                term keeps, above the tolerance */
+                                term keeps, above the tolerance; the bending model:
+                                its energy stopped falling over 20 long outer steps,
+                                the zero set moving < 10 x its tolerance a step */
 } vsi_stop_reason;
 VSI_API const char *vsi_stop_reason_string(vsi_stop_reason r);
 
