@@ -26,6 +26,10 @@ struct Row {
     std::vector<int> idx;
     std::vector<double> a;
     double b = 0, w = 0;
+    void clear() {
+        idx.clear();
+        a.clear();
+    }
     void add(int i, double c) {
         for (size_t k = 0; k < idx.size(); ++k)
             if (idx[k] == i) {
@@ -453,23 +457,19 @@ struct Coarse {
 /// (u: a Row over the coarse unknowns).
 template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, const F &f) {
     Row u;
-    auto clear = [&]() {
-        u.idx.clear();
-        u.a.clear();
-    };
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     for (size_t i = 0; i < s.n; ++i) {
-        clear();
+        u.clear();
         c.addRow(u, i, 1.0);
         f(s.cMu, u);
         if (!s.inS[i]) continue;
         const int32_t *q = &s.nb[6 * i];
-        clear();
+        u.clear();
         c.addRow(u, i, -6 * ih2);
         for (int k = 0; k < 6; ++k) c.addRow(u, size_t(q[k]), ih2);
         f(s.cB, u);
         const float *mm = &s.n3[3 * i];
-        clear();
+        u.clear();
         for (int a = 0; a < 3; ++a) {
             c.addRow(u, size_t(q[2 * a + 1]), mm[a] * i2h);
             c.addRow(u, size_t(q[2 * a]), -mm[a] * i2h);
@@ -477,7 +477,7 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         f(s.cE, u);
     }
     for (const Row &r : s.rows) {
-        clear();
+        u.clear();
         for (size_t k = 0; k < r.idx.size(); ++k) c.addRow(u, size_t(r.idx[k]), r.a[k]);
         f(r.w, u);
     }
@@ -528,20 +528,17 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
                               (((k >> 2) & 1) ? f.z() : 1 - f.z());
         }
     }
-    std::vector<uint32_t> keys; // the touched cells, in order
-    for (size_t J = 0; J < number.size(); ++J)
-        if (number[J]) {
-            number[J] = uint32_t(keys.size());
-            keys.push_back(uint32_t(J));
-        }
+    size_t touched = 0; // the touched cells, numbered in order
+    for (uint32_t &J : number)
+        if (J) J = uint32_t(touched++);
     for (size_t e = 0; e < 8 * n; ++e) c.pj[e] = number[c.pj[e]];
-    std::vector<double> mass(keys.size(), 0.0);
+    std::vector<double> mass(touched, 0.0);
     for (size_t e = 0; e < 8 * n; ++e) mass[c.pj[e]] += c.pw[e];
     // Hats that barely touch the band (less than a voxel's worth) are left
     // out: their columns would make A_c near-singular.
-    std::vector<uint32_t> renum(keys.size());
+    std::vector<uint32_t> renum(touched);
     size_t m = 0;
-    for (size_t J = 0; J < keys.size(); ++J) renum[J] = mass[J] >= 1.0 ? uint32_t(m++) : UINT32_MAX;
+    for (size_t J = 0; J < touched; ++J) renum[J] = mass[J] >= 1.0 ? uint32_t(m++) : UINT32_MAX;
     for (size_t e = 0; e < 8 * n; ++e) {
         const uint32_t J = renum[c.pj[e]];
         c.pj[e] = J == UINT32_MAX ? uint32_t(m) : J;
@@ -669,7 +666,6 @@ double precondition(const System &s, const Coarse *c, const std::vector<double> 
                               }
                           });
         coarseSolve(*c, rc);
-        rc[c->m] = 0;
     }
     forBlocks(s.n, [&](size_t lo, size_t hi) {
         double sum = 0;
@@ -685,8 +681,9 @@ double precondition(const System &s, const Coarse *c, const std::vector<double> 
     return sumParts(part);
 }
 
-/// Jacobi-preconditioned conjugate gradients on s, one iteration at a time
-/// (solveCG; BendingCG times them). Reductions are per-block partial sums
+/// Conjugate gradients on s with the two-level preconditioner (Jacobi alone
+/// without a coarse space), one iteration at a time (solveCG; BendingCG
+/// times them). Reductions are per-block partial sums
 /// added in block order.
 struct CG {
     const System &s;
