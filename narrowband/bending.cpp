@@ -867,8 +867,12 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             st.cancelled = true;
             break;
         }
-        // Tested only at full step length, on two estimates in a row.
-        calm = rho >= rhoMax && (pr.left < P.tolVoxels || pr.motionMean < 0.1 * P.tolVoxels)
+        // Tested only at full step length, on two estimates in a row. There
+        // a step is (nearly) the whole linearised step to the rest state, so
+        // its own mean motion is also a measure of what is left; half the
+        // tolerance on it stops the flicker the band rebuild keeps up
+        // (0.002-0.008 voxel measured: docs/method.md).
+        calm = rho >= rhoMax && (pr.left < P.tolVoxels || pr.motionMean < 0.5 * P.tolVoxels)
                    ? calm + 1
                    : 0;
         if (calm >= 2) {
@@ -901,12 +905,15 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             atLong.clear();
         }
         // Step length: longer while the zero set moves little, shorter when
-        // the motion nears the band's half-width.
-        if (pr.motionMax < 0.25)
+        // the motion nears the band's half-width (docs/method.md, "Outer
+        // loop": the thresholds as measured).
+        if (pr.motionMax < 0.1)
+            rho = std::min(rhoMax, rho * 64);
+        else if (pr.motionMax < 0.25)
             rho = std::min(rhoMax, rho * 8);
-        else if (pr.motionMax < 0.5)
+        else if (pr.motionMax < 1.0)
             rho = std::min(rhoMax, rho * 2);
-        else if (pr.motionMax > 1.0)
+        else if (pr.motionMax > 1.5)
             rho = std::max(rhoMin, rho / 2);
     }
     return st;
