@@ -102,7 +102,9 @@ const opt_spec OPTIONS[] = {
      NULL, NULL, NULL,
      "stop when the zero set's mean speed stays below T voxels per iteration (three "
      "records in a row; with --stages, the unpreconditioned speed per explicit step over "
-     "30 explicit steps), or has stopped falling below 10 T ('settled')"},
+     "30 explicit steps), or has stopped falling below 10 T ('settled'); with --smoothing "
+     "bending, when the zero set's displacement left, estimated from the outer steps' "
+     "motions, is under 100 T voxels (docs/method.md)"},
     {O_SMOOTHING, "--smoothing", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_SMOOTHING,
      smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
