@@ -1520,18 +1520,11 @@ int main(int argc, char **argv) {
         if (!runChild(o, "tts", std::to_string(N), t, argv[0])) return 1;
         std::fprintf(stderr, " %.2f s (%s)\n", get(t, "seconds"), stopName(get(t, "stop_reason")));
         Row &target = rowAt(N);
-        target["tts_seconds"] = get(t, "seconds");
-        target["tts_converged"] = get(t, "converged");
-        target["tts_stop_reason"] = get(t, "stop_reason");
-        target["tts_iterations"] = get(t, "iterations");
-        target["tts_init_iterations"] = get(t, "init_iterations");
-        target["tts_coarse_levels"] = get(t, "coarse_levels");
-        target["tts_coarse_iterations"] = get(t, "coarse_iterations");
-        target["tts_max_point_residual_voxels"] = get(t, "max_point_residual_voxels");
-        target["tts_rays_hit"] = get(t, "rays_hit");
-        target["tts_rays_total"] = get(t, "rays_total");
-        target["tts_mean_angle_deg"] = get(t, "mean_angle_deg");
-        target["tts_rss_peak_bytes"] = get(t, "rss_peak_bytes");
+        for (const char *k :
+             {"seconds", "converged", "stop_reason", "iterations", "init_iterations",
+              "coarse_levels", "coarse_iterations", "max_point_residual_voxels", "rays_hit",
+              "rays_total", "mean_angle_deg", "rss_peak_bytes"})
+            target[std::string("tts_") + k] = get(t, k);
     }
     // The same sizes with the bending model, capped.
     const Options ob = bendingOptions(o);

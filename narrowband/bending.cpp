@@ -837,7 +837,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.eBend = s.cB * reduce(n, [&](size_t i) { return w.t[i] * w.t[i]; });
         for (size_t k = 0; k < s.nDataRows; ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
-            if (k < s.nDataRows) (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
+            (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
         }
         std::vector<std::pair<Coord, float>> near;
         {
