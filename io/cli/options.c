@@ -104,7 +104,8 @@ const opt_spec OPTIONS[] = {
      "records in a row; with --stages, the unpreconditioned speed per explicit step over "
      "30 explicit steps), or has stopped falling below 10 T ('settled'); with --smoothing "
      "bending, when the zero set's displacement left, estimated from the outer steps' "
-     "motions, is under 100 T voxels (docs/method.md)"},
+     "motions, is under 100 T voxels, or a longest step moves it less than 50 T, twice in a "
+     "row (docs/method.md)"},
     {O_SMOOTHING, "--smoothing", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_SMOOTHING,
      smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
