@@ -58,7 +58,10 @@ struct System {
     std::vector<double> phi0; // phi^k at the unknowns
     std::vector<Coord> ijk;   // their voxels
     std::vector<int32_t> nb;  // 6 neighbours an unknown (clamped to the interior), -1: none
-    std::vector<uint8_t> inS; // the Laplacian's stencil is in the band
+    std::vector<uint8_t> inS; // the 6 neighbours are unknowns (S)
+    // Bit k: the mixed difference's cell in plane kQuad[k] with this voxel
+    // as its lower corner has its four corners in S.
+    std::vector<uint8_t> mask;
     std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
     std::vector<double> diag; // Jacobi
     std::vector<Row> rows;    // points and normals
@@ -66,7 +69,7 @@ struct System {
         uint32_t row;
         double a;
     };
-    std::vector<uint32_t> nbp;      // nb with "none" (-1) as the padding slot n
+    std::vector<uint32_t> nbp;      // nb with "none" (-1) as the padding slot n (row n: all n)
     std::vector<uint8_t> face;      // a neighbour is the voxel itself (domain face)
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
@@ -78,6 +81,16 @@ struct System {
     int raysHit = 0;
     size_t blocks() const { return (n + kBlock - 1) / kBlock; }
 };
+
+/// The mixed differences' planes: (a, b) of bit k of System::mask.
+constexpr int kQuad[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+
+/// j's neighbour in direction d (-x, +x, -y, +y, -z, +z), the padding slot
+/// n where there is none or it is the face's ghost (j itself).
+inline uint32_t realNb(const System &s, uint32_t j, int d) {
+    const uint32_t k = s.nbp[6 * size_t(j) + d];
+    return k == j ? uint32_t(s.n) : k;
+}
 
 template <typename F> void forBlocks(size_t n, const F &f) {
     const size_t nb = (n + kBlock - 1) / kBlock;
@@ -246,6 +259,30 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                               }
                           });
     }
+    s.nbp.resize(6 * (n + 1));
+    s.face.assign(n, 0);
+    s.mask.assign(n, 0);
+    for (size_t i = 0; i < n; ++i)
+        for (int k = 0; k < 6; ++k) {
+            const int32_t j = s.nb[6 * i + k];
+            s.nbp[6 * i + k] = j < 0 ? uint32_t(n) : uint32_t(j);
+            if (size_t(j) == i) s.face[i] = 1;
+        }
+    for (int k = 0; k < 6; ++k) s.nbp[6 * n + k] = uint32_t(n);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            if (!s.inS[i]) continue;
+            for (int k = 0; k < 3; ++k) {
+                const int a = kQuad[k][0], b = kQuad[k][1];
+                const uint32_t ia = realNb(s, uint32_t(i), 2 * a + 1);
+                const uint32_t ib = realNb(s, uint32_t(i), 2 * b + 1);
+                if (ia >= n || ib >= n || !s.inS[ia] || !s.inS[ib]) continue;
+                const uint32_t iab = realNb(s, ia, 2 * b + 1);
+                if (iab >= n || !s.inS[iab] || realNb(s, ib, 2 * a + 1) != iab) continue;
+                s.mask[i] |= uint8_t(1 << k);
+            }
+        }
+    });
     // Weights (docs/method.md): the band sums are divided by the band's
     // thickness T so that they are surface integrals.
     const int W = P.rebuild.halfWidth;
@@ -300,15 +337,32 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     }
     s.nDataRows = s.rows.size();
     edgeRows(phi, s);
-    // Jacobi: the diagonal of L_S^T L_S, the proximal term and the rows.
+    // Jacobi: the diagonal of the Hessian terms, the proximal term and the rows.
     s.diag.assign(n, 0.0);
     const double ih4 = 1.0 / (h * h * h * h);
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
-            double d = s.inS[i] ? 36.0 : 0.0;
-            for (int k = 0; k < 6; ++k) {
-                const int j = s.nb[6 * i + k];
-                if (j >= 0 && size_t(j) != i && s.inS[j]) d += 1.0;
+            const uint32_t u = uint32_t(i);
+            double d = 0;
+            for (int a = 0; a < 3; ++a) {
+                // Its own second difference (-1 at a face's ghost, which is
+                // itself), and its neighbours'.
+                double c = -2;
+                for (int side = 0; side < 2; ++side) {
+                    const uint32_t k = s.nbp[6 * i + 2 * a + side];
+                    if (k == u)
+                        c += 1;
+                    else if (k < n && s.inS[k])
+                        d += 1;
+                }
+                if (s.inS[i]) d += c * c;
+            }
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t ja = realNb(s, u, 2 * kQuad[k][0]),
+                               jb = realNb(s, u, 2 * kQuad[k][1]);
+                const uint32_t corners[4] = {u, ja, jb, realNb(s, ja, 2 * kQuad[k][1])};
+                for (uint32_t c : corners)
+                    if (c < n && ((s.mask[c] >> k) & 1)) d += 2;
             }
             s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h);
         }
@@ -316,19 +370,13 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     for (const Row &r : s.rows)
         for (size_t k = 0; k < r.idx.size(); ++k) s.diag[r.idx[k]] += r.w * r.a[k] * r.a[k];
     rowsTranspose(s);
-    s.nbp.resize(6 * n);
-    s.face.assign(n, 0);
-    for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 6; ++k) {
-            const int32_t j = s.nb[6 * i + k];
-            s.nbp[6 * i + k] = j < 0 ? uint32_t(n) : uint32_t(j);
-            if (size_t(j) == i) s.face[i] = 1;
-        }
 }
 
-/// Scratch of the operator's passes: t = L_S x, w3 = n^k (G x) (both with
-/// a zero padding slot n, the neighbour "none" of nbp), the rows' values,
-/// the blocks' partial sums.
+/// Scratch of the operator's passes: t = H_S x (6 an unknown: the second
+/// differences xx, yy, zz at the voxel, then the mixed xy, xz, yz of the
+/// cell with it as lower corner), w3 = n^k (G x) (both with a zero padding
+/// slot n, the neighbour "none" of nbp), the rows' values, the blocks'
+/// partial sums.
 struct Work {
     std::vector<double> t, w3, v, part;
 };
@@ -345,33 +393,71 @@ void rowsTranspose(System &s) {
             s.rowEntry[fill[size_t(s.rows[r].idx[k])]++] = {uint32_t(r), s.rows[r].a[k]};
 }
 
-/// Pass 1 on x: t = L_S x (the 7-point Laplacian where its stencil is in
-/// the band, else 0) and w3 = n^k (G x), G x = n^k . grad_h x (central
-/// differences) on S, else 0.
+/// Pass 1 on x: t = H_S x, the Hessian's differences (docs/method.md): on
+/// S the second difference along each axis (at a domain face the ghost is
+/// the voxel itself: zero flux, as the other models'), and the mixed
+/// difference of each cell whose four corners are in S, else 0; and
+/// w3 = n^k (G x), G x = n^k . grad_h x (central differences) on S, else 0.
 void firstPass(const System &s, const std::vector<double> &x, Work &w) {
     const size_t n = s.n;
-    w.t.resize(n + 1);
+    w.t.resize(6 * (n + 1));
     w.w3.resize(3 * (n + 1));
-    w.t[n] = 0;
+    for (int k = 0; k < 6; ++k) w.t[6 * n + k] = 0;
     w.w3[3 * n] = w.w3[3 * n + 1] = w.w3[3 * n + 2] = 0;
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
-            double *w3 = &w.w3[3 * i];
+            double *w3 = &w.w3[3 * i], *t = &w.t[6 * i];
             if (!s.inS[i]) {
-                w.t[i] = 0;
+                for (int k = 0; k < 6; ++k) t[k] = 0;
                 w3[0] = w3[1] = w3[2] = 0;
                 continue;
             }
-            const int32_t *q = &s.nb[6 * i];
+            const uint32_t *q = &s.nbp[6 * i];
+            const uint8_t mk = s.mask[i];
+            for (int a = 0; a < 3; ++a) t[a] = (x[q[2 * a]] + x[q[2 * a + 1]] - 2 * x[i]) * ih2;
+            for (int k = 0; k < 3; ++k) {
+                if (!((mk >> k) & 1)) {
+                    t[3 + k] = 0;
+                    continue;
+                }
+                const uint32_t ia = q[2 * kQuad[k][0] + 1], ib = q[2 * kQuad[k][1] + 1];
+                const uint32_t iab = s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1];
+                t[3 + k] = (x[iab] - x[ia] - x[ib] + x[i]) * ih2;
+            }
             const float *m = &s.n3[3 * i];
-            w.t[i] = (x[q[0]] + x[q[1]] + x[q[2]] + x[q[3]] + x[q[4]] + x[q[5]] - 6 * x[i]) * ih2;
             const double u = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
                               m[2] * (x[q[5]] - x[q[4]])) *
                              i2h;
             for (int a = 0; a < 3; ++a) w3[a] = m[a] * u;
         }
     });
+}
+
+/// (H_S^T t)_j h^2, the thin-plate energy's weights (1 on the second
+/// differences, 2 on the mixed ones) included: the rows whose stencils
+/// hold j. The second differences' transpose is their own stencil (the
+/// neighbour table is symmetric, a face's ghost a self-loop); the mixed
+/// ones' goes through j's real neighbours (a ghost is none).
+inline double hessT(const System &s, const double *t, uint32_t j) {
+    const size_t n = s.n;
+    const double *tj = &t[6 * size_t(j)];
+    const uint32_t *q = &s.nbp[6 * size_t(j)];
+    double sum = 0;
+    for (int a = 0; a < 3; ++a)
+        sum += t[6 * size_t(q[2 * a]) + a] + t[6 * size_t(q[2 * a + 1]) + a] - 2 * tj[a];
+    for (int k = 0; k < 3; ++k) {
+        const uint32_t ja = realNb(s, j, 2 * kQuad[k][0]), jb = realNb(s, j, 2 * kQuad[k][1]);
+        const uint32_t jab = ja < n ? realNb(s, ja, 2 * kQuad[k][1]) : uint32_t(n);
+        sum += 2 * (tj[3 + k] - t[6 * size_t(ja) + 3 + k] - t[6 * size_t(jb) + 3 + k] +
+                    t[6 * size_t(jab) + 3 + k]);
+    }
+    return sum;
+}
+
+/// The thin-plate energy's density at i from t = H_S x.
+inline double hessSquared(const double *t) {
+    return t[0] * t[0] + t[1] * t[1] + t[2] * t[2] + 2 * (t[3] * t[3] + t[4] * t[4] + t[5] * t[5]);
 }
 
 /// (G^T u)_j times 2h, from w3 = n^k u: the rows whose -a / +a neighbour
@@ -395,10 +481,10 @@ inline double gradT(const System &s, const double *w3, size_t j) {
     return g;
 }
 
-/// y = A x = cB L_S^T L_S x + cMu x + cE G^T G x + sum_rows w a (a . x)
-/// (L_S^T = L on t: the neighbour table is symmetric, the Neumann ghosts
-/// self-loops); returns x . y. Pass 2 adds each unknown's row
-/// contributions in row order and the blocks' partial sums of x . y.
+/// y = A x = cB H_S^T W H_S x + cMu x + cE G^T G x + sum_rows w a (a . x)
+/// (W: the thin plate's weights); returns x . y. Pass 2 adds each
+/// unknown's row contributions in row order and the blocks' partial sums
+/// of x . y.
 double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
     const size_t n = s.n;
     firstPass(s, x, w);
@@ -410,10 +496,7 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     forBlocks(n, [&](size_t lo, size_t hi) {
         double dot = 0;
         for (size_t j = lo; j < hi; ++j) {
-            const uint32_t *q = &s.nbp[6 * j];
-            double sum = -6 * t[j];
-            for (int k = 0; k < 6; ++k) sum += t[q[k]];
-            double yj = s.cB * sum * ih2 + s.cMu * x[j];
+            double yj = s.cB * hessT(s, t, uint32_t(j)) * ih2 + s.cMu * x[j];
             yj += s.cE * gradT(s, w3, j) * i2h;
             for (uint32_t e = s.rowStart[j]; e < s.rowStart[j + 1]; ++e)
                 yj += w.v[s.rowEntry[e].row] * s.rowEntry[e].a;
@@ -463,16 +546,31 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         c.addRow(u, i, 1.0);
         f(s.cMu, u);
         if (!s.inS[i]) continue;
-        const int32_t *q = &s.nb[6 * i];
-        u.clear();
-        c.addRow(u, i, -6 * ih2);
-        for (int k = 0; k < 6; ++k) c.addRow(u, size_t(q[k]), ih2);
-        f(s.cB, u);
+        const uint32_t *q = &s.nbp[6 * i];
+        const uint8_t mk = s.mask[i];
+        for (int a = 0; a < 3; ++a) {
+            u.clear();
+            c.addRow(u, i, -2 * ih2);
+            c.addRow(u, q[2 * a], ih2);
+            c.addRow(u, q[2 * a + 1], ih2);
+            f(s.cB, u);
+        }
+        for (int k = 0; k < 3; ++k) {
+            if (!((mk >> k) & 1)) continue;
+            const uint32_t ia = q[2 * kQuad[k][0] + 1], ib = q[2 * kQuad[k][1] + 1];
+            u.clear();
+            c.addRow(u, i, ih2);
+            c.addRow(u, ia, -ih2);
+            c.addRow(u, ib, -ih2);
+            c.addRow(u, s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1], ih2);
+            f(2 * s.cB, u);
+        }
         const float *mm = &s.n3[3 * i];
         u.clear();
         for (int a = 0; a < 3; ++a) {
-            c.addRow(u, size_t(q[2 * a + 1]), mm[a] * i2h);
-            c.addRow(u, size_t(q[2 * a]), -mm[a] * i2h);
+            const double g = mm[a] * i2h;
+            c.addRow(u, size_t(q[2 * a + 1]), g);
+            c.addRow(u, size_t(q[2 * a]), -g);
         }
         f(s.cE, u);
     }
@@ -567,6 +665,14 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
         if (s.inS[i])
             for (int k = 0; k < 6; ++k) ids[count++] = s.nb[6 * i + k];
         spread(ids, count);
+        for (int k = 0; k < 3; ++k) {
+            if (!((s.mask[i] >> k) & 1)) continue;
+            const uint32_t ia = s.nbp[6 * i + 2 * kQuad[k][0] + 1];
+            const uint32_t ib = s.nbp[6 * i + 2 * kQuad[k][1] + 1];
+            const int32_t cell[4] = {int32_t(i), int32_t(ia), int32_t(ib),
+                                     int32_t(s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1])};
+            spread(cell, 4);
+        }
     }
     for (const Row &r : s.rows) spread(r.idx.data(), r.idx.size());
     return bw;
@@ -834,7 +940,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.cgIterations = cg;
         pr.raysHit = s.raysHit;
         firstPass(s, x, w);
-        pr.eBend = s.cB * reduce(n, [&](size_t i) { return w.t[i] * w.t[i]; });
+        pr.eBend = s.cB * reduce(n, [&](size_t i) { return hessSquared(&w.t[6 * i]); });
         for (size_t k = 0; k < s.nDataRows; ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
             (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;

@@ -1,6 +1,6 @@
 // The bending model (docs/method.md, "Bending model"): linearly implicit
-// steps of E = lambda_B/T sum_S (Lap_h phi)^2 h^3 + the points' and the
-// normals' least squares + a proximal term, each solved by conjugate
+// steps of E = lambda_B/T sum_S |Hess_h phi|^2 h^3 (the thin plate) + the
+// points' and the normals' least squares + a proximal term, each solved by conjugate
 // gradients on the band with a two-level preconditioner (Jacobi and a
 // coarse space of closest-point hats), the band rebuilt between solves.
 #pragma once

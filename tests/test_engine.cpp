@@ -738,14 +738,14 @@ TEST(Bending, SphereStaysPutAtTwoRadii) {
         double rms, mx;
         sphereError(*phi, R, rms, mx);
         RecordProperty(R < 1 ? "drift_small_rms" : "drift_large_rms", std::to_string(rms));
-        // Measured 0.14 (R = 12 voxels) and 0.18 (24 voxels) after 12 steps
-        // (0.14 and 0.28 swept from the axis estimates): the issue's 0.1 is
-        // not met yet (docs/method.md, "Bending model").
-        EXPECT_LT(rms, 0.4) << "R = " << R;
+        // Measured 0.0085 (R = 12 voxels) and 0.0089 (24 voxels) after 12
+        // steps with the thin-plate energy; 0.14 and 0.18 with the squared
+        // Laplacian, whose band-edge terms drove the drift (docs/method.md,
+        // "Thin-plate energy"). The issue asks 0.1.
+        EXPECT_LT(rms, 0.1) << "R = " << R;
         // The radius itself stays (scale invariance): the mean of |x| - phi
-        // near the zero set, measured -0.10 and -0.06 voxel (-0.05 and -0.04
-        // swept from the axis estimates); the drift above is mostly a change
-        // of shape, not a shrinking.
+        // near the zero set, measured +0.016 and +0.010 voxel (-0.10 and
+        // -0.06 with the squared Laplacian).
         double sum = 0;
         int cnt = 0;
         for (auto v = phi->cbeginValueOn(); v; ++v)
@@ -755,7 +755,7 @@ TEST(Bending, SphereStaysPutAtTwoRadii) {
             }
         ASSERT_GT(cnt, 0);
         RecordProperty(R < 1 ? "radius_small_mean" : "radius_large_mean", std::to_string(sum / cnt / h));
-        EXPECT_LT(std::fabs(sum / cnt / h), 0.15) << "R = " << R;
+        EXPECT_LT(std::fabs(sum / cnt / h), 0.05) << "R = " << R;
     }
 }
 
@@ -771,7 +771,8 @@ TEST(Bending, PointsOnASphereGiveTheSphere) {
     sphereError(*phi, R, rms, mx);
     RecordProperty("rms_voxels", std::to_string(rms));
     RecordProperty("iterations", std::to_string(st.iterations));
-    EXPECT_LT(rms, 0.5);
+    EXPECT_LT(rms, 0.1); // measured 0.0082 voxel after 19 steps
+    EXPECT_TRUE(st.converged) << st.iterations << " steps";
     for (const Vec3 &y : pts) EXPECT_LT(std::fabs(sample(*phi, y)) / h, 0.25);
 }
 

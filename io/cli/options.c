@@ -109,8 +109,9 @@ const opt_spec OPTIONS[] = {
     {O_SMOOTHING, "--smoothing", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_SMOOTHING,
      smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
-     "bending (alpha times the squared Laplacian of phi on the band: a Willmore energy, "
-     "solved by linearly implicit steps), or auto (volume for a closed initial surface, area "
+     "bending (alpha times the squared Hessian of phi on the band, the thin plate: a "
+     "Willmore energy, solved by linearly implicit steps), or auto (volume for a closed initial "
+     "surface, area "
      "for an open one)"},
     {O_POINT_TERM, "--point-term", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_POINT_TERM,
      point_term_choice, NULL, NULL, NULL,
