@@ -271,7 +271,8 @@ for s in $SWEEP_SCENES; do
 done
 echo
 # Reading: the oracle's worst RMS, and per scene the vsi model that covers
-# most of the truth (a speck has a small RMS) and its ratio to the oracle.
+# most of the truth (a speck has a small RMS; at equal coverage the lower
+# RMS) and its ratio to the oracle.
 worst=0 cmin=1 pmax=0 best_lines=""
 for s in $SCENES; do
     o=$(raw ${s}_rbf_$RES rms_voxels)
@@ -279,12 +280,15 @@ for s in $SCENES; do
     c=$(raw ${s}_rbf_$RES coverage_size) p=$(raw ${s}_rbf_$RES points_max_voxels)
     cmin=$(awk -v a="$cmin" -v b="${c:-0}" 'BEGIN { print (b + 0 < a + 0) ? b : a }')
     pmax=$(awk -v a="$pmax" -v b="${p:-0}" 'BEGIN { print (b + 0 > a + 0) ? b : a }')
-    bm="" bv=""
+    bm="" bv="" br=""
     for m in $MODELS; do
         [ "$(v ${s}_${m}_$RES exit_status %d)" = 0 ] || continue
-        x=$(raw ${s}_${m}_$RES coverage_size)
+        x=$(raw ${s}_${m}_$RES coverage_size) r=$(raw ${s}_${m}_$RES rms_size)
         [ -n "$x" ] && [ "$x" != null ] || continue
-        if [ -z "$bv" ] || [ "$(awk -v a="$x" -v b="$bv" 'BEGIN { print (a + 0 > b + 0) }')" = 1 ]; then bm=$m bv=$x; fi
+        if [ -z "$bv" ] || [ "$(awk -v a="$x" -v b="$bv" -v r="$r" -v q="$br" \
+            'BEGIN { print (a + 0 > b + 0 || (a + 0 == b + 0 && r + 0 < q + 0)) }')" = 1 ]; then
+            bm=$m bv=$x br=$r
+        fi
     done
     [ -n "$bm" ] && best_lines="$best_lines $(title "$s"): $(label "$bm" | sed 's/^vsi, //') at $(ratio1 "$(raw ${s}_${bm}_$RES rms_size)" "$(raw ${s}_rbf_$RES rms_size)")
 the oracle's RMS, coverage $(v ${s}_${bm}_$RES coverage_size %.2f);"
