@@ -92,6 +92,25 @@ inline uint32_t realNb(const System &s, uint32_t j, int d) {
     return k == j ? uint32_t(s.n) : k;
 }
 
+/// The corners of the cell in plane kQuad[k] with c as its lower corner:
+/// c, c + a, c + b, c + a + b (meaningful where bit k of c's mask is set).
+inline void cellCorners(const System &s, uint32_t c, int k, uint32_t out[4]) {
+    const uint32_t *q = &s.nbp[6 * size_t(c)];
+    out[0] = c;
+    out[1] = q[2 * kQuad[k][0] + 1];
+    out[2] = q[2 * kQuad[k][1] + 1];
+    out[3] = s.nbp[6 * size_t(out[1]) + 2 * kQuad[k][1] + 1];
+}
+
+/// The lower corners of the cells in plane kQuad[k] that hold j: j,
+/// j - a, j - b, j - a - b (the padding slot n where there is none).
+inline void cellsHolding(const System &s, uint32_t j, int k, uint32_t out[4]) {
+    out[0] = j;
+    out[1] = realNb(s, j, 2 * kQuad[k][0]);
+    out[2] = realNb(s, j, 2 * kQuad[k][1]);
+    out[3] = realNb(s, out[1], 2 * kQuad[k][1]);
+}
+
 template <typename F> void forBlocks(size_t n, const F &f) {
     const size_t nb = (n + kBlock - 1) / kBlock;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, nb), [&](const tbb::blocked_range<size_t> &r) {
@@ -358,10 +377,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 if (s.inS[i]) d += c * c;
             }
             for (int k = 0; k < 3; ++k) {
-                const uint32_t ja = realNb(s, u, 2 * kQuad[k][0]),
-                               jb = realNb(s, u, 2 * kQuad[k][1]);
-                const uint32_t corners[4] = {u, ja, jb, realNb(s, ja, 2 * kQuad[k][1])};
-                for (uint32_t c : corners)
+                uint32_t cells[4];
+                cellsHolding(s, u, k, cells);
+                for (uint32_t c : cells)
                     if (c < n && ((s.mask[c] >> k) & 1)) d += 2;
             }
             s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h);
@@ -421,9 +439,9 @@ void firstPass(const System &s, const std::vector<double> &x, Work &w) {
                     t[3 + k] = 0;
                     continue;
                 }
-                const uint32_t ia = q[2 * kQuad[k][0] + 1], ib = q[2 * kQuad[k][1] + 1];
-                const uint32_t iab = s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1];
-                t[3 + k] = (x[iab] - x[ia] - x[ib] + x[i]) * ih2;
+                uint32_t c[4];
+                cellCorners(s, uint32_t(i), k, c);
+                t[3 + k] = (x[c[3]] - x[c[1]] - x[c[2]] + x[c[0]]) * ih2;
             }
             const float *m = &s.n3[3 * i];
             const double u = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
@@ -440,17 +458,16 @@ void firstPass(const System &s, const std::vector<double> &x, Work &w) {
 /// neighbour table is symmetric, a face's ghost a self-loop); the mixed
 /// ones' goes through j's real neighbours (a ghost is none).
 inline double hessT(const System &s, const double *t, uint32_t j) {
-    const size_t n = s.n;
     const double *tj = &t[6 * size_t(j)];
     const uint32_t *q = &s.nbp[6 * size_t(j)];
     double sum = 0;
     for (int a = 0; a < 3; ++a)
         sum += t[6 * size_t(q[2 * a]) + a] + t[6 * size_t(q[2 * a + 1]) + a] - 2 * tj[a];
     for (int k = 0; k < 3; ++k) {
-        const uint32_t ja = realNb(s, j, 2 * kQuad[k][0]), jb = realNb(s, j, 2 * kQuad[k][1]);
-        const uint32_t jab = ja < n ? realNb(s, ja, 2 * kQuad[k][1]) : uint32_t(n);
-        sum += 2 * (tj[3 + k] - t[6 * size_t(ja) + 3 + k] - t[6 * size_t(jb) + 3 + k] +
-                    t[6 * size_t(jab) + 3 + k]);
+        uint32_t c[4];
+        cellsHolding(s, j, k, c);
+        sum += 2 * (tj[3 + k] - t[6 * size_t(c[1]) + 3 + k] - t[6 * size_t(c[2]) + 3 + k] +
+                    t[6 * size_t(c[3]) + 3 + k]);
     }
     return sum;
 }
@@ -557,12 +574,13 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         }
         for (int k = 0; k < 3; ++k) {
             if (!((mk >> k) & 1)) continue;
-            const uint32_t ia = q[2 * kQuad[k][0] + 1], ib = q[2 * kQuad[k][1] + 1];
+            uint32_t cc[4];
+            cellCorners(s, uint32_t(i), k, cc);
             u.clear();
-            c.addRow(u, i, ih2);
-            c.addRow(u, ia, -ih2);
-            c.addRow(u, ib, -ih2);
-            c.addRow(u, s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1], ih2);
+            c.addRow(u, cc[0], ih2);
+            c.addRow(u, cc[1], -ih2);
+            c.addRow(u, cc[2], -ih2);
+            c.addRow(u, cc[3], ih2);
             f(2 * s.cB, u);
         }
         const float *mm = &s.n3[3 * i];
@@ -667,10 +685,9 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
         spread(ids, count);
         for (int k = 0; k < 3; ++k) {
             if (!((s.mask[i] >> k) & 1)) continue;
-            const uint32_t ia = s.nbp[6 * i + 2 * kQuad[k][0] + 1];
-            const uint32_t ib = s.nbp[6 * i + 2 * kQuad[k][1] + 1];
-            const int32_t cell[4] = {int32_t(i), int32_t(ia), int32_t(ib),
-                                     int32_t(s.nbp[6 * size_t(ia) + 2 * kQuad[k][1] + 1])};
+            uint32_t c[4];
+            cellCorners(s, uint32_t(i), k, c);
+            const int32_t cell[4] = {int32_t(c[0]), int32_t(c[1]), int32_t(c[2]), int32_t(c[3])};
             spread(cell, 4);
         }
     }
