@@ -70,7 +70,7 @@ struct System {
         double a;
     };
     std::vector<uint32_t> nbp;      // nb with "none" (-1) as the padding slot n (row n: all n)
-    std::vector<uint8_t> face;      // a neighbour is the voxel itself (domain face)
+    std::vector<uint8_t> face;      // bit a: a neighbour on axis a is the voxel itself (a face)
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
     size_t nPointRows = 0; // rows [0, nPointRows): points; then the normals'
@@ -90,6 +90,15 @@ constexpr int kQuad[3][2] = {{0, 1}, {0, 2}, {1, 2}};
 inline uint32_t realNb(const System &s, uint32_t j, int d) {
     const uint32_t k = s.nbp[6 * size_t(j) + d];
     return k == j ? uint32_t(s.n) : k;
+}
+
+/// The domain's faces are free edges (docs/method.md, "Free faces"): phi
+/// continues linearly across them, so a face voxel's second difference
+/// across the face is zero (its row is dropped) and its central difference
+/// there is one-sided. The latter's factor on x(+a) - x(-a) over 2h, one of
+/// which is the voxel itself.
+inline double faceScale(const System &s, size_t i, int a) {
+    return ((s.face[i] >> a) & 1) ? 2.0 : 1.0;
 }
 
 /// The corners of the cell in plane kQuad[k] with c as its lower corner:
@@ -154,9 +163,11 @@ void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, 
 }
 
 /// The rows of phi(y) = 0 (trilinear) and grad phi(x) = N (the trilinear
-/// blend of central differences), voxels outside the unknowns fixed at phi.
-void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
-                  const ConstAccessor &pa, const Vec3 *gradAxis) {
+/// blend of central differences), voxels outside the unknowns fixed at phi;
+/// beyond the interior's faces phi is their linear continuation (free
+/// faces: applyLinearFaces), a combination of the voxels inside.
+void addTrilinear(Row &row, const Vec3 &world, double h, const CoordBBox &interior,
+                  const IdxAccessor &ia, const ConstAccessor &pa, const Vec3 *gradAxis) {
     const Vec3 p = world / h;
     const Coord base(int(std::floor(p.x())), int(std::floor(p.y())), int(std::floor(p.z())));
     const Vec3 f = p - Vec3(base.x(), base.y(), base.z());
@@ -165,12 +176,28 @@ void addTrilinear(Row &row, const Vec3 &world, double h, const IdxAccessor &ia,
         const double w = ((c & 1) ? f.x() : 1 - f.x()) * (((c >> 1) & 1) ? f.y() : 1 - f.y()) *
                          (((c >> 2) & 1) ? f.z() : 1 - f.z());
         if (w == 0) continue;
-        auto put = [&](const Coord &v, double coef) {
+        auto putIn = [&](const Coord &v, double coef) {
             const int i = ia.getValue(v);
             if (i >= 0)
                 row.add(i, coef);
             else
                 row.b -= coef * pa.getValue(v);
+        };
+        auto put = [&](const Coord &v, double coef) {
+            if (interior.isInside(v)) return putIn(v, coef);
+            Coord q;
+            double cq = coef;
+            for (int a = 0; a < 3; ++a)
+                q[a] = std::min(std::max(v[a], interior.min()[a]), interior.max()[a]);
+            for (int a = 0; a < 3; ++a) {
+                if (v[a] == q[a]) continue;
+                const int k = std::abs(v[a] - q[a]);
+                Coord in = q;
+                in[a] += v[a] < q[a] ? 1 : -1;
+                cq += k * coef;
+                putIn(in, -k * coef);
+            }
+            putIn(q, cq);
         };
         if (!gradAxis) {
             put(q, w);
@@ -265,7 +292,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                                       for (int d = 0; d < 6; ++d) {
                                           Coord q = c;
                                           q[d >> 1] += (d & 1) ? 1 : -1;
-                                          // Zero flux at the domain's faces: the ghost is the voxel itself.
+                                          // At the domain's faces the neighbour is the voxel itself (s.face).
                                           for (int a = 0; a < 3; ++a)
                                               q[a] = std::max(P.interior.min()[a],
                                                               std::min(q[a], P.interior.max()[a]));
@@ -285,7 +312,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         for (int k = 0; k < 6; ++k) {
             const int32_t j = s.nb[6 * i + k];
             s.nbp[6 * i + k] = j < 0 ? uint32_t(n) : uint32_t(j);
-            if (size_t(j) == i) s.face[i] = 1;
+            if (size_t(j) == i) s.face[i] |= uint8_t(1 << (k >> 1));
         }
     for (int k = 0; k < 6; ++k) s.nbp[6 * n + k] = uint32_t(n);
     forBlocks(n, [&](size_t lo, size_t hi) {
@@ -317,8 +344,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         for (size_t i = lo; i < hi; ++i) {
             if (!s.inS[i]) continue;
             const int32_t *q = &s.nb[6 * i];
-            Vec3 g(s.phi0[q[1]] - s.phi0[q[0]], s.phi0[q[3]] - s.phi0[q[2]],
-                   s.phi0[q[5]] - s.phi0[q[4]]);
+            Vec3 g;
+            for (int a = 0; a < 3; ++a)
+                g[a] = faceScale(s, i, a) * (s.phi0[q[2 * a + 1]] - s.phi0[q[2 * a]]);
             const double l = g.length();
             if (l > 0) g /= l;
             for (int a = 0; a < 3; ++a) s.n3[3 * i + a] = float(g[a]);
@@ -332,7 +360,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     for (const Vec3 &y : points) {
         Row r;
         r.w = wP;
-        addTrilinear(r, y, h, ia, pa, nullptr);
+        addTrilinear(r, y, h, P.interior, ia, pa, nullptr);
         if (!r.idx.empty()) s.rows.push_back(std::move(r));
     }
     s.nPointRows = s.rows.size();
@@ -350,7 +378,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 Row r;
                 r.w = wN;
                 r.b = ray.N[a];
-                addTrilinear(r, hit.position + sv * h * ray.N, h, ia, pa, &axis);
+                addTrilinear(r, hit.position + sv * h * ray.N, h, P.interior, ia, pa, &axis);
                 if (!r.idx.empty()) s.rows.push_back(std::move(r));
             }
     }
@@ -364,17 +392,13 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
             const uint32_t u = uint32_t(i);
             double d = 0;
             for (int a = 0; a < 3; ++a) {
-                // Its own second difference (-1 at a face's ghost, which is
-                // itself), and its neighbours'.
-                double c = -2;
+                // Its own second difference and its neighbours' (none across
+                // a face: those rows are dropped).
                 for (int side = 0; side < 2; ++side) {
                     const uint32_t k = s.nbp[6 * i + 2 * a + side];
-                    if (k == u)
-                        c += 1;
-                    else if (k < n && s.inS[k])
-                        d += 1;
+                    if (k != u && k < n && s.inS[k] && !((s.face[k] >> a) & 1)) d += 1;
                 }
-                if (s.inS[i]) d += c * c;
+                if (s.inS[i] && !((s.face[i] >> a) & 1)) d += 4;
             }
             for (int k = 0; k < 3; ++k) {
                 uint32_t cells[4];
@@ -412,10 +436,11 @@ void rowsTranspose(System &s) {
 }
 
 /// Pass 1 on x: t = H_S x, the Hessian's differences (docs/method.md): on
-/// S the second difference along each axis (at a domain face the ghost is
-/// the voxel itself: zero flux, as the other models'), and the mixed
+/// S the second difference along each axis (none across a domain face:
+/// free faces, faceScale), and the mixed
 /// difference of each cell whose four corners are in S, else 0; and
-/// w3 = n^k (G x), G x = n^k . grad_h x (central differences) on S, else 0.
+/// w3 = n^k (G x), G x = n^k . grad_h x (central differences, one-sided
+/// across a face) on S, else 0.
 void firstPass(const System &s, const std::vector<double> &x, Work &w) {
     const size_t n = s.n;
     w.t.resize(6 * (n + 1));
@@ -432,8 +457,9 @@ void firstPass(const System &s, const std::vector<double> &x, Work &w) {
                 continue;
             }
             const uint32_t *q = &s.nbp[6 * i];
-            const uint8_t mk = s.mask[i];
-            for (int a = 0; a < 3; ++a) t[a] = (x[q[2 * a]] + x[q[2 * a + 1]] - 2 * x[i]) * ih2;
+            const uint8_t mk = s.mask[i], fc = s.face[i];
+            for (int a = 0; a < 3; ++a)
+                t[a] = ((fc >> a) & 1) ? 0.0 : (x[q[2 * a]] + x[q[2 * a + 1]] - 2 * x[i]) * ih2;
             for (int k = 0; k < 3; ++k) {
                 if (!((mk >> k) & 1)) {
                     t[3 + k] = 0;
@@ -444,10 +470,13 @@ void firstPass(const System &s, const std::vector<double> &x, Work &w) {
                 t[3 + k] = (x[c[3]] - x[c[1]] - x[c[2]] + x[c[0]]) * ih2;
             }
             const float *m = &s.n3[3 * i];
-            const double u = (m[0] * (x[q[1]] - x[q[0]]) + m[1] * (x[q[3]] - x[q[2]]) +
-                              m[2] * (x[q[5]] - x[q[4]])) *
-                             i2h;
-            for (int a = 0; a < 3; ++a) w3[a] = m[a] * u;
+            double f[3], u = 0;
+            for (int a = 0; a < 3; ++a) {
+                f[a] = faceScale(s, i, a);
+                u += m[a] * f[a] * (x[q[2 * a + 1]] - x[q[2 * a]]);
+            }
+            u *= i2h;
+            for (int a = 0; a < 3; ++a) w3[a] = m[a] * f[a] * u;
         }
     });
 }
@@ -566,6 +595,7 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         const uint32_t *q = &s.nbp[6 * i];
         const uint8_t mk = s.mask[i];
         for (int a = 0; a < 3; ++a) {
+            if ((s.face[i] >> a) & 1) continue;
             u.clear();
             c.addRow(u, i, -2 * ih2);
             c.addRow(u, q[2 * a], ih2);
@@ -586,7 +616,7 @@ template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, c
         const float *mm = &s.n3[3 * i];
         u.clear();
         for (int a = 0; a < 3; ++a) {
-            const double g = mm[a] * i2h;
+            const double g = mm[a] * faceScale(s, i, a) * i2h;
             c.addRow(u, size_t(q[2 * a + 1]), g);
             c.addRow(u, size_t(q[2 * a]), -g);
         }
@@ -885,16 +915,29 @@ void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<doub
             if (interior.isInside(v.getCoord())) v.setValue(float(x[i++]));
 }
 
+/// The ghost layer's depth beyond the interior (P.rebuild.box's).
+int ghostDepth(const BendingParams &P) { return P.interior.min().x() - P.rebuild.box.min().x(); }
+
 /// The band rebuilt from the solve's values at the zero crossings, swept
-/// from them (docs/method.md, "Band rebuild from the pins").
-void rebuildBand(FloatGrid &phi, const BendingParams &P) {
+/// from them (docs/method.md, "Band rebuild from the pins"). Where the band
+/// reaches the domain's faces (atFaces), the voxels within the band's
+/// half-width of a face keep the solve's values (free faces: a sweep would
+/// measure their distance to the surface cut at the face, not to its
+/// continuation) and the ghost layer is the linear continuation again.
+/// Returns whether the rebuilt band reaches a face.
+bool rebuildBand(FloatGrid &phi, const BendingParams &P, bool atFaces) {
     RebuildOptions o = P.rebuild;
     o.sweepFromPins = true;
+    if (atFaces) {
+        o.keepValuesOutside = P.interior;
+        o.keepValuesOutside.expand(-P.rebuild.halfWidth);
+    }
     rebuildBandInPlace(phi, o);
-    applyNeumann(phi, P.interior);
+    const bool reached = applyLinearFaces(phi, P.interior, ghostDepth(P));
 #ifdef __GLIBC__
     malloc_trim(0);
 #endif
+    return reached;
 }
 
 } // namespace
@@ -903,6 +946,8 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
                          const std::vector<BendingRay> &rays,
                          const std::function<bool(const BendingProgress &)> &report) {
     BendingStats st;
+    // Free faces (docs/method.md): the ghost layer continues the band linearly.
+    bool atFaces = applyLinearFaces(phi, P.interior, ghostDepth(P)), reachedFaces = atFaces;
     const double rhoMin = 1, rhoMax = P.rhoMax;
     double rho = 4;
     Coarse coarse;
@@ -965,10 +1010,12 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         std::vector<std::pair<Coord, float>> near;
         {
             for (auto v = phi.tree().cbeginValueOn(); v; ++v)
-                if (std::fabs(*v) < P.h) near.emplace_back(v.getCoord(), *v);
+                if (std::fabs(*v) < P.h && P.interior.isInside(v.getCoord()))
+                    near.emplace_back(v.getCoord(), *v);
         }
         writeBack(phi, P.interior, x);
-        rebuildBand(phi, P);
+        atFaces = rebuildBand(phi, P, atFaces);
+        reachedFaces = reachedFaces || atFaces;
         // The zero set's motion: the rebuilt phi^{k+1} against phi^k on the
         // voxels within a voxel of it (a distance function's change is the
         // normal displacement). The solve's own change there carries a
@@ -1039,6 +1086,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         else if (pr.motionMax > 1.5)
             rho = std::max(rhoMin, rho / 2);
     }
+    if (reachedFaces) applyNeumann(phi, P.interior);
     return st;
 }
 

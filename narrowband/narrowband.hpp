@@ -83,6 +83,10 @@ struct RebuildOptions {
     /// estimates, the pins written over the result; the bending model sets
     /// it: docs/method.md, "Band rebuild from the pins").
     bool sweepFromPins = false;
+    /// Active voxels of the box outside this one keep their values (they
+    /// are pins, the sweep's sources with the zero crossings'); empty: none
+    /// (the bending model's free faces: docs/method.md, "Free faces").
+    CoordBBox keepValuesOutside;
 };
 /// Restores |grad phi| = 1 on a rebuilt band: grows the active set, solves
 /// the Eikonal equation by fast sweeping (tools::sdfToSdf's numbers, computed leaf by leaf:
@@ -102,6 +106,17 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior);
 /// step's: no allocation).
 void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
                   openvdb::tree::LeafManager<FloatGrid::TreeType> &lm);
+
+/// Free faces: phi continued linearly across the faces of `interior`,
+/// `depth` voxels out: a voxel outside takes phi(q) + sum_a k_a (phi(q) -
+/// phi(q - o_a)), q its nearest voxel inside, k_a its distance out along
+/// axis a, o_a the outward unit step there. The ghost voxels within the
+/// background of the zero set are active, the others inactive at +-bg by
+/// the continuation's sign (the signs of the columns of voxels inside that
+/// are not in the band: theirs). A surface that reaches the boundary goes
+/// on along its tangent plane there. Returns false, phi untouched, when no
+/// active voxel lies on the interior's boundary.
+bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth);
 
 /// A level-set grid from a signed distance function sampled on the band of
 /// width halfWidth around its zero set, within `box` (index space).

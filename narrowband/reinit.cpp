@@ -351,7 +351,7 @@ using LeafPins = std::vector<std::pair<Coord, Pins>>;
 
 // Phase 1. The pins, from phi as given (its active voxels inside the box):
 // the zero crossings' voxels keep their values through the rebuild.
-LeafPins collectPins(TreeT &tree, const CoordBBox &box, double h) {
+LeafPins collectPins(TreeT &tree, const CoordBBox &box, const CoordBBox &keepOutside, double h) {
     LeafPins pins;
     openvdb::tree::LeafManager<TreeT> lm0(tree);
     pins.resize(lm0.leafCount());
@@ -363,12 +363,18 @@ LeafPins collectPins(TreeT &tree, const CoordBBox &box, double h) {
         Block B;
         loadBlock(acc, o, B);
         const bool inBox = box.isInside(leaf.getNodeBoundingBox());
+        const bool keepAll =
+            !keepOutside.empty() && !keepOutside.isInside(leaf.getNodeBoundingBox());
         Pins &P = pins[n].second;
         for (auto it = leaf.cbeginValueOn(); it; ++it) {
             const openvdb::Index off = it.pos();
             const int x = int(off >> 6), y = int((off >> 3) & 7), z = int(off & 7);
             float pin;
-            if ((inBox || box.isInside(o.offsetBy(x, y, z))) && pinnedValue(B, x, y, z, h, pin)) {
+            const Coord c = o.offsetBy(x, y, z);
+            if (keepAll && box.isInside(c) && !keepOutside.isInside(c)) {
+                P.mask.setOn(off);
+                P.v.push_back(*it);
+            } else if ((inBox || box.isInside(c)) && pinnedValue(B, x, y, z, h, pin)) {
                 P.mask.setOn(off);
                 P.v.push_back(pin);
             }
@@ -667,8 +673,8 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     const float hf = float(h), sqrt2h = std::sqrt(2.0f) * hf;
     const float bg = float(opt.halfWidth * h);
     auto &tree = phi.tree();
-    const LeafPins pins = collectPins(tree, opt.box, h); // from phi as given
-    growBand(phi, opt);                                  // the active set only
+    const LeafPins pins = collectPins(tree, opt.box, opt.keepValuesOutside, h); // from phi as given
+    growBand(phi, opt); // the active set only
     openvdb::tree::LeafManager<TreeT> lm(tree);
     clipToBox(lm, opt.box);
     std::vector<MaskT> swept(lm.leafCount());
@@ -705,6 +711,76 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
             it.setValue(acc.getValue(q));
         }
     });
+}
+
+bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth) {
+    TreeT &tree = phi.tree();
+    const float bg = tree.background();
+    const Coord lo = interior.min(), hi = interior.max();
+    // The active voxels on the interior's boundary, in the tree's order.
+    std::vector<Coord> rim;
+    CoordBBox inner = interior;
+    inner.expand(-1);
+    for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
+        if (inner.isInside(leaf->getNodeBoundingBox())) continue;
+        for (auto it = leaf->cbeginValueOn(); it; ++it) {
+            const Coord c = it.getCoord();
+            if (interior.isInside(c) && !inner.isInside(c)) rim.push_back(c);
+        }
+    }
+    if (rim.empty()) return false;
+    // Every ghost voxel already there off, at the sign of its column inside.
+    {
+        ConstAccessor src(tree);
+        std::vector<std::pair<Coord, float>> off;
+        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
+            if (interior.isInside(leaf->getNodeBoundingBox())) continue;
+            for (auto it = leaf->cbeginValueAll(); it; ++it) {
+                const Coord c = it.getCoord();
+                if (interior.isInside(c)) continue;
+                Coord q;
+                for (int a = 0; a < 3; ++a) q[a] = std::min(std::max(c[a], lo[a]), hi[a]);
+                off.emplace_back(c, src.getValue(q) < 0 ? -bg : bg);
+            }
+        }
+        auto acc = phi.getAccessor();
+        for (const auto &o : off) acc.setValueOff(o.first, o.second);
+    }
+    // The continuation of each rim voxel's column (corner and edge ghosts
+    // from the rim's corners and edges: each ghost voxel has one nearest
+    // voxel inside, so no voxel is written twice).
+    std::vector<std::pair<Coord, float>> put;
+    {
+        ConstAccessor src(tree);
+        for (const Coord &q : rim) {
+            int out[3], n[3];
+            const float v = src.getValue(q);
+            float slope[3];
+            for (int a = 0; a < 3; ++a) {
+                out[a] = q[a] == lo[a] ? -1 : q[a] == hi[a] ? 1 : 0;
+                n[a] = out[a] ? depth : 0;
+                Coord in = q;
+                in[a] -= out[a];
+                slope[a] = out[a] ? v - src.getValue(in) : 0.f;
+            }
+            for (int i = 0; i <= n[0]; ++i)
+                for (int j = 0; j <= n[1]; ++j)
+                    for (int k = 0; k <= n[2]; ++k) {
+                        if (i == 0 && j == 0 && k == 0) continue;
+                        const float w =
+                            v + float(i) * slope[0] + float(j) * slope[1] + float(k) * slope[2];
+                        put.emplace_back(q.offsetBy(i * out[0], j * out[1], k * out[2]), w);
+                    }
+        }
+    }
+    auto acc = phi.getAccessor();
+    for (const auto &p : put) {
+        if (std::fabs(p.second) < bg)
+            acc.setValueOn(p.first, p.second);
+        else
+            acc.setValueOff(p.first, p.second < 0 ? -bg : bg);
+    }
+    return true;
 }
 
 } // namespace nb

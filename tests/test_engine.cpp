@@ -162,8 +162,17 @@ TEST(Rays, FirstCrossingOfASphere) {
 
 namespace {
 
-vsi_problem *pointsProblem(const std::vector<Vec3> &pts) {
+// The Flow tests' problems run the paper's explicit flow, area at fixed
+// volume on these closed starts (the default until 2026-12-18; now
+// bending: the Bending tests); a test may set another model.
+vsi_problem *paperProblem() {
     vsi_problem *p = vsi_problem_new();
+    vsi_set_param(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_VOLUME);
+    return p;
+}
+
+vsi_problem *pointsProblem(const std::vector<Vec3> &pts) {
+    vsi_problem *p = paperProblem();
     for (const Vec3 &q : pts) {
         const double x[3] = {q[0], q[1], q[2]};
         EXPECT_EQ(vsi_add_point(p, x, nullptr), VSI_OK);
@@ -305,7 +314,7 @@ double ellipsoidDistance(const Vec3 &x) {
 vsi_problem *ellipsoidProblem(int nNormals) {
     std::mt19937 g(5);
     std::uniform_real_distribution<double> U(0, 1);
-    vsi_problem *p = vsi_problem_new();
+    vsi_problem *p = paperProblem();
     for (int i = 0; i < 22; ++i) {
         const double u = 2 * M_PI * U(g), v = std::asin(-0.95 + 1.9 * U(g));
         const double x[3] = {kA * std::cos(u) * std::cos(v), kB * std::sin(u) * std::cos(v), kC * std::sin(v)};
@@ -393,7 +402,7 @@ struct OctantResult {
 // surface normal at each point and the true normal, and the surface error
 // over the octant, in voxels.
 OctantResult octant(int pointTerm) {
-    vsi_problem *p = vsi_problem_new();
+    vsi_problem *p = paperProblem();
     std::vector<Vec3> pts;
     const int n = 4;
     for (int i = 0; i <= n; ++i)
@@ -407,6 +416,9 @@ OctantResult octant(int pointTerm) {
     const double mn[3] = {-0.3, -0.3, -0.3}, mx[3] = {1.3, 1.3, 1.3};
     vsi_set_domain(p, mn, mx);
     vsi_set_init_function(p, unitSphere, nullptr);
+    // The sphere runs out of this domain: an open surface, area alone (the
+    // automatic choice until 2026-12-18).
+    vsi_set_param(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_AREA);
     vsi_set_param(p, VSI_PARAM_RESOLUTION, 64);
     vsi_set_param(p, VSI_PARAM_MAX_ITERATIONS, 100000);
     vsi_set_param(p, VSI_PARAM_TOLERANCE, 0);
@@ -829,4 +841,102 @@ TEST(Bending, ThreadCountIndependent) {
     for (auto it = out[0]->cbeginValueOn(); it; ++it)
         if (*it != b.getValue(it.getCoord())) ++diff;
     EXPECT_EQ(diff, 0u);
+}
+
+namespace {
+
+// |phi - sdf| (voxels) over the interior's voxels within a voxel of the
+// zero set whose x and y lie within `xy` of the axis: RMS and max.
+template <typename F>
+void sheetError(const FloatGrid &phi, const CoordBBox &interior, F sdf, double xy, double &rms,
+                double &mx) {
+    const double h = phi.voxelSize()[0];
+    double s2 = 0;
+    int n = 0;
+    mx = 0;
+    for (auto v = phi.cbeginValueOn(); v; ++v) {
+        if (!interior.isInside(v.getCoord()) || std::fabs(*v) >= h) continue;
+        const Vec3 x = phi.indexToWorld(v.getCoord());
+        if (std::fabs(x.x()) > xy || std::fabs(x.y()) > xy) continue;
+        const double e = std::fabs(*v - sdf(x)) / h;
+        s2 += e * e;
+        mx = std::max(mx, e);
+        ++n;
+    }
+    ASSERT_GT(n, 0);
+    rms = std::sqrt(s2 / n);
+}
+
+// A box of 2n x 2n x 2m voxels (x, y within n h of the axis) with the
+// other models' ghost layer, 2 voxels.
+BendingParams sheetParams(double h, int n, int m) {
+    BendingParams bp;
+    bp.h = h;
+    bp.interior = CoordBBox(Coord(-n, -n, -m), Coord(n, n, m));
+    bp.rebuild.halfWidth = 4;
+    bp.rebuild.box = bp.interior.expandBy(2);
+    bp.worldBox = openvdb::BBoxd(Vec3(-n * h, -n * h, -m * h), Vec3(n * h, n * h, m * h));
+    bp.L = 2 * n * h;
+    return bp;
+}
+
+} // namespace
+
+// The domain's faces are free edges (docs/method.md, "Free faces"): a
+// tilted plane through points, cut by four faces, is a rest state, at the
+// faces too. With the zero-flux ghost of the other models it bent to meet
+// the faces square (2.4 voxels there, still moving after 40 steps).
+TEST(Bending, TiltedPlaneCutByTheFacesStaysPut) {
+    const double h = 1.0 / 16;
+    BendingParams bp = sheetParams(h, 12, 12);
+    bp.maxIterations = 40;
+    const Vec3 N = Vec3(0.35, -0.25, 1).unit();
+    auto plane = [N](const Vec3 &x) { return N.dot(x) - 0.05; };
+    std::vector<Vec3> pts;
+    for (double x : {-0.5, 0.0, 0.5})
+        for (double y : {-0.5, 0.0, 0.5})
+            pts.emplace_back(x, y, (0.05 - N.x() * x - N.y() * y) / N.z());
+    FloatGrid::Ptr phi = sampleFunction(plane, h, 4, bp.rebuild.box);
+    const BendingStats st = nb::bendingFlow(*phi, bp, pts, {}, nullptr);
+    double rms = 0, mx = 0;
+    sheetError(*phi, bp.interior, plane, 1.0, rms, mx);
+    RecordProperty("rms_voxels", std::to_string(rms));
+    RecordProperty("max_voxels", std::to_string(mx));
+    RecordProperty("iterations", std::to_string(st.iterations));
+    EXPECT_LT(mx, 0.1); // measured 0 (an exact rest state); 1.71 with the zero-flux ghost
+    EXPECT_TRUE(st.converged) << st.iterations << " steps";
+}
+
+// A curved sheet the faces cut obliquely (a cap of the sphere of radius
+// 1.6 about (0, 0, -1.2), 20 points on it), from the sphere 0.8 voxel
+// larger: it comes to rest on the cap, and stops.
+TEST(Bending, CurvedSheetCutByTheFacesComesToRest) {
+    const double h = 1.0 / 16, R = 1.6;
+    const Vec3 c(0, 0, -1.2);
+    BendingParams bp = sheetParams(h, 12, 12);
+    bp.maxIterations = 60;
+    auto cap = [c, R](const Vec3 &x) { return sphereSdf(x, c, R); };
+    std::mt19937 g(5);
+    std::uniform_real_distribution<double> U(-0.6, 0.6);
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 20; ++i) {
+        const double x = U(g), y = U(g);
+        pts.emplace_back(x, y, c.z() + std::sqrt(R * R - x * x - y * y));
+    }
+    FloatGrid::Ptr phi = sampleFunction(
+        [c, R](const Vec3 &x) { return sphereSdf(x, c, R + 0.05); }, h, 4, bp.rebuild.box);
+    const BendingStats st = nb::bendingFlow(*phi, bp, pts, {}, nullptr);
+    double rms = 0, mx = 0, rmsAll = 0, mxAll = 0;
+    sheetError(*phi, bp.interior, cap, 0.6, rms, mx);
+    sheetError(*phi, bp.interior, cap, 1.0, rmsAll, mxAll);
+    RecordProperty("rms_voxels", std::to_string(rms));
+    RecordProperty("max_voxels", std::to_string(mx));
+    RecordProperty("rms_voxels_to_faces", std::to_string(rmsAll));
+    RecordProperty("iterations", std::to_string(st.iterations));
+    // Measured 0.093 voxel within the points' square and 0.38 out to the
+    // faces (the free edges go on flatter than the sphere: no data there),
+    // converged after 12 steps; with the zero-flux ghost 0.17 and 0.64.
+    EXPECT_LT(rms, 0.13);
+    EXPECT_LT(rmsAll, 0.5);
+    EXPECT_TRUE(st.converged) << st.iterations << " steps";
 }
