@@ -487,6 +487,9 @@ Row measureSize(const Options &o, int N) {
     setParam(p, VSI_PARAM_INIT, VSI_INIT_SPHERE);
     setParam(p, VSI_PARAM_COARSE_RESOLUTION, 0);
     setParam(p, VSI_PARAM_MAX_ITERATIONS, o.iterations);
+    // The explicit flow's kernels: the paper's model on this closed start
+    // (the default until 2026-12-18; the default is now bending).
+    setParam(p, VSI_PARAM_SMOOTHING, o.smoothing < 0 ? VSI_SMOOTH_VOLUME : o.smoothing);
     setParam(p, VSI_PARAM_TOLERANCE, 0); // run all the iterations
     setParam(p, VSI_PARAM_THREADS, o.threads);
     row["load_start"] = loadAverage1();
@@ -743,6 +746,7 @@ Options bendingOptions(const Options &o) {
 Row measureTts(const Options &o, int N) {
     vsi_problem *p = loadScene(o.scene);
     setParam(p, VSI_PARAM_RESOLUTION, N);
+    setParam(p, VSI_PARAM_SMOOTHING, VSI_SMOOTH_VOLUME); // the paper's, unless asked
     setSmoothing(p, o);
     Row row = solveToEnd(p, o);
     row["resolution"] = N;
@@ -1555,14 +1559,20 @@ int main(int argc, char **argv) {
                                     : "bending");
                 Options oc = stages ? o : ob;
                 oc.stages = std::max(1, stages);
+                // The explicit variants: the paper's model (area on the
+                // window's open plane start, at fixed volume on the closed
+                // ones: the default until 2026-12-18, now bending).
+                const bool open = std::string(name) == "window.txt";
+                if (stages) oc.smoothing = open ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
                 Row e;
                 if (!runChild(oc, "example", path, e, argv[0])) return 1;
                 std::fprintf(stderr, " %.2f s (%s)\n", get(e, "seconds"),
                              stopName(get(e, "stop_reason")));
+                const std::string paper = open ? "` `--smoothing area" : "` `--smoothing volume";
                 examples.emplace_back(std::string("examples/") + name +
-                                          (stages > 1    ? "` `--stages " + std::to_string(stages)
+                                          (stages > 1    ? paper + " --stages " + std::to_string(stages)
                                            : stages == 0 ? std::string("` `--smoothing bending")
-                                                         : std::string()),
+                                                         : paper),
                                       e);
             }
         }

@@ -447,12 +447,12 @@ void Solver::findBalls() {
     }
 }
 
-// AUTO: area smoothing for an open surface (an interface voxel on the domain
-// boundary), volume smoothing for a closed one.
+// AUTO: bending, the accuracy study's pick on each of its scenes, open and
+// closed (docs/accuracy.md; until 2026-12-18 the paper's area smoothing, at
+// fixed volume for a closed start).
 vsi_smoothing Solver::resolveSmoothing() const {
     const vsi_smoothing sm = vsi_smoothing(int(P(VSI_PARAM_SMOOTHING)));
-    if (sm != VSI_SMOOTH_AUTO) return sm;
-    return zeroSetOpen(*phi_, interior_) ? VSI_SMOOTH_AREA : VSI_SMOOTH_VOLUME;
+    return sm == VSI_SMOOTH_AUTO ? VSI_SMOOTH_BENDING : sm;
 }
 
 // Why the step just taken is a fault ("" if it is not): a non-finite phi or

@@ -180,7 +180,7 @@ typedef enum vsi_init {
 } vsi_init;
 
 typedef enum vsi_smoothing {
-    VSI_SMOOTH_AUTO = 0,    /* VOLUME for a closed initial surface, AREA for an open one */
+    VSI_SMOOTH_AUTO = 0,    /* BENDING (the accuracy study's pick: docs/accuracy.md) */
     VSI_SMOOTH_AREA = 1,    /* area, mean-curvature motion: alpha*kappa (the paper) */
     VSI_SMOOTH_VOLUME = 2,  /* area at fixed enclosed volume: alpha*(kappa - mean kappa) */
     VSI_SMOOTH_BENDING = 3, /* bending: alpha * sum |Hessian phi|^2 on the band (thin plate),

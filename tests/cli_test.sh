@@ -203,6 +203,11 @@ run 2 "option '--alpha' given twice" reconstruct good.txt -o out/x.vdb --alpha 1
 run 2 "give --resolution or --voxel-size, not both" reconstruct good.txt -o out/x.vdb --resolution 32 --voxel-size 0.1
 run 2 "--smoothing 'curvy': expected auto, area, volume or bending" reconstruct good.txt -o out/x.vdb --smoothing curvy
 run 2 "--point-term 'x': expected kernel, paper, zhao or sample" reconstruct good.txt -o out/x.vdb --point-term x
+# The explicit flows' options are refused with the bending model, not ignored.
+run 2 "--stages applies to the explicit flows (--smoothing area or volume); the bending model, the default, takes implicit steps" \
+    reconstruct good.txt -o out/x.vdb --stages 8
+run 2 "--ball-radius applies to the explicit flows (--smoothing area or volume); the bending model takes implicit steps" \
+    reconstruct good.txt -o out/x.vdb --smoothing bending --ball-radius 2
 run 2 "--init 'blob': expected auto, zhao, sphere, box, plane or a FILE.vdb" reconstruct good.txt -o out/x.vdb --init blob
 run 2 "--init 'nothere.vdb': No such file or directory" reconstruct good.txt -o out/x.vdb --init nothere.vdb
 run 2 "--clip 'x': expected hull or none" reconstruct good.txt -o out/x.vdb --mesh out/x.ply --clip x
@@ -451,7 +456,7 @@ done
 # example: a plane start (area), 38 rays whose hit depths locate the surface.
 # ---------------------------------------------------------------------------
 cp "$SRC/examples/window.txt" window.txt
-RESUME=(window.txt --resolution 24 --tolerance 0)
+RESUME=(window.txt --resolution 24 --tolerance 0 --smoothing area) # slow enough to resume
 M=300
 k=
 for extra in 0 0.5 1.5; do # until the flow has done 50 iterations before the stop
@@ -565,7 +570,7 @@ rm -rf out/*
 # message, and the outputs hold the last good state, the report says so.
 # ---------------------------------------------------------------------------
 run 1 "unstable: the front moved" reconstruct good.txt -o out/fault.vdb --report out/fault.json \
-    --resolution 24 --cfl 60
+    --resolution 24 --smoothing area --cfl 60
 grep -qF "the outputs hold the last good state" "$T/stderr" && ok || bad "fault: $(cat "$T/stderr")"
 "$VSI" info out/fault.vdb >/dev/null 2>&1 && ok || bad "fault: out/fault.vdb does not re-read"
 check "fault report does not parse" json_ok out/fault.json
@@ -580,7 +585,7 @@ rm -rf out/*
 # OpenVDB's "LevelSetMeasure does not support empty grids".
 cp "$SRC/examples/sphere_octant.txt" octant.txt
 run 1 "the surface vanished" reconstruct octant.txt -o out/gone.vdb --resolution 32 --coarse 0 \
-    --point-term zhao --report out/gone.json
+    --smoothing volume --point-term zhao --report out/gone.json
 grep -qF '"fault_code": "vanished"' out/gone.json && ok || bad "vanished: report lacks fault_code vanished"
 grep -qF "point term shrank it" "$T/stderr" && ok || bad "vanished: $(cat "$T/stderr")"
 grep -qF "internal error" "$T/stderr" && bad "vanished: internal error: $(cat "$T/stderr")" || ok

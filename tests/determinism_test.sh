@@ -4,10 +4,11 @@
 #
 #   bash tests/determinism_test.sh PATH/TO/vsi [SOURCE_DIR]
 #
-# Two shipped examples (Zhao's start, fixed volume, coarse-to-fine; a plane
-# start, area, a clipped OBJ and an EXR) are reconstructed with --threads 1,
-# --threads 2 and --threads 2 again (the window also with --stages 8, the
-# object also with --smoothing bending), each
+# Two shipped examples (Zhao's start, the default bending model,
+# coarse-to-fine; a plane start, area, a clipped OBJ and an EXR) are
+# reconstructed with --threads 1, --threads 2 and --threads 2 again (the
+# window also with --stages 8, and with the bending model, its free faces),
+# each
 # run in its own directory with the
 # same relative paths (the report records the paths it was given); every
 # output (.vdb, mesh, report, picture) and a `vsi render` of the .vdb must be
@@ -67,7 +68,7 @@ same_outputs() {
 OBJECT=(../object.txt -o o.vdb --mesh o.ply --report o.json --render o.png --size 160x120
     --resolution 32 --coarse 16 --iterations 60)
 WINDOW=(../window.txt -o w.vdb --mesh w.obj --clip hull --report w.json --render w.exr
-    --size 160x120 --resolution 24 --iterations 60)
+    --size 160x120 --resolution 24 --iterations 60 --smoothing area)
 
 for run in t1:1 t2:2 t2again:2; do
     dir=${run%:*}
@@ -75,11 +76,11 @@ for run in t1:1 t2:2 t2again:2; do
     reconstruct "$dir" "${OBJECT[@]}" --threads "$n"
     reconstruct "$dir" "${WINDOW[@]}" --threads "$n"
     # The super-steps too (RKL stages, the normal and point terms in each).
-    reconstruct "$dir" ../window.txt -o s.vdb --report s.json --resolution 24 --stages 8 \
+    reconstruct "$dir" ../window.txt -o s.vdb --report s.json --resolution 24 --smoothing area --stages 8 \
         --iterations 40 --threads "$n"
-    # The bending model (its two-level CG, the band rebuilt between solves).
-    reconstruct "$dir" ../object.txt -o b.vdb --report b.json --resolution 40 --coarse 0 \
-        --smoothing bending --iterations 30 --threads "$n"
+    # The bending model on an open sheet (its free faces).
+    reconstruct "$dir" ../window.txt -o b.vdb --report b.json --resolution 32 --coarse 0 \
+        --iterations 30 --threads "$n"
     (cd "$dir" && "$VSI" render o.vdb -o r.png --constraints ../object.txt --size 120x90 -q) ||
         bad "(in $dir) vsi render o.vdb failed"
 done
@@ -96,7 +97,7 @@ if command -v python3 >/dev/null; then
 import json, sys
 o = json.load(open(sys.argv[1]))
 w = json.load(open(sys.argv[2]))
-assert o["summary"]["init_used"] == "zhao" and o["summary"]["smoothing_used"] == "volume", o["summary"]
+assert o["summary"]["init_used"] == "zhao" and o["summary"]["smoothing_used"] == "bending", o["summary"]
 assert o["summary"]["coarse_levels"] >= 1, o["summary"]
 assert w["summary"]["init_used"] == "plane" and w["summary"]["smoothing_used"] == "area", w["summary"]
 for d in (o, w):

@@ -29,11 +29,17 @@ RES=32      # the window and the object, voxels across
 OCT_RES=48  # the octant's closed domain [-1.25, 1.25]^3
 fail=0
 
-# solve NAME SCENE.txt TRUTH [vsi options]: reconstruct, then score against
-# the truth with the scene's full constraint file ($FULL) and its region.
+# The paper's claims, on the paper's model: area smoothing (MODEL=area on
+# the window's open plane start, volume, at fixed volume, on the closed
+# starts: the engine's automatic choice until 2026-12-18; its default is
+# now the bending model, the study's pick: study.sh).
+MODEL=volume
+# solve NAME SCENE.txt TRUTH [vsi options]: reconstruct with --smoothing
+# $MODEL, then score against the truth with the scene's full constraint
+# file ($FULL) and its region.
 solve() {
     local name=$1 file=$2 truth=$3; shift 3
-    if ! "$VSI" reconstruct "$file" -o "$W/$name.vdb" -q "$@" 2> "$W/$name.err"; then
+    if ! "$VSI" reconstruct "$file" -o "$W/$name.vdb" -q --smoothing "$MODEL" "$@" 2> "$W/$name.err"; then
         echo "claims: vsi reconstruct $name failed: $(cat "$W/$name.err")" >&2
         fail=1
         return
@@ -64,6 +70,7 @@ rcheck() {
 }
 
 # ---- Fig. 1: the car window, 2 corners and 39 sun highlights ----------------
+MODEL=area
 scene_window "$W" 2> /dev/null
 FULL=$W/window.txt
 points_only "$FULL" > "$W/window_points.txt"
@@ -86,6 +93,7 @@ check "window: mean angle to N_i at the hits (deg)" "$(val win_n rays_angle_mean
 check "window: max angle to N_i at the hits (deg)" "$(val win_n rays_angle_max_deg)" "<" 5.4 "measured"
 
 # ---- Fig. 2: the object, 22 points and 25 flash highlights -------------------
+MODEL=volume
 scene_object "$W" 2> /dev/null
 FULL=$W/object.txt
 points_only "$FULL" > "$W/object_points.txt"

@@ -60,11 +60,18 @@ rm -rf "$WORK"
 mkdir -p "$WORK" "$IMG"
 
 now() { date +%s.%N; }
-# run NAME FILE FULL TRUTH ROI [vsi reconstruct options]: reconstruct FILE,
-# score it against TRUTH with every constraint of FULL, in the region of
-# ROI; the wall time, iterations and stop reason are added to NAME.score.
+# The paper's claims are tested on the paper's model: area smoothing, at
+# fixed volume for a closed start (the engine's default until 2026-12-18;
+# the default is now bending, the study's pick: study.sh). MODEL is set per
+# scene below.
+MODEL=volume
+# run NAME FILE FULL TRUTH ROI [vsi reconstruct options]: reconstruct FILE
+# with --smoothing $MODEL, score it against TRUTH with every constraint of
+# FULL, in the region of ROI; the wall time, iterations and stop reason are
+# added to NAME.score.
 run() {
     local name=$1 file=$2 full=$3 truth=$4 roi=$5; shift 5
+    set -- --smoothing "$MODEL" "$@"
     log "$name: vsi reconstruct $(basename "$file") $*"
     local t0 t1
     t0=$(now)
@@ -145,6 +152,7 @@ picture octant_true_paper "$WORK/oct_true_paper.vdb" "$OCT" $OE $OT
 
 # ---- Fig. 1: the car window -----------------------------------------------------
 D=$WORK/window; mkdir -p "$D"
+MODEL=area # the plane start reaches the domain's faces: an open surface
 scene_window "$D" --truth-vdb "$D/truth.vdb" --resolution $RES
 WIN=$D/window.txt
 points_only "$WIN" > "$D/points.txt"
@@ -164,6 +172,7 @@ picture window_points_start "$WORK/win_points_start.vdb" "$WIN" $WE $WT
 
 # ---- Fig. 2: the object ---------------------------------------------------------
 D=$WORK/object; mkdir -p "$D"
+MODEL=volume
 scene_object "$D" --truth-vdb "$D/truth.vdb" --resolution $RES
 OBJ=$D/object.txt
 points_only "$OBJ" > "$D/points.txt"
@@ -370,9 +379,13 @@ The sentences below are written by the script from this run's numbers.
   completeness 0.50, as geometry says; flash rays turned by 1° give the
   4.4° mean normal error the geometry predicts.
 
-Every run uses the engine's defaults as \`vsi reconstruct FILE --resolution N\`
+Every run uses the paper's model, area smoothing (\`--smoothing area\` on the
+window, whose plane start is open; \`--smoothing volume\`, at fixed volume, on
+the closed starts: the engine's automatic choice until 2026-12-18, whose
+default is now the bending model, the smoothing-model study's pick below),
+and otherwise the engine's defaults as \`vsi reconstruct FILE --resolution N\`
 gives them (this run: α = $ALPHA, balls of $BALL voxels, point width $PWIDTH voxel,
-the \`sample\` point term, the automatic start and smoothing, at most $CAP
+the \`sample\` point term, the automatic start, at most $CAP
 iterations, stop below $TOL voxels per iteration$( [ -n "$COARSE" ] && echo ", coarse start at $COARSE across")) unless the
 row says otherwise. Main experiments: $RES voxels across the domain (the
 shape's box grown by a quarter of its size on each side).

@@ -88,11 +88,17 @@ awk '!/^#/ { t = (NF - 8) / 2; if (t < 3) short++ } END { exit short > 0 }' text
 "$SCENE" $scene --contours 16 -o cont.txt --colmap cmodel --masks masks 2> log || { cat log; exit 1; }
 python3 "$HERE/photo_check.py" contours masks cmodel cont.txt > out && ok "$(cat out)" || bad "masks and contours"
 
-# The reconstruction from either file.
+# The reconstruction from either file, on the explicit flow (--smoothing
+# volume), whose result is continuous in the input: 12 digits give the same
+# mesh. The default bending model's is not to the bit (its conjugate
+# gradients stop at a relative residual, so a change of 1e-12 can change an
+# iteration count): measured, different meshes and energy records 1.2%
+# apart (docs/method.md, "Free faces").
 dom=$(grep '^domain' text.txt)
 { echo "$dom"; grep -v '^domain' exact.txt; } > gen.txt
 for f in gen text; do
-    "$VSI" reconstruct $f.txt -o $f.vdb --mesh $f.ply --report $f.json --resolution 32 --quiet 2> log ||
+    "$VSI" reconstruct $f.txt -o $f.vdb --mesh $f.ply --report $f.json --resolution 32 --quiet \
+        --smoothing volume 2> log ||
         { bad "reconstruct $f.txt: $(tail -2 log)"; }
 done
 cmp -s gen.ply text.ply && ok "the same level set (mesh cmp)" || bad "the meshes differ"

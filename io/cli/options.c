@@ -110,9 +110,8 @@ const opt_spec OPTIONS[] = {
      smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
      "bending (alpha times the squared Hessian of phi on the band, the thin plate: a "
-     "Willmore energy, solved by linearly implicit steps), or auto (volume for a closed initial "
-     "surface, area "
-     "for an open one)"},
+     "Willmore energy, solved by linearly implicit steps), or auto (bending, the accuracy "
+     "study's pick; the paper's model is area, at fixed volume for a closed surface)"},
     {O_POINT_TERM, "--point-term", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_POINT_TERM,
      point_term_choice, NULL, NULL, NULL,
      "the point energy: sample (phi at the points (9), descended along the Gaussian "
@@ -860,6 +859,23 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
         }
         if (vsi_set_param(p, (vsi_param)o->param, value) != VSI_OK) {
             errf(err, n, "%s '%s': %s", o->name, v, vsi_last_error());
+            return 0;
+        }
+    }
+    /* Options of the explicit flows only: refused, not ignored, with the
+     * bending model (the default). */
+    const int sm = (int)vsi_get_param(p, VSI_PARAM_SMOOTHING);
+    if (sm == VSI_SMOOTH_AUTO || sm == VSI_SMOOTH_BENDING) {
+        for (int i = 0; i < NOPTIONS; i++) {
+            const opt_spec *o = &OPTIONS[i];
+            const int id = o->id;
+            if (!(o->commands & a->cmd->bit) || !a->given[id] ||
+                (id != O_STAGES && id != O_POINT_TERM && id != O_BALL_RADIUS))
+                continue;
+            errf(err, n,
+                 "%s applies to the explicit flows (--smoothing area or volume); the bending "
+                 "model%s takes implicit steps",
+                 o->name, sm == VSI_SMOOTH_AUTO ? ", the default," : "");
             return 0;
         }
     }

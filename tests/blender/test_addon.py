@@ -20,7 +20,7 @@ import bpy
 argv = sys.argv[sys.argv.index("--") + 1:]
 ZIP, SRC, CLI, OUT = argv
 OBJECT = os.path.join(SRC, "examples", "object.txt")
-RES, STAGES = 56, 16
+RES = 56
 os.makedirs(OUT, exist_ok=True)
 tmp = tempfile.mkdtemp(prefix="vsi-blender-", dir=os.environ.get("VSI_TEST_TMP"))
 failures = []
@@ -122,8 +122,7 @@ for o in list(bpy.data.objects):
     if o.type == "MESH":  # the factory cube; camera and light stay
         bpy.data.objects.remove(o)
 
-ret = bpy.ops.vsi.reconstruct_file(filepath=OBJECT, resolution=RES, max_stages=STAGES,
-                                   output_dir=tmp)
+ret = bpy.ops.vsi.reconstruct_file(filepath=OBJECT, resolution=RES, output_dir=tmp)
 check(ret == {"FINISHED"}, "reconstruct_file finished (%s)" % ret)
 mesh_obj = bpy.data.objects["object_mesh"]
 vol_obj = bpy.data.objects["object_volume"]
@@ -134,7 +133,7 @@ check(os.path.exists(vdb), "the .vdb was written to the output directory")
 # the program, same settings
 ply = os.path.join(tmp, "cli.ply")
 subprocess.run([CLI, "reconstruct", OBJECT, "-o", os.path.join(tmp, "cli.vdb"), "--mesh", ply,
-                "--resolution", str(RES), "--stages", str(STAGES), "-q"], check=True)
+                "--resolution", str(RES), "-q"], check=True)
 nv, nf = ply_counts(ply)
 check((len(mesh_obj.data.vertices), len(mesh_obj.data.polygons)) == (nv, nf),
       "mesh: %d vertices, %d triangles; the program's PLY: %d, %d" % (

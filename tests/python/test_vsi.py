@@ -103,11 +103,10 @@ class TestWindow(Base):
 
     def test_same_bytes_as_the_program(self):
         cli_vdb, cli_ply = self.path("cli.vdb"), self.path("cli.ply")
-        # --stages 16 keeps it to seconds; the defaults give the same bytes too
-        subprocess.run([CLI, "reconstruct", WINDOW, "-o", cli_vdb, "--mesh", cli_ply, "-q",
-                        "--stages", "16"], check=True)
+        # the defaults (the bending model: about 15 s at 96 across)
+        subprocess.run([CLI, "reconstruct", WINDOW, "-o", cli_vdb, "--mesh", cli_ply, "-q"],
+                       check=True)
         p = vsi.Problem.from_file(WINDOW)
-        p.params["max_stages"] = 16
         self.assertEqual(len(p), len(p.lines))
         r = p.solve()
         r.write_vdb(self.path("py.vdb"))

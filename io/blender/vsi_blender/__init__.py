@@ -41,7 +41,7 @@ import threading
 import time
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 _vsi = None
@@ -199,9 +199,17 @@ class _ReconstructBase:
                             description="Voxels across the domain's longest side")
     alpha: FloatProperty(name="Smoothing (alpha)", default=0.1, min=1e-6, max=1e6,
                          description="Smoothing weight alpha of (12)")
+    smoothing: EnumProperty(
+        name="Smoothing",
+        items=[("auto", "Bending (default)",
+                "The thin-plate bending energy, implicit steps: the accuracy study's pick"),
+               ("volume", "Area at fixed volume", "The paper's model for a closed surface"),
+               ("area", "Area", "The paper's model: mean-curvature motion")],
+        default="auto")
     max_stages: IntProperty(name="Super-step stages", default=16, min=1, max=64,
-                            description="Runge-Kutta-Legendre stages per iteration "
-                                        "(1: explicit; 16: much faster, same rest states)")
+                            description="Area models only: Runge-Kutta-Legendre stages per "
+                                        "iteration (1: explicit; 16: much faster, same rest "
+                                        "states)")
     fog: BoolProperty(name="Fog grid", default=False,
                       description="Also write a 'density' grid and render the volume as smoke")
     output_dir: StringProperty(name="Output directory", subtype="DIR_PATH", default="",
@@ -224,7 +232,9 @@ class _ReconstructBase:
         # Blender's FloatProperty is single precision: 0.1 arrives as
         # 0.100000001; its 7 significant digits are what the user typed.
         p.params["alpha"] = float("%.7g" % self.alpha)
-        p.params["max_stages"] = self.max_stages
+        if self.smoothing != "auto":  # the explicit flows' super-steps
+            p.set_param("smoothing", self.smoothing)
+            p.params["max_stages"] = self.max_stages
 
     def finish(self, context, result):
         path, name = self._paths
