@@ -1171,7 +1171,10 @@ void writeMarkdown(const Options &o, const std::vector<Row> &rows,
          "allocator slack).\n";
 
     f << "\n## Time to solution\n\n"
-      << "Default parameters (auto start: Zhao's flow from the hull, or a plane; coarse-to-fine), "
+      << "The paper's model (`--smoothing volume` on the sphere and the closed examples, `area` "
+         "on the window: the default until 2026-12-18, now the bending model, its rows below) "
+         "and default parameters otherwise (auto start: Zhao's flow from the hull, or a plane; "
+         "coarse-to-fine), "
          "wall clock from `vsi_solve` to its result, until the flow converges (the zero set's "
          "mean speed below 2e-4 voxel per iteration) or settles (that speed no longer falling), "
          "the iteration cap, or "
