@@ -185,10 +185,8 @@ void addTrilinear(Row &row, const Vec3 &world, double h, const CoordBBox &interi
         };
         auto put = [&](const Coord &v, double coef) {
             if (interior.isInside(v)) return putIn(v, coef);
-            Coord q;
+            const Coord q = clampToBox(v, interior);
             double cq = coef;
-            for (int a = 0; a < 3; ++a)
-                q[a] = std::min(std::max(v[a], interior.min()[a]), interior.max()[a]);
             for (int a = 0; a < 3; ++a) {
                 if (v[a] == q[a]) continue;
                 const int k = std::abs(v[a] - q[a]);
@@ -293,10 +291,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                                           Coord q = c;
                                           q[d >> 1] += (d & 1) ? 1 : -1;
                                           // At the domain's faces the neighbour is the voxel itself (s.face).
-                                          for (int a = 0; a < 3; ++a)
-                                              q[a] = std::max(P.interior.min()[a],
-                                                              std::min(q[a], P.interior.max()[a]));
-                                          const int j = ia.getValue(q);
+                                          const int j = ia.getValue(clampToBox(q, P.interior));
                                           s.nb[6 * size_t(i) + d] = j;
                                           all = all && j >= 0;
                                       }

@@ -7,6 +7,8 @@
 // kappa is the SUM of the principal curvatures (2/R on a sphere).
 #pragma once
 
+#include <algorithm>
+
 #include <openvdb/openvdb.h>
 #include <openvdb/tree/LeafManager.h>
 
@@ -97,6 +99,13 @@ FloatGrid::Ptr rebuildBand(const FloatGrid &phi, const RebuildOptions &opt);
 /// rebuildBand's result), without a second copy of the grid (peak memory
 /// about 1.3 x the band instead of 2.2 x).
 void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt);
+
+/// c's nearest voxel in box (c itself inside it).
+inline Coord clampToBox(const Coord &c, const CoordBBox &box) {
+    return Coord(std::min(std::max(c.x(), box.min().x()), box.max().x()),
+                 std::min(std::max(c.y(), box.min().y()), box.max().y()),
+                 std::min(std::max(c.z(), box.min().z()), box.max().z()));
+}
 
 /// Zero-flux (Neumann) condition at the faces of `interior`: active voxels
 /// outside it take the value of the nearest voxel inside. A surface that

@@ -705,10 +705,7 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
         for (auto it = leaf.beginValueOn(); it; ++it) {
             const Coord p = it.getCoord();
             if (interior.isInside(p)) continue;
-            Coord q;
-            for (int a = 0; a < 3; ++a)
-                q[a] = std::min(std::max(p[a], interior.min()[a]), interior.max()[a]);
-            it.setValue(acc.getValue(q));
+            it.setValue(acc.getValue(clampToBox(p, interior)));
         }
     });
 }
@@ -738,9 +735,7 @@ bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth) {
             for (auto it = leaf->cbeginValueAll(); it; ++it) {
                 const Coord c = it.getCoord();
                 if (interior.isInside(c)) continue;
-                Coord q;
-                for (int a = 0; a < 3; ++a) q[a] = std::min(std::max(c[a], lo[a]), hi[a]);
-                off.emplace_back(c, src.getValue(q) < 0 ? -bg : bg);
+                off.emplace_back(c, src.getValue(clampToBox(c, interior)) < 0 ? -bg : bg);
             }
         }
         auto acc = phi.getAccessor();
