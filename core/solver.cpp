@@ -615,7 +615,7 @@ void Solver::bendingFlow() {
     std::vector<nb::BendingRay> rays;
     for (size_t i : rays_) {
         const Constraint &c = prob_.constraints[i];
-        rays.push_back(nb::BendingRay{c.position, c.direction, c.normal});
+        rays.push_back(nb::BendingRay{c.position, c.direction, c.normal, c.kind == VSI_CONTOUR});
     }
     ws_.invalidate();
     const double nan = std::numeric_limits<double>::quiet_NaN();

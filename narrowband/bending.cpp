@@ -362,10 +362,24 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     s.raysHit = 0;
     const double samples[] = {-1.0, 0.0, 1.0}; // along N, voxels: grad phi is constant there
     const double wN = P.lambdaN * 10.0 / 3.0;
+    // A contour ray that cuts the surface touches it at its chord's middle
+    // (docs/method.md, "Contour rays"): phi there is a row as a point's, the
+    // normal rows are there; a deeper chord is met at its entry, as a
+    // highlight's ray (the paper's), and one that passes outside pulls nothing.
+    const double reach = 1.5 * h;
     for (const BendingRay &ray : rays) {
-        const RayHit hit = firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
+        RayHit hit;
+        if (ray.contour) hit = chordMiddle(phi, ray.origin, ray.direction, P.worldBox);
+        const bool touch = hit.hit && hit.phi > -reach;
+        if (!touch) hit = firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
         if (!hit.hit) continue;
         ++s.raysHit;
+        if (touch) {
+            Row r;
+            r.w = wP;
+            addTrilinear(r, hit.position, h, P.interior, ia, pa, nullptr);
+            if (!r.idx.empty()) s.rows.push_back(std::move(r));
+        }
         for (double sv : samples)
             for (int a = 0; a < 3; ++a) {
                 Vec3 axis(0.0);

@@ -18,6 +18,7 @@ namespace nb {
 struct BendingRay {
     Vec3 origin{0.0}, direction{0.0}; // unit direction
     Vec3 N{0.0};                      // target unit normal (eq. 1, 2)
+    bool contour = false;             // eq. 2: met at its tangency, not its crossing
 };
 
 struct BendingParams {

@@ -65,12 +65,18 @@ struct RayHit {
     double t = 0; // distance from the origin (unit direction)
     Vec3 position{0.0};
     Vec3 normal{0.0}; // unit surface normal grad phi/|grad phi| at the hit
+    double phi = 0;   // phi at position (0 at a crossing)
 };
 /// First zero crossing of phi along o + t r (r unit, t > 0) inside the world
 /// box `box` (the domain). Marches by |phi| (a signed distance bounds the
 /// step), samples at most every half voxel near the band, then refines the
 /// crossing by bisection on trilinear phi.
 RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box);
+/// The middle of the ray's first chord inside the surface (where a contour
+/// ray that cuts it should touch it: docs/method.md, "Contour rays"), phi
+/// there (<= 0) in RayHit::phi. hit is false if the ray does not enter the
+/// surface inside `box`, or does not leave it again.
+RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box);
 
 // ---- Band rebuild (reinit.cpp) ---------------------------------------------
 struct RebuildOptions {

@@ -98,5 +98,27 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
     return out;
 }
 
+RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box) {
+    const RayHit in = firstCrossing(phi, o, r, box);
+    if (!in.hit) return in;
+    // The exit: the next crossing, from a little inside (a chord shorter
+    // than that is a tangency at the entry).
+    const double h = phi.voxelSize()[0], d = 0.05 * h;
+    double t = in.t + 0.5 * d;
+    if (sample(phi, o + (in.t + d) * r) < 0) {
+        const RayHit out = firstCrossing(phi, o + (in.t + d) * r, r, box);
+        if (!out.hit) return RayHit(); // it does not leave the box
+        t = in.t + 0.5 * (d + out.t);
+    }
+    RayHit mid;
+    mid.hit = true;
+    mid.t = t;
+    mid.position = o + t * r;
+    const Vec3 g = gradient(phi, mid.position);
+    mid.normal = g.length() > 0 ? g.unit() : Vec3(0.0);
+    mid.phi = sample(phi, mid.position);
+    return mid;
+}
+
 } // namespace nb
 } // namespace vsi

@@ -39,7 +39,16 @@ grep -q -- '--masks set/masks --contour-step 10 --mask-blur 1 ' c.txt || fail "o
   || fail "--contour-step 20: $(cat err)"
 n20=$(grep -c '^contour ' c20.txt)
 [ "$n20" -gt 150 ] && [ "$n20" -lt 190 ] || fail "--contour-step 20 gives $n20 contours"
-"$vsi" reconstruct c.txt -o s.vdb --resolution 32 --iterations 300 --quiet 2>err || fail "reconstruct: $(cat err)"
+# The contours carve the bending model's surface to the silhouettes and it
+# comes to rest (docs/method.md, "Contour rays"; measured: settled after 37
+# steps, normals 1.8 deg off on average, 0.04 voxel from the sphere; meeting
+# contours at their first crossing instead, the paper's way: still moving at
+# the cap, 18.6 deg).
+"$vsi" reconstruct c.txt -o s.vdb --resolution 32 --iterations 300 2>err || fail "reconstruct: $(cat err)"
+sum=$(grep '^vsi: [0-9]* iterations' err)
+case $sum in *" converged;"* | *" settled;"*) ;; *) fail "reconstruct does not come to rest: $sum" ;; esac
+mean=$(sed -n 's/.*normal error mean \([0-9.]*\) deg.*/\1/p' <<<"$sum")
+awk -v m="${mean:-99}" 'BEGIN { exit !(m < 3) }' || fail "reconstruct: normals $mean deg off (over 3): $sum"
 # an EXR (vsi render's half RGBA) reads too
 "$vsi" render s.vdb -o s.exr --size 160x120 --quiet 2>err || fail "render: $(cat err)"
 "$vsi" highlights s.exr -o e.txt --quiet --preview eprev 2>err || fail "highlights of an EXR: $(cat err)"

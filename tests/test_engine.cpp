@@ -160,6 +160,29 @@ TEST(Rays, FirstCrossingOfASphere) {
     EXPECT_FALSE(firstCrossing(*g, Vec3(-3, 1.5, 0), Vec3(1, 0, 0), box).hit);
 }
 
+// A contour ray that cuts a sphere: the middle of the chord, phi there its
+// depth; one that passes outside: none.
+TEST(Rays, ChordMiddleOfASphere) {
+    const double h = 0.05;
+    FloatGrid::Ptr g = sphereGrid(1.0, h, 4);
+    openvdb::BBoxd box(Vec3(-2), Vec3(2));
+    const Vec3 d = Vec3(1, 0.1, 0).unit();
+    for (double off : {0.999, 0.97, 0.9}) {
+        // The ray passes at distance off from the centre, nearest at c.
+        const Vec3 c(0, 0, off), o = c - 3 * d;
+        RayHit hit = chordMiddle(*g, o, d, box);
+        ASSERT_TRUE(hit.hit) << off;
+        EXPECT_NEAR((hit.position - c).length(), 0, 0.005) << off;
+        EXPECT_NEAR(hit.phi, off - 1, 0.005) << off;
+        EXPECT_NEAR(hit.normal.dot(Vec3(0, 0, 1)), 1.0, 2e-3) << off;
+    }
+    EXPECT_FALSE(chordMiddle(*g, Vec3(-3, 0, 1.01), Vec3(1, 0, 0), box).hit);
+    // A chord that runs out of the box: none.
+    EXPECT_FALSE(chordMiddle(*g, Vec3(-3, 0, 0.5), Vec3(1, 0, 0),
+                             openvdb::BBoxd(Vec3(-2), Vec3(0, 2, 2)))
+                     .hit);
+}
+
 namespace {
 
 // The Flow tests' problems run the paper's explicit flow, area at fixed

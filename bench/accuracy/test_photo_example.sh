@@ -84,15 +84,17 @@ m=$(awk 'FNR == 1 { f++ } /^#/ || NF < 3 { next }
 nc=$(grep -c '^contour' cm.txt)
 [ "$nc" -gt 200 ] && ok "$nc contour records from the masks" || bad "only $nc contour records"
 start=$(date +%s)
-# The default (bending) model, measured 2026-12-18: rms 0.27 voxel,
-# coverage 0.897 (0.20 and 0.94 with --smoothing volume, the default
-# until then, whose bound was 0.9).
+# The default (bending) model, measured 2026-12-18: rms 0.24 voxel,
+# coverage 0.905, mean normal error at the points 1.5 deg (0.27, 0.897 and
+# 3.2 deg before contour rays met the surface at their chords' middles;
+# 0.20 and 0.94 with --smoothing volume, the default until then, whose
+# coverage bound was 0.9).
 "$VSI" reconstruct cm.txt -o masked.vdb --resolution 48 --iterations 1000 --quiet ||
     bad "vsi reconstruct (masks)"
 secs=$(($(date +%s) - start))
 if "$SCORE" --truth "$EX/truth.txt" --constraints cm.txt masked.vdb --expect 'rms_voxels<0.35' \
     --expect 'max_voxels<2' --expect 'completeness>0.95' --expect 'coverage_size>0.85' \
-    --expect 'points_max_voxels<0.2' > score_m.txt 2> err; then
+    --expect 'points_max_voxels<0.2' --expect 'points_normal_mean_deg<2.5' > score_m.txt 2> err; then
     ok "from the images, recovered in ${secs} s: $(grep -E '^(rms_voxels|max_voxels|completeness|coverage_size|rays_hit) ' score_m.txt |
         awk '{ printf "%s %.3g  ", $1, $2 }')"
 else
