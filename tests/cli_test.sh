@@ -380,7 +380,7 @@ grep -qF "with --init FILE.vdb" "$T/stderr" && ok || bad "a .vdb as INPUT: no hi
 [ ! -e out/x.vdb ] && ok || bad "a .vdb as INPUT left out/x.vdb"
 # --init FILE.vdb allows a file with rays only.
 printf 'specular 0 0 5 0 0 -1 0 0 1\n' >rays.txt
-run 0 "" reconstruct rays.txt -o out/rays.vdb --init out/g.vdb --iterations 5 -q
+run 0 "" reconstruct rays.txt -o out/rays.vdb --init out/g.vdb --iterations 5 --resolution 24 -q
 rm -rf out/* out/.[!.]*
 
 # ---------------------------------------------------------------------------
