@@ -368,10 +368,11 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     // highlight's ray (the paper's), and one that passes outside pulls nothing.
     const double reach = 1.5 * h;
     for (const BendingRay &ray : rays) {
-        RayHit hit;
-        if (ray.contour) hit = chordMiddle(phi, ray.origin, ray.direction, P.worldBox);
+        RayHit hit, entry;
+        if (ray.contour) hit = chordMiddle(phi, ray.origin, ray.direction, P.worldBox, &entry);
         const bool touch = hit.hit && hit.phi > -reach;
-        if (!touch) hit = firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
+        if (!touch)
+            hit = ray.contour ? entry : firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
         if (!hit.hit) continue;
         ++s.raysHit;
         if (touch) {

@@ -75,8 +75,10 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const o
 /// The middle of the ray's first chord inside the surface (where a contour
 /// ray that cuts it should touch it: docs/method.md, "Contour rays"), phi
 /// there (<= 0) in RayHit::phi. hit is false if the ray does not enter the
-/// surface inside `box`, or does not leave it again.
-RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box);
+/// surface inside `box`, or does not leave it again. *entry (if given): the
+/// ray's first crossing, as firstCrossing finds it.
+RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box,
+                   RayHit *entry = nullptr);
 
 // ---- Band rebuild (reinit.cpp) ---------------------------------------------
 struct RebuildOptions {

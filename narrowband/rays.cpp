@@ -34,6 +34,15 @@ Vec3 gradient(const FloatGrid &phi, const Vec3 &world) {
     return g / (2 * h);
 }
 
+namespace {
+/// grad phi / |grad phi| at a world position (0 where the gradient is).
+Vec3 unitGradient(const FloatGrid &phi, const Vec3 &world) {
+    const Vec3 g = gradient(phi, world);
+    const double gl = g.length();
+    return gl > 0 ? g / gl : Vec3(0.0);
+}
+} // namespace
+
 RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
                      const openvdb::BBoxd &box) {
     RayHit out;
@@ -92,14 +101,14 @@ RayHit firstCrossing(const FloatGrid &phi, const Vec3 &o, const Vec3 &r,
     }
     out.t = t;
     out.position = o + t * r;
-    Vec3 g = gradient(phi, out.position);
-    const double gl = g.length();
-    out.normal = gl > 0 ? g / gl : Vec3(0.0);
+    out.normal = unitGradient(phi, out.position);
     return out;
 }
 
-RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box) {
+RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const openvdb::BBoxd &box,
+                   RayHit *entry) {
     const RayHit in = firstCrossing(phi, o, r, box);
+    if (entry) *entry = in;
     if (!in.hit) return in;
     // The exit: the next crossing, from a little inside (a chord shorter
     // than that is a tangency at the entry).
@@ -114,8 +123,7 @@ RayHit chordMiddle(const FloatGrid &phi, const Vec3 &o, const Vec3 &r, const ope
     mid.hit = true;
     mid.t = t;
     mid.position = o + t * r;
-    const Vec3 g = gradient(phi, mid.position);
-    mid.normal = g.length() > 0 ? g.unit() : Vec3(0.0);
+    mid.normal = unitGradient(phi, mid.position);
     mid.phi = sample(phi, mid.position);
     return mid;
 }
