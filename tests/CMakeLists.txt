@@ -102,7 +102,7 @@ set_tests_properties(photos PROPERTIES TIMEOUT 300)
 # `vsi highlights` and `vsi import colmap --masks` on that photo set, end to end.
 add_test(NAME photos_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/photos_cli_test.sh
          $<TARGET_FILE:vsi_cli> $<TARGET_FILE:test_photos>)
-set_tests_properties(photos_cli PROPERTIES TIMEOUT 900) # ~100 s; over 300 under the sanitizers with the bending default
+set_tests_properties(photos_cli PROPERTIES TIMEOUT 900) # 7 s; 34 s under the sanitizers (clean-clone .ci/run, 2026-12-18)
 
 # `vsi import colmap` (io/cli/import.c): text = binary model, errors and exit
 # codes, a reconstruction of the imported file.
