@@ -685,7 +685,12 @@ void rebuildBandInPlace(FloatGrid &phi, const RebuildOptions &opt) {
     // Tiles: +-bg by sign (sdfToSdf's rule: above zero is outside).
     openvdb::tree::NodeManager<TreeT> nm(tree);
     nm.foreachTopDown(TileOp{bg});
-    openvdb::tools::pruneLevelSet(tree);
+    // Nodes of one value become tiles. Not tools::pruneLevelSet: it gives an
+    // inactive node of both signs the sign of its first value, and a node
+    // that holds a corner of the box the surface cuts (inside there, outside
+    // beyond the box) is such a node: a wall at the node's faces
+    // (docs/method.md, "Signs where the box cuts the surface").
+    openvdb::tools::prune(tree);
     phi.setGridClass(openvdb::GRID_LEVEL_SET);
 }
 

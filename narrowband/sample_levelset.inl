@@ -2,7 +2,12 @@
 // distance function, evaluated leaf block by leaf block. A block whose centre
 // is farther from the zero set than its half-diagonal plus the band cannot
 // hold a band voxel and is skipped; signs of the skipped space come from
-// tools::signedFloodFill.
+// tools::signedFloodFill, except where it guesses against the function: a
+// block without band voxels whose centre's sign the flood fill contradicts
+// (a surface that the box cuts, such as a coarse level's open sheet: the
+// flood fill's scanlines cross the box's faces, where the band ends without
+// a sign change) becomes a tile of the centre's sign (docs/method.md, "Signs
+// where the box cuts the surface").
 #pragma once
 
 #include <openvdb/tools/SignedFloodFill.h>
@@ -35,12 +40,14 @@ FloatGrid::Ptr sampleLevelSet(Fn &&fn, double h, int halfWidth, const CoordBBox 
     const double halfDiag = std::sqrt(3.0) * 0.5 * (L - 1) * h;
     using LeafT = FloatGrid::TreeType::LeafNodeType;
     std::vector<std::unique_ptr<LeafT>> leaves(blocks.size());
+    std::vector<signed char> sign(blocks.size(), 0); // a block without a leaf: its centre's sign
     tbb::parallel_for(
         tbb::blocked_range<size_t>(0, blocks.size(), 16), [&](const tbb::blocked_range<size_t> &r) {
             for (size_t b = r.begin(); b != r.end(); ++b) {
                 const Coord o = blocks[b];
                 const Vec3 centre = (Vec3(o.x(), o.y(), o.z()) + Vec3(0.5 * (L - 1))) * h;
                 const double fc = fn(centre);
+                if (std::isfinite(fc)) sign[b] = fc < 0 ? -1 : 1;
                 if (!(std::fabs(fc) <= halfDiag + bg)) continue; // also skips NaN
                 auto leaf = std::make_unique<LeafT>(o, fc < 0 ? -bg : bg, false);
                 bool any = false;
@@ -58,14 +65,21 @@ FloatGrid::Ptr sampleLevelSet(Fn &&fn, double h, int halfWidth, const CoordBBox 
                                 leaf->setValueOff(ijk, v < 0 ? -bg : bg);
                             }
                         }
-                if (any) leaves[b] = std::move(leaf);
+                if (any) {
+                    leaves[b] = std::move(leaf);
+                    sign[b] = 0;
+                }
             }
         });
     auto &tree = grid->tree();
     for (auto &leaf : leaves)
         if (leaf) tree.addLeaf(leaf.release());
     openvdb::tools::signedFloodFill(tree);
-    openvdb::tools::pruneLevelSet(tree);
+    for (size_t b = 0; b < blocks.size(); ++b) {
+        if (sign[b] == 0 || (tree.getValue(blocks[b]) < 0) == (sign[b] < 0)) continue;
+        tree.addTile(1, blocks[b], sign[b] < 0 ? -bg : bg, false);
+    }
+    openvdb::tools::prune(tree); // not pruneLevelSet: as in rebuildBandInPlace (reinit.cpp)
     return grid;
 }
 

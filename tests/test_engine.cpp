@@ -120,6 +120,40 @@ TEST(Reinit, HundredRebuildsDoNotMoveASphere) {
     EXPECT_LT(std::fabs(drift), 0.05) << "drift in voxels";
 }
 
+// A coarse level's open sheet resampled onto a finer grid: the unit
+// sphere's octant in a box that cuts it (examples/sphere_octant.txt's
+// domain), the inside touching three of the box's faces. Every voxel of the
+// fine box has the coarse field's sign: no sign change without band voxels
+// (a wall that is not in the data). Before, the sampler's flood fill and
+// pruning gave 17837 voxels inside the wrong sign: the box's corner at the
+// origin and blocks near the faces (docs/method.md, "Signs where the box
+// cuts the surface").
+TEST(Sampling, ResampledSheetCutByTheBoxKeepsItsSigns) {
+    const double H = 0.03, h = 0.015;
+    const CoordBBox coarseBox(Coord(-9), Coord(39)), fineBox(Coord(-16), Coord(75));
+    FloatGrid::Ptr coarse = sampleFunction(
+        [](const Vec3 &x) { return sphereSdf(x, Vec3(0.0), 1.0); }, H, 4, coarseBox);
+    FloatGrid::Ptr fine = resample(*coarse, h, 4, fineBox);
+    for (int rebuilt = 0; rebuilt < 2; ++rebuilt) {
+        // and the band rebuilt on the fine grid
+        if (rebuilt) {
+            RebuildOptions o;
+            o.box = fineBox;
+            rebuildBandInPlace(*fine, o);
+        }
+        ConstAccessor fa(fine->tree());
+        long wrong = 0, inside = 0;
+        for (auto it = fineBox.begin(); it; ++it) {
+            const double c = sphereSdf(fine->indexToWorld(*it), Vec3(0.0), 1.0);
+            if (std::fabs(c) < H) continue;
+            inside += c < 0;
+            wrong += (fa.getValue(*it) < 0) != (c < 0);
+        }
+        EXPECT_GT(inside, 100000);
+        EXPECT_EQ(wrong, 0) << (rebuilt ? "rebuilt" : "resampled");
+    }
+}
+
 // Swept from the pins, the layers next to the zero crossings continue
 // them: on an exact sphere the rebuilt band is closer to the distance
 // function there than when swept from sdfToSdf's per-axis estimates.
@@ -486,15 +520,17 @@ OctantResult octant(int pointTerm) {
 // The paper's Fig. 3: Zhao's distance term (8) against the point term (10)
 // on an octant, 300 iterations from the same start (the sphere through the
 // points). Measured (64 across, alpha 0.1): normal deviation at the points,
-// mean / max (deg), and surface RMS (voxels):
-//   (8) Zhao  0.37     sample (default)  0.21     kernel 0.20
+// mean (deg), and surface RMS (voxels):
+//   (8) Zhao  0.154 / 0.372   sample (default)  0.183 / 0.158   kernel 0.181 / 0.151
 //   (11) as written  11.3
-// (mean normal deviation, deg, at equal flow time T, since the zero-flux
-// condition holds at every step; before, with the ghost layer drifting
-// between rebuilds: 1.90, 1.05, 0.99 and 11.4.)
-// The paper's claim, (10) better than (8), holds for the kernel and sample
-// regularisations; (11) as written is far worse than (8) (its pinning makes
-// a kink at each point). Asserted as measured, with margins.
+// (at equal flow time T. Until 2026-12-18 the band rebuild's pruning made
+// the box's corner at the origin, inside the sphere, outside: a wall there
+// that (8) felt most: 0.37, 0.21, 0.20 deg; docs/method.md, "Signs where
+// the box cuts the surface".)
+// The paper's claim, (10) tilts the normals less than (8), does not hold
+// here: the normals at the points are as good with (8); (10)'s regularisations
+// place the surface 2.4x closer; (11) as written is far worse than (8) (its
+// pinning makes a kink at each point). Asserted as measured, with margins.
 TEST(Flow, Fig3PointTermAgainstZhao) {
     const OctantResult zhao = octant(VSI_POINT_ZHAO), sample = octant(VSI_POINT_SAMPLE);
     const OctantResult kernel = octant(VSI_POINT_KERNEL), paper = octant(VSI_POINT_PAPER);
@@ -502,9 +538,14 @@ TEST(Flow, Fig3PointTermAgainstZhao) {
     RecordProperty("sample_mean_angle", std::to_string(sample.meanAngle));
     RecordProperty("kernel_mean_angle", std::to_string(kernel.meanAngle));
     RecordProperty("paper_mean_angle", std::to_string(paper.meanAngle));
-    EXPECT_LT(sample.meanAngle, 0.75 * zhao.meanAngle);
-    EXPECT_LT(kernel.meanAngle, 0.75 * zhao.meanAngle);
-    EXPECT_LT(sample.rmsSurface, 0.75 * zhao.rmsSurface);
+    RecordProperty("zhao_rms", std::to_string(zhao.rmsSurface));
+    RecordProperty("sample_rms", std::to_string(sample.rmsSurface));
+    RecordProperty("kernel_rms", std::to_string(kernel.rmsSurface));
+    EXPECT_LT(sample.meanAngle, 0.3);
+    EXPECT_LT(kernel.meanAngle, 0.3);
+    EXPECT_LT(zhao.meanAngle, 0.3);
+    EXPECT_LT(sample.rmsSurface, 0.6 * zhao.rmsSurface);
+    EXPECT_LT(kernel.rmsSurface, 0.6 * zhao.rmsSurface);
     EXPECT_GT(paper.meanAngle, 3.0 * zhao.meanAngle);
 }
 
