@@ -576,8 +576,7 @@ struct Coarse {
     std::vector<uint32_t> pj;     // 8 an unknown: its hats' coarse numbers (m: none)
     std::vector<double> pw;       // their weights
     std::vector<uint32_t> tStart; // P^T by rows: hat J's entries tStart[J] .. tStart[J + 1]
-    std::vector<uint32_t> tIdx;   // their unknowns, in increasing order
-    std::vector<double> tW;       // and weights
+    std::vector<uint32_t> tE;     // their entries e of pj / pw (the unknown e / 8), in order
     std::vector<double> chol;     // the factor: row I, column J at I (bw + 1) + I - J
     bool ok = false;              // factored: use it
     /// u += c P(i, :)
@@ -758,14 +757,12 @@ void buildCoarse(const System &s, int M, Coarse &c) {
     c.tStart.assign(m + 2, 0);
     for (size_t e = 0; e < 8 * n; ++e) ++c.tStart[c.pj[e] + 1];
     for (size_t J = 0; J <= m; ++J) c.tStart[J + 1] += c.tStart[J];
-    c.tIdx.resize(8 * n);
-    c.tW.resize(8 * n);
+    c.tE.resize(8 * n);
     {
         std::vector<uint32_t> fill(c.tStart.begin(), c.tStart.end() - 1);
         for (size_t e = 0; e < 8 * n; ++e) {
             const uint32_t f = fill[c.pj[e]]++;
-            c.tIdx[f] = uint32_t(e / 8);
-            c.tW[f] = c.pw[e];
+            c.tE[f] = uint32_t(e);
         }
     }
     // A_c = sum c u u^T (serial, in a fixed order: thread-count independent).
@@ -824,7 +821,7 @@ double precondition(const System &s, const Coarse *c, const std::vector<double> 
                               for (size_t J = R.begin(); J != R.end(); ++J) {
                                   double sum = 0;
                                   for (uint32_t e = c->tStart[J]; e < c->tStart[J + 1]; ++e)
-                                      sum += c->tW[e] * r[c->tIdx[e]];
+                                      sum += c->pw[c->tE[e]] * r[c->tE[e] / 8];
                                   rc[J] = sum;
                               }
                           });
