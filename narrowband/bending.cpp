@@ -849,10 +849,10 @@ struct CG {
     const System &s;
     const Coarse *coarse; // null or not factored: Jacobi alone
     std::vector<double> r, z, p, Ap, part, rc;
-    Work w;
+    Work &w; // the operator's scratch, shared with the caller's (one copy)
     double rz = 0;
-    CG(const System &sys, const Coarse *c)
-        : s(sys), coarse(c), r(s.n), z(s.n), p(s.n), Ap(s.n), part(sys.blocks()) {}
+    CG(const System &sys, const Coarse *c, Work &work)
+        : s(sys), coarse(c), r(s.n), z(s.n), p(s.n), Ap(s.n), part(sys.blocks()), w(work) {}
     /// The warm start x: r = b - A x, z = M^-1 r, p = z.
     void start(const std::vector<double> &b, const std::vector<double> &x) {
         applyDot(s, x, w, Ap);
@@ -884,10 +884,11 @@ struct CG {
     }
 };
 
-/// Preconditioned conjugate gradients from x (warm start).
+/// Preconditioned conjugate gradients from x (warm start); w: the
+/// operator's scratch.
 int solveCG(const System &s, const Coarse *c, const std::vector<double> &b, std::vector<double> &x,
-            int maxIt, double tol) {
-    CG cg(s, c);
+            int maxIt, double tol, Work &w) {
+    CG cg(s, c, w);
     cg.start(b, x);
     // Relative to the warm start's residual: b holds cMu phi^k, whose
     // scale says nothing of the step's.
@@ -976,7 +977,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         rightHandSide(s, b, w);
         x = s.phi0;
         buildCoarse(s, P.coarseSpacing, coarse);
-        const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol);
+        const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol, w);
         st.cgIterations += cg;
         // The solve's change |x - phi^k| on the voxels within a voxel of the
         // zero set (the step's length: its largest value).
@@ -1111,7 +1112,7 @@ BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
     buildSystem(phi, P, rho, points, rays, impl_->s);
     rightHandSide(impl_->s, impl_->b, impl_->w);
     buildCoarse(impl_->s, P.coarseSpacing, impl_->coarse);
-    impl_->cg.reset(new CG(impl_->s, &impl_->coarse));
+    impl_->cg.reset(new CG(impl_->s, &impl_->coarse, impl_->w));
     restart();
 }
 
