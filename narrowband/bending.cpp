@@ -57,7 +57,6 @@ struct System {
     size_t n = 0;
     std::vector<double> phi0; // phi^k at the unknowns
     std::vector<Coord> ijk;   // their voxels
-    std::vector<int32_t> nb;  // 6 neighbours an unknown (clamped to the interior), -1: none
     std::vector<uint8_t> inS; // the 6 neighbours are unknowns (S)
     // Bit k: the mixed difference's cell in plane kQuad[k] with this voxel
     // as its lower corner has its four corners in S.
@@ -69,7 +68,9 @@ struct System {
         uint32_t row;
         double a;
     };
-    std::vector<uint32_t> nbp;      // nb with "none" (-1) as the padding slot n (row n: all n)
+    // 6 neighbours an unknown (clamped to the interior: at a face the voxel
+    // itself), the padding slot n where there is none (row n: all n).
+    std::vector<uint32_t> nbp;
     std::vector<uint8_t> face;      // bit a: a neighbour on axis a is the voxel itself (a face)
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
@@ -249,15 +250,15 @@ void edgeRows(const FloatGrid &phi, System &s) {
             const double na = s.nrm[i][a];
             if (na == 0) continue;
             const int k = 2 * a + ((-sgn * na) > 0 ? 1 : 0); // towards the zero set
-            int32_t j = s.nb[6 * i + k];
+            size_t j = s.nbp[6 * i + k];
             double c = std::fabs(na) / s.h;
-            if (j < 0 || size_t(j) == i) { // at a domain face: the other side, the other sign
-                j = s.nb[6 * i + (k ^ 1)];
+            if (j == s.n || j == i) { // at a domain face: the other side, the other sign
+                j = s.nbp[6 * i + (k ^ 1)];
                 c = -c;
             }
-            if (j < 0 || size_t(j) == i) continue;
+            if (j == s.n || j == i) continue;
             r.add(int(i), c);
-            r.add(j, -c);
+            r.add(int(j), -c);
         }
         if (r.idx.empty()) continue;
         for (size_t e = 0; e < r.idx.size(); ++e) r.b += r.a[e] * s.phi0[size_t(r.idx[e])];
@@ -272,7 +273,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     Int32Tree idx(phi.tree(), -1, openvdb::TopologyCopy());
     enumerate(phi, P.interior, idx, s);
     const size_t n = s.n;
-    s.nb.assign(6 * n, -1);
+    s.nbp.assign(6 * (n + 1), uint32_t(n));
     s.inS.assign(n, 0);
     {
         // Neighbour table, in parallel by leaf (each writes its own range).
@@ -292,7 +293,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                                           q[d >> 1] += (d & 1) ? 1 : -1;
                                           // At the domain's faces the neighbour is the voxel itself (s.face).
                                           const int j = ia.getValue(clampToBox(q, P.interior));
-                                          s.nb[6 * size_t(i) + d] = j;
+                                          if (j >= 0) s.nbp[6 * size_t(i) + d] = uint32_t(j);
                                           all = all && j >= 0;
                                       }
                                       s.inS[i] = all;
@@ -300,16 +301,11 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                               }
                           });
     }
-    s.nbp.resize(6 * (n + 1));
     s.face.assign(n, 0);
     s.mask.assign(n, 0);
     for (size_t i = 0; i < n; ++i)
-        for (int k = 0; k < 6; ++k) {
-            const int32_t j = s.nb[6 * i + k];
-            s.nbp[6 * i + k] = j < 0 ? uint32_t(n) : uint32_t(j);
-            if (size_t(j) == i) s.face[i] |= uint8_t(1 << (k >> 1));
-        }
-    for (int k = 0; k < 6; ++k) s.nbp[6 * n + k] = uint32_t(n);
+        for (int k = 0; k < 6; ++k)
+            if (s.nbp[6 * i + k] == i) s.face[i] |= uint8_t(1 << (k >> 1));
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
             if (!s.inS[i]) continue;
@@ -338,7 +334,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
             if (!s.inS[i]) continue;
-            const int32_t *q = &s.nb[6 * i];
+            const uint32_t *q = &s.nbp[6 * i]; // all real: i is in S
             Vec3 g;
             for (int a = 0; a < 3; ++a)
                 g[a] = faceScale(s, i, a) * (s.phi0[q[2 * a + 1]] - s.phi0[q[2 * a]]);
@@ -720,7 +716,7 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
         size_t count = 0;
         ids[count++] = int32_t(i);
         if (s.inS[i])
-            for (int k = 0; k < 6; ++k) ids[count++] = s.nb[6 * i + k];
+            for (int k = 0; k < 6; ++k) ids[count++] = int32_t(s.nbp[6 * i + k]); // real: in S
         spread(ids, count);
         for (int k = 0; k < 3; ++k) {
             if (!((s.mask[i] >> k) & 1)) continue;
