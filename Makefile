@@ -28,7 +28,8 @@ test: build
 
 # Regenerates docs/accuracy.md and docs/img/acc_*.png (bench/accuracy, issue 4).
 # ACC_ONLY=study make accuracy: only the smoothing models against the oracle
-# RBF (bench/accuracy/study.sh, issue 13), its section replaced in the page.
+# RBF (bench/accuracy/study.sh, issue 13), its section replaced in the page;
+# ACC_ONLY=page: the page rewritten from the last run's work files.
 accuracy: build
 	bash bench/accuracy/experiments.sh $(BUILD)
 
