@@ -957,7 +957,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     Coarse coarse;
     std::vector<std::pair<double, double>> atLong; // (energy, motion) of the long steps
     bool reachedMax = false;
-    double prevMean = -1;
+    double prevMean = -1, prevMax = -1; // the last step's mean and largest motion
     int calm = 0;
     System s;
     std::vector<double> b, x;
@@ -973,7 +973,12 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         rightHandSide(s, b, w);
         x = s.phi0;
         buildCoarse(s, P.coarseSpacing, coarse);
-        const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol, w);
+        // Inexact steps while the zero set moves (docs/method.md, "Solve").
+        const double loosen = P.cgTolMotion > 0 && prevMax < 0 ? 100.0
+                              : P.cgTolMotion > 0
+                                  ? std::min(100.0, std::max(1.0, prevMax / P.cgTolMotion))
+                                  : 1.0;
+        const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol * loosen, w);
         st.cgIterations += cg;
         // The solve's change |x - phi^k| on the voxels within a voxel of the
         // zero set (the step's length: its largest value).
@@ -1035,6 +1040,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         const double q = prevMean > 0 ? pr.motionMean / prevMean : 1.0;
         pr.left = q < 1 ? pr.motionMean * q / (1 - q) : std::numeric_limits<double>::infinity();
         prevMean = pr.motionMean;
+        prevMax = pr.motionMax;
         st.iterations = it + 1;
         st.last = pr;
         if (report && !report(pr)) {

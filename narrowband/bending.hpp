@@ -33,7 +33,12 @@ struct BendingParams {
     double tolVoxels = 0.02; // stop: displacement left under this (voxels)
     int maxIterations = 500; // outer iterations (band rebuilds)
     int cgMaxIterations = 1000;
-    double cgTol = 1e-4;   // preconditioned residual of a solve, relative to the warm start's
+    double cgTol = 1e-4; // preconditioned residual of a solve, relative to the warm start's
+    /// The solve's tolerance loosens with the last step's largest motion m
+    /// (voxels): cgTol * clamp(m / cgTolMotion, 1, 100), the first step's
+    /// at 100 (an inexact step while the zero set still moves; 0: always
+    /// cgTol; docs/method.md, "Solve").
+    double cgTolMotion = 0.01;
     int coarseSpacing = 4; // the two-level preconditioner's coarse grid, voxels (0: Jacobi)
     double rhoMax = 1e8;   // longest step (rho)
 };
