@@ -125,9 +125,9 @@ TEST(Reinit, HundredRebuildsDoNotMoveASphere) {
 // domain), the inside touching three of the box's faces. Every voxel of the
 // fine box has the coarse field's sign: no sign change without band voxels
 // (a wall that is not in the data). Before, the sampler's flood fill and
-// pruning gave 17837 voxels inside the wrong sign: the box's corner at the
-// origin and blocks near the faces (docs/method.md, "Signs where the box
-// cuts the surface").
+// pruning gave 22400 voxels the wrong sign, 23044 after a rebuild: the
+// box's corner at the origin and blocks near the faces (docs/method.md,
+// "Signs where the box cuts the surface").
 TEST(Sampling, ResampledSheetCutByTheBoxKeepsItsSigns) {
     const double H = 0.03, h = 0.015;
     const CoordBBox coarseBox(Coord(-9), Coord(39)), fineBox(Coord(-16), Coord(75));
