@@ -586,51 +586,219 @@ struct Coarse {
     double at(size_t I, size_t J) const { return chol[I * (bw + 1) + (I - J)]; }
 };
 
-/// f(c, u) for the terms c u u^T whose sum is P^T A P: A's terms (as
-/// applyDot applies them) one row at a time, each row pushed through P
-/// (u: a Row over the coarse unknowns).
-template <typename F> void forEachCoarseTerm(const System &s, const Coarse &c, const F &f) {
-    Row u;
+/// The fine unknowns that the terms owned by unknown i read (ownedTerms):
+/// i, its 6 neighbours (nbp's, the padding slot n where there is none),
+/// the far corners of its 3 mixed cells (n where the cell is not in S).
+constexpr int kLocal = 10;
+inline void localUnknowns(const System &s, uint32_t i, uint32_t L[kLocal]) {
+    L[0] = i;
+    for (int d = 0; d < 6; ++d) L[1 + d] = s.nbp[6 * size_t(i) + d];
+    for (int k = 0; k < 3; ++k) {
+        L[7 + k] = uint32_t(s.n);
+        if (!s.inS[i] || !((s.mask[i] >> k) & 1)) continue;
+        uint32_t c[4];
+        cellCorners(s, i, k, c);
+        L[7 + k] = c[3];
+    }
+}
+
+/// f(c, pos, a, count) for the terms c u u^T of A owned by unknown i, u =
+/// sum_e a[e] e_{L[pos[e]]} over the unknowns L of localUnknowns: the
+/// proximal term, on S the second differences, the mixed differences and
+/// the distance term (as applyDot applies them), and i's band-edge row
+/// (edge, or null).
+template <typename F>
+void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const Row *edge,
+                const F &f) {
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
-    for (size_t i = 0; i < s.n; ++i) {
-        u.clear();
-        c.addRow(u, i, 1.0);
-        f(s.cMu, u);
-        if (!s.inS[i]) continue;
-        const uint32_t *q = &s.nbp[6 * i];
-        const uint8_t mk = s.mask[i];
+    {
+        const int pos[1] = {0};
+        const double a[1] = {1.0};
+        f(s.cMu, pos, a, 1);
+    }
+    if (s.inS[i]) {
         for (int a = 0; a < 3; ++a) {
             if ((s.face[i] >> a) & 1) continue;
-            u.clear();
-            c.addRow(u, i, -2 * ih2);
-            c.addRow(u, q[2 * a], ih2);
-            c.addRow(u, q[2 * a + 1], ih2);
-            f(s.cB, u);
+            const int pos[3] = {0, 1 + 2 * a, 2 + 2 * a};
+            const double c[3] = {-2 * ih2, ih2, ih2};
+            f(s.cB, pos, c, 3);
         }
         for (int k = 0; k < 3; ++k) {
-            if (!((mk >> k) & 1)) continue;
-            uint32_t cc[4];
-            cellCorners(s, uint32_t(i), k, cc);
-            u.clear();
-            c.addRow(u, cc[0], ih2);
-            c.addRow(u, cc[1], -ih2);
-            c.addRow(u, cc[2], -ih2);
-            c.addRow(u, cc[3], ih2);
-            f(2 * s.cB, u);
+            if (!((s.mask[i] >> k) & 1)) continue;
+            // cellCorners: i, its +a and +b neighbours, the far corner.
+            const int pos[4] = {0, 2 + 2 * kQuad[k][0], 2 + 2 * kQuad[k][1], 7 + k};
+            const double c[4] = {ih2, -ih2, -ih2, ih2};
+            f(2 * s.cB, pos, c, 4);
         }
-        const float *mm = &s.n3[3 * i];
-        u.clear();
+        const float *mm = &s.n3[3 * size_t(i)];
+        int pos[6];
+        double c[6];
         for (int a = 0; a < 3; ++a) {
             const double g = mm[a] * faceScale(s, i, a) * i2h;
-            c.addRow(u, size_t(q[2 * a + 1]), g);
-            c.addRow(u, size_t(q[2 * a]), -g);
+            pos[2 * a] = 2 + 2 * a;
+            c[2 * a] = g;
+            pos[2 * a + 1] = 1 + 2 * a;
+            c[2 * a + 1] = -g;
         }
-        f(s.cE, u);
+        f(s.cE, pos, c, 6);
     }
-    for (const Row &r : s.rows) {
+    if (edge) {
+        int pos[7];
+        double c[7];
+        int cnt = 0;
+        for (size_t e = 0; e < edge->idx.size() && cnt < 7; ++e) {
+            int p = 0; // the row's unknowns are i and its neighbours (edgeRows)
+            while (p < 7 && L[p] != uint32_t(edge->idx[e])) ++p;
+            if (p == 7) continue;
+            pos[cnt] = p;
+            c[cnt++] = edge->a[e];
+        }
+        f(edge->w, pos, c, cnt);
+    }
+}
+
+/// The band-edge row of unknown i (edgeRows: one a non-S unknown at most,
+/// in the unknowns' order, i its first entry), or null.
+const Row *edgeRowOf(const System &s, uint32_t i) {
+    if (s.inS[i]) return nullptr;
+    auto first = s.rows.begin() + std::ptrdiff_t(s.nDataRows);
+    auto it = std::lower_bound(first, s.rows.end(), i,
+                               [](const Row &r, uint32_t v) { return uint32_t(r.idx[0]) < v; });
+    return it != s.rows.end() && uint32_t(it->idx[0]) == i ? &*it : nullptr;
+}
+
+/// The terms of one owner pushed through P and summed in a small dense
+/// matrix over its hats, then added to A_c's band.
+struct OwnerAssembly {
+    static constexpr int kMax = 8 * kLocal;
+    uint32_t L[kLocal];
+    uint32_t J[kMax];      // the owner's hats (coarse numbers)
+    int slot[kLocal][8];   // each local unknown's hats' slots (-1: left out)
+    bool mapped[kLocal];   // its slots are known
+    double u[kMax];        // a term's vector over the slots
+    double A[kMax * kMax]; // the owner's sum, A[a kMax + b] for slots a <= b
+    int k = 0;
+
+    void map(const Coarse &c, int p) {
+        mapped[p] = true;
+        for (int e = 0; e < 8; ++e) {
+            slot[p][e] = -1;
+            const uint32_t Jc = c.pj[8 * size_t(L[p]) + e];
+            if (Jc >= c.m) continue;
+            int q = 0;
+            while (q < k && J[q] != Jc) ++q;
+            if (q == k) J[k++] = Jc;
+            slot[p][e] = q;
+        }
+    }
+    /// The owner i's hats; and its terms' sum unless spanOnly.
+    void add(const System &s, const Coarse &c, uint32_t i, bool spanOnly = false) {
+        localUnknowns(s, i, L);
+        k = 0;
+        for (bool &b : mapped) b = false;
+        const Row *edge = edgeRowOf(s, i);
+        ownedTerms(s, i, L, edge, [&](double, const int *pos, const double *, int cnt) {
+            for (int t = 0; t < cnt; ++t)
+                if (!mapped[pos[t]]) map(c, pos[t]);
+        });
+        if (spanOnly) return;
+        for (int a = 0; a < k; ++a)
+            for (int b = a; b < k; ++b) A[a * kMax + b] = 0;
+        double *__restrict uu = u;
+        double *__restrict AA = A;
+        ownedTerms(s, i, L, edge, [&](double w, const int *pos, const double *coef, int cnt) {
+            for (int a = 0; a < k; ++a) uu[a] = 0;
+            for (int t = 0; t < cnt; ++t) {
+                const int p = pos[t];
+                for (int e = 0; e < 8; ++e)
+                    if (slot[p][e] >= 0) uu[slot[p][e]] += coef[t] * c.pw[8 * size_t(L[p]) + e];
+            }
+            for (int a = 0; a < k; ++a) {
+                if (uu[a] == 0) continue;
+                const double wa = w * uu[a];
+                double *row = AA + a * kMax;
+                for (int b = a; b < k; ++b) row[b] += wa * uu[b];
+            }
+        });
+    }
+    /// The smallest and largest hat the owner's terms touch (k == 0: none).
+    void span(uint32_t &lo, uint32_t &hi) const {
+        lo = UINT32_MAX;
+        hi = 0;
+        for (int a = 0; a < k; ++a) {
+            lo = std::min(lo, J[a]);
+            hi = std::max(hi, J[a]);
+        }
+    }
+    void flush(Coarse &c) const {
+        for (int a = 0; a < k; ++a)
+            for (int b = a; b < k; ++b) {
+                const double v = A[a * kMax + b];
+                if (v == 0) continue; // never in one term: maybe beyond the band
+                c.at(std::max(J[a], J[b]), std::min(J[a], J[b])) += v;
+            }
+    }
+};
+
+/// A_c = P^T A P = sum c u u^T into c.chol (c.bw set, zeroed). Each
+/// unknown's own terms (ownedTerms) are summed per owner and added to the
+/// band; the owners are grouped in chunks of R = 2 (bw + 1) coarse rows by
+/// the smallest hat they touch, so an owner writes its chunk's rows and the
+/// next one's, and the even chunks, then the odd ones, run in parallel. The
+/// data rows follow, serially. Every sum is in a fixed order: the result
+/// does not depend on the thread count.
+void assembleCoarse(const System &s, Coarse &c) {
+    const size_t n = s.n, m = c.m, R = 2 * (c.bw + 1);
+    const size_t chunks = (m + R - 1) / R;
+    // Each owner's chunk (chunks: no hat; chunks + 1: wider than a chunk,
+    // added serially after the others).
+    std::vector<uint32_t> chunkOf(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, s.blocks()),
+                      [&](const tbb::blocked_range<size_t> &r) {
+                          auto as = std::make_unique<OwnerAssembly>();
+                          for (size_t b = r.begin(); b != r.end(); ++b)
+                              for (size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i) {
+                                  as->add(s, c, uint32_t(i), true);
+                                  uint32_t lo, hi;
+                                  as->span(lo, hi);
+                                  chunkOf[i] = as->k == 0     ? uint32_t(chunks)
+                                               : hi - lo >= R ? uint32_t(chunks + 1)
+                                                              : uint32_t(lo / R);
+                              }
+                      });
+    std::vector<uint32_t> start(chunks + 3, 0), order(n);
+    for (size_t i = 0; i < n; ++i) ++start[chunkOf[i] + 1];
+    for (size_t g = 0; g < chunks + 2; ++g) start[g + 1] += start[g];
+    {
+        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+        for (size_t i = 0; i < n; ++i) order[fill[chunkOf[i]]++] = uint32_t(i);
+    }
+    auto chunk = [&](OwnerAssembly &as, size_t g) {
+        for (uint32_t e = start[g]; e < start[g + 1]; ++e) {
+            as.add(s, c, order[e]);
+            as.flush(c);
+        }
+    };
+    for (size_t parity = 0; parity < 2; ++parity)
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, (chunks + 1 - parity) / 2),
+                          [&](const tbb::blocked_range<size_t> &r) {
+                              auto as = std::make_unique<OwnerAssembly>();
+                              for (size_t g = r.begin(); g != r.end(); ++g)
+                                  chunk(*as, 2 * g + parity);
+                          });
+    auto as = std::make_unique<OwnerAssembly>();
+    chunk(*as, chunks + 1);
+    Row u;
+    for (size_t r = 0; r < s.nDataRows; ++r) {
         u.clear();
-        for (size_t k = 0; k < r.idx.size(); ++k) c.addRow(u, size_t(r.idx[k]), r.a[k]);
-        f(r.w, u);
+        const Row &row = s.rows[r];
+        for (size_t e = 0; e < row.idx.size(); ++e) c.addRow(u, size_t(row.idx[e]), row.a[e]);
+        for (size_t e1 = 0; e1 < u.idx.size(); ++e1) {
+            const double a = row.w * u.a[e1];
+            for (size_t e2 = 0; e2 < u.idx.size(); ++e2)
+                if (u.idx[e1] >= u.idx[e2])
+                    c.at(size_t(u.idx[e1]), size_t(u.idx[e2])) += a * u.a[e2];
+        }
     }
 }
 
@@ -761,17 +929,9 @@ void buildCoarse(const System &s, int M, Coarse &c) {
             c.tE[f] = uint32_t(e);
         }
     }
-    // A_c = sum c u u^T (serial, in a fixed order: thread-count independent).
     c.bw = bw;
     c.chol.assign(m * (bw + 1), 0.0);
-    forEachCoarseTerm(s, c, [&](double w, const Row &u) {
-        for (size_t e1 = 0; e1 < u.idx.size(); ++e1) {
-            const double a = w * u.a[e1];
-            for (size_t e2 = 0; e2 < u.idx.size(); ++e2)
-                if (u.idx[e1] >= u.idx[e2])
-                    c.at(size_t(u.idx[e1]), size_t(u.idx[e2])) += a * u.a[e2];
-        }
-    });
+    assembleCoarse(s, c);
     // Banded Cholesky in place.
     for (size_t I = 0; I < m; ++I) {
         const size_t J0 = I > bw ? I - bw : 0;

@@ -934,6 +934,7 @@ TEST(Bending, ThreadCountIndependent) {
     EXPECT_EQ(diff, 0u);
 }
 
+
 namespace {
 
 // |phi - sdf| (voxels) over the interior's voxels within a voxel of the
@@ -972,6 +973,34 @@ BendingParams sheetParams(double h, int n, int m) {
 }
 
 } // namespace
+
+// The coarse space's assembly runs its chunks of rows in parallel
+// (docs/method.md, "Two-level preconditioner"): on a sheet 80 voxels
+// across its band holds four or five chunks, enough for both threads to add
+// into A_c at once.
+TEST(Bending, ThreadCountIndependentOnAWideSheet) {
+    const double h = 1.0 / 16;
+    const Vec3 N = Vec3(0.35, -0.25, 1).unit();
+    std::vector<Vec3> pts;
+    for (double x : {-2.0, 0.0, 2.0})
+        for (double y : {-2.0, 0.0, 2.0})
+            pts.emplace_back(x, y, (0.3 * std::sin(x + y) - N.x() * x - N.y() * y) / N.z());
+    FloatGrid::Ptr out[2];
+    for (int t = 0; t < 2; ++t) {
+        tbb::global_control gc(tbb::global_control::max_allowed_parallelism, size_t(t + 1));
+        BendingParams bp = sheetParams(h, 40, 16);
+        bp.maxIterations = 3;
+        out[t] = sampleFunction([N](const Vec3 &x) { return N.dot(x) - 0.03; }, h, 4,
+                                bp.rebuild.box);
+        nb::bendingFlow(*out[t], bp, pts, {}, nullptr);
+    }
+    ASSERT_EQ(out[0]->activeVoxelCount(), out[1]->activeVoxelCount());
+    auto b = out[1]->getConstAccessor();
+    size_t diff = 0;
+    for (auto it = out[0]->cbeginValueOn(); it; ++it)
+        if (*it != b.getValue(it.getCoord())) ++diff;
+    EXPECT_EQ(diff, 0u);
+}
 
 // The domain's faces are free edges (docs/method.md, "Free faces"): a
 // tilted plane through points, cut by four faces, is a rest state, at the
