@@ -567,20 +567,34 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
 /// directions) and smooth along the surface: the slow modes of the step.
 /// A_c = P^T A P exactly (Galerkin), factored by a banded Cholesky.
 struct Coarse {
-    size_t m = 0;                 // coarse unknowns
-    size_t bw = 0;                // A_c's half bandwidth
-    std::vector<uint32_t> pj;     // 8 an unknown: its hats' coarse numbers (m: none)
-    std::vector<double> pw;       // their weights
-    std::vector<uint32_t> tStart; // P^T by rows: hat J's entries tStart[J] .. tStart[J + 1]
-    std::vector<uint32_t> tE;     // their entries e of pj / pw (the unknown e / 8), in order
-    std::vector<double> chol;     // the factor: row I, column J at I (bw + 1) + I - J
-    bool ok = false;              // factored: use it
+    size_t m = 0;  // coarse unknowns (the hats)
+    size_t bw = 0; // A_c's half bandwidth
+    // P: each unknown's closest point lies in one cell of the coarse grid;
+    // its row of P is the trilinear weights of that cell's 8 corners.
+    size_t cells = 0;                 // the cells that hold a closest point
+    std::vector<uint32_t> cellOf;     // an unknown's cell
+    std::vector<openvdb::Vec3f> frac; // its closest point in the cell, in [0, 1]^3
+    std::vector<uint32_t> corner;     // 8 a cell: its corners' hats (m: left out)
+    // The unknowns of cell C, byCell[cellStart[C] .. cellStart[C + 1]), in
+    // order; hat J's corners 8 C + k, hatAt[hatStart[J] .. hatStart[J + 1]),
+    // in order (P^T by rows).
+    std::vector<uint32_t> cellStart, byCell, hatStart, hatAt;
+    std::vector<double> chol; // the factor: row I, column J at I (bw + 1) + I - J
+    bool ok = false;          // factored: use it
+    /// P(i, :): the weights of the corners of i's cell, corner k at w[k].
+    void weights(size_t i, double w[8]) const {
+        const openvdb::Vec3f &f = frac[i];
+        const double x[2] = {1.0 - f.x(), f.x()}, y[2] = {1.0 - f.y(), f.y()},
+                     z[2] = {1.0 - f.z(), f.z()};
+        for (int k = 0; k < 8; ++k) w[k] = x[k & 1] * y[(k >> 1) & 1] * z[(k >> 2) & 1];
+    }
     /// u += c P(i, :)
     void addRow(Row &u, size_t i, double c) const {
-        for (int k = 0; k < 8; ++k) {
-            const uint32_t J = pj[8 * i + k];
-            if (J < m) u.add(int(J), c * pw[8 * i + k]);
-        }
+        double w[8];
+        weights(i, w);
+        const uint32_t *J = &corner[8 * size_t(cellOf[i])];
+        for (int k = 0; k < 8; ++k)
+            if (J[k] < m) u.add(int(J[k]), c * w[k]);
     }
     double &at(size_t I, size_t J) { return chol[I * (bw + 1) + (I - J)]; }
     double at(size_t I, size_t J) const { return chol[I * (bw + 1) + (I - J)]; }
@@ -674,6 +688,7 @@ struct OwnerAssembly {
     uint32_t L[kLocal];
     uint32_t J[kMax];      // the owner's hats (coarse numbers)
     int slot[kLocal][8];   // each local unknown's hats' slots (-1: left out)
+    double wgt[kLocal][8]; // and their weights
     bool mapped[kLocal];   // its slots are known
     double u[kMax];        // a term's vector over the slots
     double A[kMax * kMax]; // the owner's sum, A[a kMax + b] for slots a <= b
@@ -681,13 +696,20 @@ struct OwnerAssembly {
 
     void map(const Coarse &c, int p) {
         mapped[p] = true;
+        c.weights(L[p], wgt[p]);
+        const uint32_t cell = c.cellOf[L[p]];
+        for (int q = 0; q < p; ++q) // a neighbour in the same cell: the same slots
+            if (mapped[q] && c.cellOf[L[q]] == cell) {
+                for (int e = 0; e < 8; ++e) slot[p][e] = slot[q][e];
+                return;
+            }
+        const uint32_t *Jc = &c.corner[8 * size_t(cell)];
         for (int e = 0; e < 8; ++e) {
             slot[p][e] = -1;
-            const uint32_t Jc = c.pj[8 * size_t(L[p]) + e];
-            if (Jc >= c.m) continue;
+            if (Jc[e] >= c.m) continue;
             int q = 0;
-            while (q < k && J[q] != Jc) ++q;
-            if (q == k) J[k++] = Jc;
+            while (q < k && J[q] != Jc[e]) ++q;
+            if (q == k) J[k++] = Jc[e];
             slot[p][e] = q;
         }
     }
@@ -711,7 +733,7 @@ struct OwnerAssembly {
             for (int t = 0; t < cnt; ++t) {
                 const int p = pos[t];
                 for (int e = 0; e < 8; ++e)
-                    if (slot[p][e] >= 0) uu[slot[p][e]] += coef[t] * c.pw[8 * size_t(L[p]) + e];
+                    if (slot[p][e] >= 0) uu[slot[p][e]] += coef[t] * wgt[p][e];
             }
             for (int a = 0; a < k; ++a) {
                 if (uu[a] == 0) continue;
@@ -802,26 +824,27 @@ void assembleCoarse(const System &s, Coarse &c) {
     }
 }
 
-/// P for the hats M voxels apart (c.pj, c.pw, c.m); returns A_c's half
-/// bandwidth.
+/// P for the hats M voxels apart (c's cells, corners and m); returns A_c's
+/// half bandwidth.
 size_t layoutCoarse(const System &s, int M, Coarse &c) {
     const size_t n = s.n;
-    // Closest points on the zero set, in coarse grid units.
-    std::vector<Vec3> cp(n);
+    // Closest points on the zero set, in coarse grid units: their cells
+    // and where in them.
+    std::vector<Coord> base(n);
+    c.frac.resize(n);
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
             const Coord q = s.ijk[i];
-            const Vec3 p = Vec3(q.x(), q.y(), q.z()) - (s.phi0[i] / s.h) * Vec3(s.nrm[i]);
-            cp[i] = p / double(M);
+            const Vec3 p =
+                (Vec3(q.x(), q.y(), q.z()) - (s.phi0[i] / s.h) * Vec3(s.nrm[i])) / double(M);
+            base[i] = Coord(int(std::floor(p.x())), int(std::floor(p.y())), int(std::floor(p.z())));
+            c.frac[i] = openvdb::Vec3f(p - Vec3(base[i].x(), base[i].y(), base[i].z()));
         }
     });
-    // The hats touched, on a dense grid over their box, numbered with the
-    // closest points' longest extent outermost (a small bandwidth).
-    std::vector<Coord> base(n);
+    // The cells and hats touched, on a dense grid over their box, numbered
+    // with the closest points' longest extent outermost (a small bandwidth).
     Coord lo(INT32_MAX), hi(INT32_MIN);
     for (size_t i = 0; i < n; ++i) {
-        base[i] = Coord(int(std::floor(cp[i].x())), int(std::floor(cp[i].y())),
-                        int(std::floor(cp[i].z())));
         lo.minComponent(base[i]);
         hi.maxComponent(base[i]);
     }
@@ -829,72 +852,129 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     int ax[3] = {0, 1, 2};
     std::sort(ax, ax + 3,
               [&](int a, int b) { return ext[a] > ext[b] || (ext[a] == ext[b] && a < b); });
-    auto cell = [&](const Coord &q) {
-        return (size_t(q[ax[0]] - lo[ax[0]]) * size_t(ext[ax[1]]) + size_t(q[ax[1]] - lo[ax[1]])) *
-                   size_t(ext[ax[2]]) +
+    const size_t e1 = size_t(ext[ax[1]]), e2 = size_t(ext[ax[2]]);
+    auto dense = [&](const Coord &q) {
+        return (size_t(q[ax[0]] - lo[ax[0]]) * e1 + size_t(q[ax[1]] - lo[ax[1]])) * e2 +
                size_t(q[ax[2]] - lo[ax[2]]);
     };
-    std::vector<uint32_t> number(size_t(ext[0]) * size_t(ext[1]) * size_t(ext[2]), 0);
-    c.pj.assign(8 * n, 0);
-    c.pw.assign(8 * n, 0.0);
-    for (size_t i = 0; i < n; ++i) {
-        const Vec3 f = cp[i] - Vec3(base[i].x(), base[i].y(), base[i].z());
-        for (int k = 0; k < 8; ++k) {
-            const size_t J = cell(base[i].offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1));
-            number[J] = 1;
-            c.pj[8 * i + k] = uint32_t(J); // the cell until numbered below
-            c.pw[8 * i + k] = ((k & 1) ? f.x() : 1 - f.x()) * (((k >> 1) & 1) ? f.y() : 1 - f.y()) *
-                              (((k >> 2) & 1) ? f.z() : 1 - f.z());
+    const size_t D = size_t(ext[ax[0]]) * e1 * e2;
+    std::vector<uint32_t> cellNum(D, 0), hatNum(D, 0);
+    for (size_t i = 0; i < n; ++i) cellNum[dense(base[i])] = 1;
+    std::vector<size_t> cellAt; // each cell's dense index
+    for (size_t d = 0; d < D; ++d)
+        if (cellNum[d]) {
+            cellNum[d] = uint32_t(cellAt.size());
+            cellAt.push_back(d);
         }
-    }
-    size_t touched = 0; // the touched cells, numbered in order
-    for (uint32_t &J : number)
+    c.cells = cellAt.size();
+    c.cellOf.resize(n);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) c.cellOf[i] = cellNum[dense(base[i])];
+    });
+    std::vector<Coord>().swap(base);
+    // Corner k of the cell at dense index d (corners lie inside the box:
+    // ext is the cells' extent + 1).
+    size_t step[3];
+    step[ax[0]] = e1 * e2;
+    step[ax[1]] = e2;
+    step[ax[2]] = 1;
+    auto cornerAt = [&](size_t d, int k) {
+        return d + ((k & 1) ? step[0] : 0) + ((k & 2) ? step[1] : 0) + ((k & 4) ? step[2] : 0);
+    };
+    for (size_t d : cellAt)
+        for (int k = 0; k < 8; ++k) hatNum[cornerAt(d, k)] = 1;
+    size_t touched = 0;
+    for (uint32_t &J : hatNum)
         if (J) J = uint32_t(touched++);
-    for (size_t e = 0; e < 8 * n; ++e) c.pj[e] = number[c.pj[e]];
+    // The unknowns by cell (a counting sort, each cell's in order).
+    c.cellStart.assign(c.cells + 1, 0);
+    for (size_t i = 0; i < n; ++i) ++c.cellStart[c.cellOf[i] + 1];
+    for (size_t C = 0; C < c.cells; ++C) c.cellStart[C + 1] += c.cellStart[C];
+    c.byCell.resize(n);
+    {
+        std::vector<uint32_t> fill(c.cellStart.begin(), c.cellStart.end() - 1);
+        for (size_t i = 0; i < n; ++i) c.byCell[fill[c.cellOf[i]]++] = uint32_t(i);
+    }
+    // Each hat's weight over the band, summed cell by cell in order.
+    std::vector<double> cellMass(8 * c.cells, 0.0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, c.cells),
+                      [&](const tbb::blocked_range<size_t> &r) {
+                          for (size_t C = r.begin(); C != r.end(); ++C)
+                              for (uint32_t e = c.cellStart[C]; e < c.cellStart[C + 1]; ++e) {
+                                  double w[8];
+                                  c.weights(c.byCell[e], w);
+                                  for (int k = 0; k < 8; ++k) cellMass[8 * C + k] += w[k];
+                              }
+                      });
     std::vector<double> mass(touched, 0.0);
-    for (size_t e = 0; e < 8 * n; ++e) mass[c.pj[e]] += c.pw[e];
+    for (size_t C = 0; C < c.cells; ++C)
+        for (int k = 0; k < 8; ++k) mass[hatNum[cornerAt(cellAt[C], k)]] += cellMass[8 * C + k];
     // Hats that barely touch the band (less than a voxel's worth) are left
     // out: their columns would make A_c near-singular.
     std::vector<uint32_t> renum(touched);
     size_t m = 0;
     for (size_t J = 0; J < touched; ++J) renum[J] = mass[J] >= 1.0 ? uint32_t(m++) : UINT32_MAX;
-    for (size_t e = 0; e < 8 * n; ++e) {
-        const uint32_t J = renum[c.pj[e]];
-        c.pj[e] = J == UINT32_MAX ? uint32_t(m) : J;
-    }
     c.m = m;
-    if (m == 0) return 0;
-    // A_c's bandwidth: the spread of the hats of an unknown and its
-    // neighbours (the rows of L_S and G), and of each row's unknowns.
-    size_t bw = 0;
-    auto spread = [&](const int32_t *ids, size_t count) {
-        uint32_t a = UINT32_MAX, b = 0;
-        for (size_t e = 0; e < count; ++e)
-            for (int k = 0; k < 8; ++k) {
-                const uint32_t J = c.pj[8 * size_t(ids[e]) + k];
-                if (J < m) {
-                    a = std::min(a, J);
-                    b = std::max(b, J);
-                }
-            }
-        if (a <= b) bw = std::max(bw, size_t(b - a));
-    };
-    for (size_t i = 0; i < n; ++i) {
-        int32_t ids[7];
-        size_t count = 0;
-        ids[count++] = int32_t(i);
-        if (s.inS[i])
-            for (int k = 0; k < 6; ++k) ids[count++] = int32_t(s.nbp[6 * i + k]); // real: in S
-        spread(ids, count);
-        for (int k = 0; k < 3; ++k) {
-            if (!((s.mask[i] >> k) & 1)) continue;
-            uint32_t c[4];
-            cellCorners(s, uint32_t(i), k, c);
-            const int32_t cell[4] = {int32_t(c[0]), int32_t(c[1]), int32_t(c[2]), int32_t(c[3])};
-            spread(cell, 4);
+    c.corner.resize(8 * c.cells);
+    for (size_t C = 0; C < c.cells; ++C)
+        for (int k = 0; k < 8; ++k) {
+            const uint32_t J = renum[hatNum[cornerAt(cellAt[C], k)]];
+            c.corner[8 * C + k] = J == UINT32_MAX ? uint32_t(m) : J;
         }
+    if (m == 0) return 0;
+    // P^T by rows: each hat's (cell, corner) pairs, in order.
+    c.hatStart.assign(m + 2, 0);
+    for (uint32_t J : c.corner) ++c.hatStart[J + 1];
+    for (size_t J = 0; J <= m; ++J) c.hatStart[J + 1] += c.hatStart[J];
+    c.hatAt.resize(c.corner.size());
+    {
+        std::vector<uint32_t> fill(c.hatStart.begin(), c.hatStart.end() - 1);
+        for (size_t e = 0; e < c.corner.size(); ++e) c.hatAt[fill[c.corner[e]]++] = uint32_t(e);
     }
-    for (const Row &r : s.rows) spread(r.idx.data(), r.idx.size());
+    // A_c's bandwidth: the spread of the hats of an unknown and its
+    // neighbours (the rows of L_S and G), of each mixed cell's corners and
+    // of each row's unknowns. A cell's hats span [cellLo, cellHi].
+    std::vector<uint32_t> cellLo(c.cells, UINT32_MAX), cellHi(c.cells, 0);
+    for (size_t C = 0; C < c.cells; ++C)
+        for (int k = 0; k < 8; ++k)
+            if (c.corner[8 * C + k] < m) {
+                cellLo[C] = std::min(cellLo[C], c.corner[8 * C + k]);
+                cellHi[C] = std::max(cellHi[C], c.corner[8 * C + k]);
+            }
+    auto spread = [&](const uint32_t *ids, size_t count) -> size_t {
+        uint32_t a = UINT32_MAX, b = 0;
+        for (size_t e = 0; e < count; ++e) {
+            const uint32_t C = c.cellOf[ids[e]];
+            a = std::min(a, cellLo[C]);
+            b = std::max(b, cellHi[C]);
+        }
+        return a <= b ? size_t(b - a) : 0;
+    };
+    std::vector<size_t> part(s.blocks(), 0);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        size_t b = 0;
+        for (size_t i = lo; i < hi; ++i) {
+            uint32_t ids[7];
+            size_t count = 0;
+            ids[count++] = uint32_t(i);
+            if (s.inS[i])
+                for (int k = 0; k < 6; ++k) ids[count++] = s.nbp[6 * i + k]; // real: in S
+            b = std::max(b, spread(ids, count));
+            for (int k = 0; k < 3; ++k) {
+                if (!((s.mask[i] >> k) & 1)) continue;
+                uint32_t cc[4];
+                cellCorners(s, uint32_t(i), k, cc);
+                b = std::max(b, spread(cc, 4));
+            }
+        }
+        part[lo / kBlock] = b;
+    });
+    size_t bw = *std::max_element(part.begin(), part.end());
+    std::vector<uint32_t> ids;
+    for (const Row &r : s.rows) {
+        ids.assign(r.idx.begin(), r.idx.end());
+        bw = std::max(bw, spread(ids.data(), ids.size()));
+    }
     return bw;
 }
 
@@ -917,18 +997,6 @@ void buildCoarse(const System &s, int M, Coarse &c) {
         if ((m * b <= 8.0 * double(n) && m * b * b <= 4000.0 * double(n)) || Mi >= 64) break;
     }
     const size_t m = c.m;
-    // P^T row by row (a counting sort: each hat's unknowns in order).
-    c.tStart.assign(m + 2, 0);
-    for (size_t e = 0; e < 8 * n; ++e) ++c.tStart[c.pj[e] + 1];
-    for (size_t J = 0; J <= m; ++J) c.tStart[J + 1] += c.tStart[J];
-    c.tE.resize(8 * n);
-    {
-        std::vector<uint32_t> fill(c.tStart.begin(), c.tStart.end() - 1);
-        for (size_t e = 0; e < 8 * n; ++e) {
-            const uint32_t f = fill[c.pj[e]]++;
-            c.tE[f] = uint32_t(e);
-        }
-    }
     c.bw = bw;
     c.chol.assign(m * (bw + 1), 0.0);
     assembleCoarse(s, c);
@@ -966,29 +1034,47 @@ void coarseSolve(const Coarse &c, std::vector<double> &y) {
 }
 
 /// z = D^-1 r + P A_c^-1 P^T r (Jacobi alone without a coarse space);
-/// returns r . z, per-block partial sums in block order.
+/// returns r . z, per-block partial sums in block order. P^T r is summed
+/// cell by cell (cs: each cell's 8 corners), then hat by hat.
 double precondition(const System &s, const Coarse *c, const std::vector<double> &r,
-                    std::vector<double> &z, std::vector<double> &rc, std::vector<double> &part) {
+                    std::vector<double> &z, std::vector<double> &rc, std::vector<double> &cs,
+                    std::vector<double> &part) {
     const bool two = c && c->ok;
     if (two) {
+        cs.resize(8 * c->cells);
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, c->cells),
+                          [&](const tbb::blocked_range<size_t> &R) {
+                              for (size_t C = R.begin(); C != R.end(); ++C) {
+                                  double sum[8] = {0, 0, 0, 0, 0, 0, 0, 0}, w[8];
+                                  for (uint32_t e = c->cellStart[C]; e < c->cellStart[C + 1]; ++e) {
+                                      const uint32_t i = c->byCell[e];
+                                      c->weights(i, w);
+                                      for (int k = 0; k < 8; ++k) sum[k] += w[k] * r[i];
+                                  }
+                                  for (int k = 0; k < 8; ++k) cs[8 * C + k] = sum[k];
+                              }
+                          });
         rc.assign(c->m + 1, 0.0); // slot m: the hats left out
         tbb::parallel_for(tbb::blocked_range<size_t>(0, c->m),
                           [&](const tbb::blocked_range<size_t> &R) {
                               for (size_t J = R.begin(); J != R.end(); ++J) {
                                   double sum = 0;
-                                  for (uint32_t e = c->tStart[J]; e < c->tStart[J + 1]; ++e)
-                                      sum += c->pw[c->tE[e]] * r[c->tE[e] / 8];
+                                  for (uint32_t e = c->hatStart[J]; e < c->hatStart[J + 1]; ++e)
+                                      sum += cs[c->hatAt[e]];
                                   rc[J] = sum;
                               }
                           });
         coarseSolve(*c, rc);
     }
     forBlocks(s.n, [&](size_t lo, size_t hi) {
-        double sum = 0;
+        double sum = 0, w[8];
         for (size_t i = lo; i < hi; ++i) {
             double zi = r[i] / s.diag[i];
-            if (two)
-                for (int k = 0; k < 8; ++k) zi += c->pw[8 * i + k] * rc[c->pj[8 * i + k]];
+            if (two) {
+                c->weights(i, w);
+                const uint32_t *J = &c->corner[8 * size_t(c->cellOf[i])];
+                for (int k = 0; k < 8; ++k) zi += w[k] * rc[J[k]];
+            }
             z[i] = zi;
             sum += r[i] * zi;
         }
@@ -1004,7 +1090,7 @@ double precondition(const System &s, const Coarse *c, const std::vector<double> 
 struct CG {
     const System &s;
     const Coarse *coarse; // null or not factored: Jacobi alone
-    std::vector<double> r, z, p, Ap, part, rc;
+    std::vector<double> r, z, p, Ap, part, rc, cs;
     Work &w; // the operator's scratch, shared with the caller's (one copy)
     double rz = 0;
     CG(const System &sys, const Coarse *c, Work &work)
@@ -1015,7 +1101,7 @@ struct CG {
         forBlocks(s.n, [&](size_t lo, size_t hi) {
             for (size_t i = lo; i < hi; ++i) r[i] = b[i] - Ap[i];
         });
-        rz = precondition(s, coarse, r, z, rc, part);
+        rz = precondition(s, coarse, r, z, rc, cs, part);
         p = z;
     }
     /// One iteration on x: A p, the vector updates, the preconditioner;
@@ -1030,7 +1116,7 @@ struct CG {
                 r[i] -= a * Ap[i];
             }
         });
-        const double rz1 = precondition(s, coarse, r, z, rc, part);
+        const double rz1 = precondition(s, coarse, r, z, rc, cs, part);
         const double beta = rz1 / rz;
         rz = rz1;
         forBlocks(s.n, [&](size_t lo, size_t hi) {
