@@ -63,7 +63,7 @@ struct System {
     std::vector<uint8_t> mask;
     std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
     std::vector<double> diag; // Jacobi
-    std::vector<Row> rows;    // points and normals
+    std::vector<Row> rows;    // points and normals (the data)
     struct RowEntry {
         uint32_t row;
         double a;
@@ -75,7 +75,15 @@ struct System {
     std::vector<uint32_t> rowStart; // each unknown's entries in the rows, in row order
     std::vector<RowEntry> rowEntry;
     size_t nPointRows = 0; // rows [0, nPointRows): points; then the normals'
-    size_t nDataRows = 0;  // rows [nDataRows, end): the band edge's (not data)
+    // The band edge's rows (edgeRows), one an unknown outside S at most:
+    // c_E (sum_a c_a (x_i - x_j_a) - b)^2 over the neighbours j_a (n: none).
+    struct EdgeRow {
+        uint32_t j[3];
+        double c[3];
+    };
+    std::vector<uint32_t> edgeOf;  // an unknown's edge row (UINT32_MAX: none)
+    std::vector<uint8_t> nearEdge; // it or a neighbour has one
+    std::vector<EdgeRow> edge;
     std::vector<openvdb::Vec3f>
         nrm; // unit grad phi^k at every unknown (the grid's central differences)
     double cB = 0, cMu = 0, cE = 0, h = 0;
@@ -241,12 +249,16 @@ void edgeRows(const FloatGrid &phi, System &s) {
             if (l > 0) s.nrm[i] = openvdb::Vec3f(g / l);
         }
     });
+    s.edgeOf.assign(n, UINT32_MAX);
+    s.edge.clear();
     for (size_t i = 0; i < n; ++i) {
         if (s.inS[i]) continue;
-        Row r;
-        r.w = s.cE;
+        System::EdgeRow r;
+        int count = 0;
         const double sgn = s.phi0[i] > 0 ? 1.0 : -1.0;
         for (int a = 0; a < 3; ++a) {
+            r.j[a] = uint32_t(n);
+            r.c[a] = 0;
             const double na = s.nrm[i][a];
             if (na == 0) continue;
             const int k = 2 * a + ((-sgn * na) > 0 ? 1 : 0); // towards the zero set
@@ -257,12 +269,55 @@ void edgeRows(const FloatGrid &phi, System &s) {
                 c = -c;
             }
             if (j == s.n || j == i) continue;
-            r.add(int(i), c);
-            r.add(int(j), -c);
+            r.j[a] = uint32_t(j);
+            r.c[a] = c;
+            ++count;
         }
-        if (r.idx.empty()) continue;
-        for (size_t e = 0; e < r.idx.size(); ++e) r.b += r.a[e] * s.phi0[size_t(r.idx[e])];
-        s.rows.push_back(std::move(r));
+        if (count == 0) continue;
+        s.edgeOf[i] = uint32_t(s.edge.size());
+        s.edge.push_back(r);
+    }
+    s.nearEdge.assign(n, 0);
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t j = lo; j < hi; ++j) {
+            bool near = s.edgeOf[j] != UINT32_MAX;
+            for (int d = 0; d < 6 && !near; ++d) {
+                const uint32_t k = realNb(s, uint32_t(j), d);
+                near = k < n && s.edgeOf[k] != UINT32_MAX;
+            }
+            s.nearEdge[j] = near;
+        }
+    });
+}
+
+/// The coefficient of x_j in unknown k's edge row (k: j or a neighbour).
+inline double edgeCoef(const System &s, uint32_t k, uint32_t j) {
+    const System::EdgeRow &r = s.edge[s.edgeOf[k]];
+    if (k == j) return r.c[0] + r.c[1] + r.c[2];
+    for (int a = 0; a < 3; ++a)
+        if (r.j[a] == j) return -r.c[a];
+    return 0;
+}
+
+/// sum_a c_a (x_i - x_j_a) of edge row e, owned by i.
+inline double edgeValue(const System &s, uint32_t i, const System::EdgeRow &r, const double *x) {
+    double v = 0;
+    for (int a = 0; a < 3; ++a)
+        if (r.j[a] < s.n) v += r.c[a] * (x[i] - x[r.j[a]]);
+    return v;
+}
+
+/// f(k, coef) for the edge rows that hold x_j: j's own, then its
+/// neighbours' in direction order.
+template <typename F> inline void forEdgeRowsAt(const System &s, uint32_t j, const F &f) {
+    if (!s.nearEdge[j]) return;
+    if (s.edgeOf[j] != UINT32_MAX) f(j, edgeCoef(s, j, j));
+    for (int d = 0; d < 6; ++d) {
+        const uint32_t k = realNb(s, j, d);
+        if (k < s.n && s.edgeOf[k] != UINT32_MAX) {
+            const double c = edgeCoef(s, k, j);
+            if (c != 0) f(k, c);
+        }
     }
 }
 
@@ -388,7 +443,6 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 if (!r.idx.empty()) s.rows.push_back(std::move(r));
             }
     }
-    s.nDataRows = s.rows.size();
     edgeRows(phi, s);
     // Jacobi: the diagonal of the Hessian terms, the proximal term and the rows.
     s.diag.assign(n, 0.0);
@@ -412,7 +466,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 for (uint32_t c : cells)
                     if (c < n && ((s.mask[c] >> k) & 1)) d += 2;
             }
-            s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h);
+            double e = 0;
+            forEdgeRowsAt(s, u, [&](uint32_t, double c) { e += c * c; });
+            s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h) + s.cE * e;
         }
     });
     for (const Row &r : s.rows)
@@ -423,10 +479,10 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
 /// Scratch of the operator's passes: t = H_S x (6 an unknown: the second
 /// differences xx, yy, zz at the voxel, then the mixed xy, xz, yz of the
 /// cell with it as lower corner), w3 = n^k (G x) (both with a zero padding
-/// slot n, the neighbour "none" of nbp), the rows' values, the blocks'
-/// partial sums.
+/// slot n, the neighbour "none" of nbp), the data rows' values, the edge
+/// rows', the blocks' partial sums.
 struct Work {
-    std::vector<double> t, w3, v, part;
+    std::vector<double> t, w3, v, ve, part;
 };
 
 void rowsTranspose(System &s) {
@@ -544,6 +600,12 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     w.v.resize(s.rows.size());
     for (size_t r = 0; r < s.rows.size(); ++r) w.v[r] = s.rows[r].w * s.rows[r].dot(x);
+    w.ve.resize(s.edge.size());
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i)
+            if (s.edgeOf[i] != UINT32_MAX)
+                w.ve[s.edgeOf[i]] = s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], x.data());
+    });
     const double *t = w.t.data(), *w3 = w.w3.data();
     forBlocks(n, [&](size_t lo, size_t hi) {
         double dot = 0;
@@ -552,6 +614,8 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
             yj += s.cE * gradT(s, w3, j) * i2h;
             for (uint32_t e = s.rowStart[j]; e < s.rowStart[j + 1]; ++e)
                 yj += w.v[s.rowEntry[e].row] * s.rowEntry[e].a;
+            forEdgeRowsAt(s, uint32_t(j),
+                          [&](uint32_t k, double c) { yj += w.ve[s.edgeOf[k]] * c; });
             y[j] = yj;
             dot += x[j] * yj;
         }
@@ -622,8 +686,7 @@ inline void localUnknowns(const System &s, uint32_t i, uint32_t L[kLocal]) {
 /// the distance term (as applyDot applies them), and i's band-edge row
 /// (edge, or null).
 template <typename F>
-void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const Row *edge,
-                const F &f) {
+void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const F &f) {
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     {
         const int pos[1] = {0};
@@ -656,29 +719,21 @@ void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const Row
         }
         f(s.cE, pos, c, 6);
     }
-    if (edge) {
-        int pos[7];
-        double c[7];
-        int cnt = 0;
-        for (size_t e = 0; e < edge->idx.size() && cnt < 7; ++e) {
-            int p = 0; // the row's unknowns are i and its neighbours (edgeRows)
-            while (p < 7 && L[p] != uint32_t(edge->idx[e])) ++p;
+    if (s.edgeOf[i] != UINT32_MAX) {
+        const System::EdgeRow &r = s.edge[s.edgeOf[i]];
+        int pos[4] = {0};
+        double c[4] = {r.c[0] + r.c[1] + r.c[2]};
+        int cnt = 1;
+        for (int a = 0; a < 3; ++a) {
+            if (r.j[a] >= s.n) continue;
+            int p = 1; // the row's neighbours are among L[1 .. 6]
+            while (p < 7 && L[p] != r.j[a]) ++p;
             if (p == 7) continue;
             pos[cnt] = p;
-            c[cnt++] = edge->a[e];
+            c[cnt++] = -r.c[a];
         }
-        f(edge->w, pos, c, cnt);
+        f(s.cE, pos, c, cnt);
     }
-}
-
-/// The band-edge row of unknown i (edgeRows: one a non-S unknown at most,
-/// in the unknowns' order, i its first entry), or null.
-const Row *edgeRowOf(const System &s, uint32_t i) {
-    if (s.inS[i]) return nullptr;
-    auto first = s.rows.begin() + std::ptrdiff_t(s.nDataRows);
-    auto it = std::lower_bound(first, s.rows.end(), i,
-                               [](const Row &r, uint32_t v) { return uint32_t(r.idx[0]) < v; });
-    return it != s.rows.end() && uint32_t(it->idx[0]) == i ? &*it : nullptr;
 }
 
 /// The terms of one owner pushed through P and summed in a small dense
@@ -718,8 +773,7 @@ struct OwnerAssembly {
         localUnknowns(s, i, L);
         k = 0;
         for (bool &b : mapped) b = false;
-        const Row *edge = edgeRowOf(s, i);
-        ownedTerms(s, i, L, edge, [&](double, const int *pos, const double *, int cnt) {
+        ownedTerms(s, i, L, [&](double, const int *pos, const double *, int cnt) {
             for (int t = 0; t < cnt; ++t)
                 if (!mapped[pos[t]]) map(c, pos[t]);
         });
@@ -728,7 +782,7 @@ struct OwnerAssembly {
             for (int b = a; b < k; ++b) A[a * kMax + b] = 0;
         double *__restrict uu = u;
         double *__restrict AA = A;
-        ownedTerms(s, i, L, edge, [&](double w, const int *pos, const double *coef, int cnt) {
+        ownedTerms(s, i, L, [&](double w, const int *pos, const double *coef, int cnt) {
             for (int a = 0; a < k; ++a) uu[a] = 0;
             for (int t = 0; t < cnt; ++t) {
                 const int p = pos[t];
@@ -811,7 +865,7 @@ void assembleCoarse(const System &s, Coarse &c) {
     auto as = std::make_unique<OwnerAssembly>();
     chunk(*as, chunks + 1);
     Row u;
-    for (size_t r = 0; r < s.nDataRows; ++r) {
+    for (size_t r = 0; r < s.rows.size(); ++r) {
         u.clear();
         const Row &row = s.rows[r];
         for (size_t e = 0; e < row.idx.size(); ++e) c.addRow(u, size_t(row.idx[e]), row.a[e]);
@@ -973,6 +1027,14 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     std::vector<uint32_t> ids;
     for (const Row &r : s.rows) {
         ids.assign(r.idx.begin(), r.idx.end());
+        bw = std::max(bw, spread(ids.data(), ids.size()));
+    }
+    for (size_t i = 0; i < n; ++i) {
+        if (s.edgeOf[i] == UINT32_MAX) continue;
+        const System::EdgeRow &r = s.edge[s.edgeOf[i]];
+        ids.assign({uint32_t(i)});
+        for (uint32_t j : r.j)
+            if (j < n) ids.push_back(j);
         bw = std::max(bw, spread(ids.data(), ids.size()));
     }
     return bw;
@@ -1151,6 +1213,19 @@ void rightHandSide(const System &s, std::vector<double> &b, Work &w) {
     });
     for (const Row &r : s.rows)
         for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
+    // The edge rows hold the change constant: b = their value on phi^k.
+    w.ve.resize(s.edge.size());
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i)
+            if (s.edgeOf[i] != UINT32_MAX)
+                w.ve[s.edgeOf[i]] =
+                    s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], s.phi0.data());
+    });
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t j = lo; j < hi; ++j)
+            forEdgeRowsAt(s, uint32_t(j),
+                          [&](uint32_t k, double c) { b[j] += w.ve[s.edgeOf[k]] * c; });
+    });
     firstPass(s, s.phi0, w);
     const double i2h = 0.5 / s.h;
     forBlocks(n, [&](size_t lo, size_t hi) {
@@ -1258,7 +1333,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.raysHit = s.raysHit;
         firstPass(s, x, w);
         pr.eBend = s.cB * reduce(n, [&](size_t i) { return hessSquared(&w.t[6 * i]); });
-        for (size_t k = 0; k < s.nDataRows; ++k) {
+        for (size_t k = 0; k < s.rows.size(); ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
             (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;
         }
