@@ -159,6 +159,8 @@ template <typename F> double reduce(size_t n, const F &f) {
 void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, System &s) {
     s.phi0.clear();
     s.ijk.clear();
+    s.phi0.reserve(size_t(phi.activeVoxelCount())); // the interior's and the ghost layer's
+    s.ijk.reserve(size_t(phi.activeVoxelCount()));
     for (auto leaf = phi.tree().cbeginLeaf(); leaf; ++leaf) {
         auto *il = idx.probeLeaf(leaf->origin());
         for (auto v = leaf->cbeginValueOn(); v; ++v) {
@@ -169,6 +171,14 @@ void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, 
         }
     }
     s.n = s.phi0.size();
+}
+
+/// The unknowns' voxels and grid normals serve the band edge's rows and
+/// the coarse space's closest points only: released before the solve,
+/// where the memory peaks (24 bytes an unknown).
+void releaseBuildScratch(System &s) {
+    std::vector<Coord>().swap(s.ijk);
+    std::vector<openvdb::Vec3f>().swap(s.nrm);
 }
 
 /// The rows of phi(y) = 0 (trilinear) and grad phi(x) = N (the trilinear
@@ -1294,6 +1304,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         rightHandSide(s, b, w);
         x = s.phi0;
         buildCoarse(s, P.coarseSpacing, coarse);
+        releaseBuildScratch(s);
         // Inexact steps while the zero set moves (docs/method.md, "Solve").
         // The first step, with no motion measured yet, is solved to cgTol.
         const double loosen = P.cgTolMotion > 0 && prevMax >= 0
@@ -1435,6 +1446,7 @@ BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
     buildSystem(phi, P, rho, points, rays, impl_->s);
     rightHandSide(impl_->s, impl_->b, impl_->w);
     buildCoarse(impl_->s, P.coarseSpacing, impl_->coarse);
+    releaseBuildScratch(impl_->s);
     impl_->cg.reset(new CG(impl_->s, &impl_->coarse, impl_->w));
     restart();
 }
