@@ -1072,19 +1072,33 @@ void buildCoarse(const System &s, int M, Coarse &c) {
     c.bw = bw;
     c.chol.assign(m * (bw + 1), 0.0);
     assembleCoarse(s, c);
-    // Banded Cholesky in place.
-    for (size_t I = 0; I < m; ++I) {
-        const size_t J0 = I > bw ? I - bw : 0;
-        for (size_t J = J0; J <= I; ++J) {
-            double sum = c.at(I, J);
-            const size_t K0 = std::max(J0, J > bw ? J - bw : 0);
-            for (size_t K = K0; K < J; ++K) sum -= c.at(I, K) * c.at(J, K);
-            if (J < I) {
-                c.at(I, J) = sum / c.at(J, J);
-            } else {
-                if (!(sum > 1e-12 * c.at(I, I))) return; // not positive: Jacobi only
-                c.at(I, I) = std::sqrt(sum);
+    // Banded Cholesky in place, right-looking: column K is final, then the
+    // rows below it are updated, in parallel where that is worth it. Each
+    // entry's updates come in K order, as in the row-by-row version (the
+    // same numbers: the result does not depend on the threads).
+    std::vector<double> d0(m), col(bw + 1);
+    for (size_t I = 0; I < m; ++I) d0[I] = c.at(I, I);
+    for (size_t K = 0; K < m; ++K) {
+        const double sum = c.at(K, K);
+        if (!(sum > 1e-12 * d0[K])) return; // not positive: Jacobi only
+        const double lkk = std::sqrt(sum);
+        c.at(K, K) = lkk;
+        const size_t I1 = std::min(m - 1, K + bw);
+        for (size_t I = K + 1; I <= I1; ++I) col[I - K] = (c.at(I, K) /= lkk);
+        auto update = [&](size_t a, size_t b) {
+            for (size_t I = a; I < b; ++I) {
+                const double lik = col[I - K];
+                double *row = &c.chol[I * (bw + 1)]; // row[I - J] = A(I, J)
+                for (size_t J = K + 1; J <= I; ++J) row[I - J] -= lik * col[J - K];
             }
+        };
+        const size_t rows = I1 - K;
+        if (rows < 128) {
+            update(K + 1, I1 + 1);
+        } else {
+            tbb::parallel_for(
+                tbb::blocked_range<size_t>(K + 1, I1 + 1, 32),
+                [&](const tbb::blocked_range<size_t> &r) { update(r.begin(), r.end()); });
         }
     }
     c.ok = true;
