@@ -1299,6 +1299,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     bool atFaces = applyLinearFaces(phi, P.interior, ghostDepth(P)), reachedFaces = atFaces;
     const double rhoMin = 1, rhoMax = P.rhoMax;
     double rho = 4;
+    double rhoGradual = rhoMax; // where a rejected jump to rhoMax goes back to
     Coarse coarse;
     std::vector<std::pair<double, double>> atLong; // (energy, motion) of the long steps
     bool reachedMax = false;
@@ -1344,9 +1345,10 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             break;
         }
         // A step that carries the zero set near the band's edge is not
-        // taken: phi stays phi^k and the next step is shorter.
+        // taken: phi stays phi^k and the next step is shorter (after a jump
+        // to the longest step, the step the gradual rule would have taken).
         if (mMax > 0.5 * P.rebuild.halfWidth && rho > rhoMin) {
-            rho = std::max(rhoMin, rho / 4);
+            rho = std::max(rhoMin, std::min(rho / 4, rhoGradual));
             calm = 0;
             continue;
         }
@@ -1433,9 +1435,14 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         // Step length: longer while the zero set moves little, shorter when
         // the motion nears the band's half-width (docs/method.md, "Outer
         // loop": the thresholds as measured).
-        if (pr.motionMax < 0.1)
-            rho = std::min(rhoMax, rho * 64);
-        else if (pr.motionMax < 0.25)
+        // Under a tenth of a voxel the step jumps to the longest: at rest
+        // the linearised step is the whole way (docs/method.md, "Outer
+        // loop": 3-4 fewer steps a level than growing 64x a step).
+        rhoGradual = rhoMax;
+        if (pr.motionMax < 0.1) {
+            rhoGradual = std::min(rhoMax, rho * 64);
+            rho = rhoMax;
+        } else if (pr.motionMax < 0.25)
             rho = std::min(rhoMax, rho * 8);
         else if (pr.motionMax < 1.0)
             rho = std::min(rhoMax, rho * 2);
