@@ -915,6 +915,20 @@ TEST(Bending, TwoLevelSolvesDoNotSlowWithTheStep) {
     EXPECT_TRUE(st[0].converged) << st[0].iterations << " steps";
 }
 
+namespace {
+
+// The same active voxels with the same values, bit for bit.
+void expectSameGrid(const FloatGrid &a, const FloatGrid &b) {
+    ASSERT_EQ(a.activeVoxelCount(), b.activeVoxelCount());
+    auto acc = b.getConstAccessor();
+    size_t diff = 0;
+    for (auto it = a.cbeginValueOn(); it; ++it)
+        if (*it != acc.getValue(it.getCoord())) ++diff;
+    EXPECT_EQ(diff, 0u);
+}
+
+} // namespace
+
 // 1 and 2 threads give the same grid, bit for bit.
 TEST(Bending, ThreadCountIndependent) {
     const double R = 1, h = 1.0 / 12;
@@ -926,12 +940,7 @@ TEST(Bending, ThreadCountIndependent) {
         out[t] = bendSphere(1.1, h, bp.interior.max().x());
         nb::bendingFlow(*out[t], bp, spherePoints(20, R, 3), {}, nullptr);
     }
-    ASSERT_EQ(out[0]->activeVoxelCount(), out[1]->activeVoxelCount());
-    auto b = out[1]->getConstAccessor();
-    size_t diff = 0;
-    for (auto it = out[0]->cbeginValueOn(); it; ++it)
-        if (*it != b.getValue(it.getCoord())) ++diff;
-    EXPECT_EQ(diff, 0u);
+    expectSameGrid(*out[0], *out[1]);
 }
 
 
@@ -994,12 +1003,7 @@ TEST(Bending, ThreadCountIndependentOnAWideSheet) {
                                 bp.rebuild.box);
         nb::bendingFlow(*out[t], bp, pts, {}, nullptr);
     }
-    ASSERT_EQ(out[0]->activeVoxelCount(), out[1]->activeVoxelCount());
-    auto b = out[1]->getConstAccessor();
-    size_t diff = 0;
-    for (auto it = out[0]->cbeginValueOn(); it; ++it)
-        if (*it != b.getValue(it.getCoord())) ++diff;
-    EXPECT_EQ(diff, 0u);
+    expectSameGrid(*out[0], *out[1]);
 }
 
 // The domain's faces are free edges (docs/method.md, "Free faces"): a
