@@ -852,6 +852,39 @@ TEST(Bending, PointsOnASphereGiveTheSphere) {
     for (const Vec3 &y : pts) EXPECT_LT(std::fabs(sample(*phi, y)) / h, 0.25);
 }
 
+// A refused jump to the longest step costs one solve (docs/method.md,
+// "Outer loop"): points held so weakly that the first step moves the zero
+// set 0.024 voxel, a sphere 3 voxels outside them. The step jumps to
+// 1e8, where the whole way to the points is too far for the band and is
+// refused; the next step is the one the gradual rule would have taken
+// (64x), not a cascade of quarters from 1e8 (about 7 refused solves).
+TEST(Bending, RefusedJumpFallsBackToTheGradualStep) {
+    const double R = 1, h = 1.0 / 16;
+    BendingParams bp = bendingParams(h, R);
+    bp.maxIterations = 30;
+    bp.lambdaP = 1e-5;
+    FloatGrid::Ptr phi = bendSphere(R + 3 * h, h, bp.interior.max().x());
+    const std::vector<Vec3> pts = spherePoints(30, R, 7);
+    std::vector<double> rho;
+    const BendingStats st =
+        nb::bendingFlow(*phi, bp, pts, {}, [&](const nb::BendingProgress &g) {
+            rho.push_back(g.rho);
+            return true;
+        });
+    const int refused = st.iterations - int(rho.size());
+    RecordProperty("refused", std::to_string(refused));
+    RecordProperty("iterations", std::to_string(st.iterations));
+    ASSERT_GE(rho.size(), 2u);
+    EXPECT_GE(refused, 1); // the jump was tried (measured: 1)
+    EXPECT_LE(refused, 2);
+    EXPECT_EQ(rho[1], 64 * rho[0]); // measured: 4, then 256
+    EXPECT_TRUE(st.converged) << st.iterations << " steps";
+    double rms, mx;
+    sphereError(*phi, R, rms, mx);
+    RecordProperty("rms_voxels", std::to_string(rms));
+    EXPECT_LT(rms, 0.25);
+}
+
 // Inexact solves while the zero set moves (docs/method.md, "Solve"): the
 // tolerance loosened with the last step's motion takes fewer CG iterations
 // and comes to the same rest. Measured on this scene: 45% fewer, the same
