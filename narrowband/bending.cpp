@@ -154,6 +154,18 @@ template <typename F> double reduce(size_t n, const F &f) {
     return sumParts(part);
 }
 
+/// The items 0 .. key.size() grouped by key (a stable counting sort): the
+/// items of key g are order[start[g] .. start[g + 1]), in increasing order.
+void groupByKey(const std::vector<uint32_t> &key, size_t keys, std::vector<uint32_t> &start,
+                std::vector<uint32_t> &order) {
+    start.assign(keys + 1, 0);
+    for (uint32_t g : key) ++start[g + 1];
+    for (size_t g = 0; g < keys; ++g) start[g + 1] += start[g];
+    order.resize(key.size());
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < key.size(); ++i) order[fill[key[i]]++] = uint32_t(i);
+}
+
 /// The unknowns: the active voxels inside the interior, leaf by leaf in
 /// the tree's order; idx holds each one's number (-1 elsewhere).
 void enumerate(const FloatGrid &phi, const CoordBBox &interior, Int32Tree &idx, System &s) {
@@ -309,12 +321,22 @@ inline double edgeCoef(const System &s, uint32_t k, uint32_t j) {
     return 0;
 }
 
-/// sum_a c_a (x_i - x_j_a) of edge row e, owned by i.
+/// sum_a c_a (x_i - x_j_a) of the edge row r of unknown i.
 inline double edgeValue(const System &s, uint32_t i, const System::EdgeRow &r, const double *x) {
     double v = 0;
     for (int a = 0; a < 3; ++a)
         if (r.j[a] < s.n) v += r.c[a] * (x[i] - x[r.j[a]]);
     return v;
+}
+
+/// ve = c_E times each edge row's value on x.
+void edgeValues(const System &s, const double *x, std::vector<double> &ve) {
+    ve.resize(s.edge.size());
+    forBlocks(s.n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i)
+            if (s.edgeOf[i] != UINT32_MAX)
+                ve[s.edgeOf[i]] = s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], x);
+    });
 }
 
 /// f(k, coef) for the edge rows that hold x_j: j's own, then its
@@ -610,12 +632,7 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
     w.v.resize(s.rows.size());
     for (size_t r = 0; r < s.rows.size(); ++r) w.v[r] = s.rows[r].w * s.rows[r].dot(x);
-    w.ve.resize(s.edge.size());
-    forBlocks(n, [&](size_t lo, size_t hi) {
-        for (size_t i = lo; i < hi; ++i)
-            if (s.edgeOf[i] != UINT32_MAX)
-                w.ve[s.edgeOf[i]] = s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], x.data());
-    });
+    edgeValues(s, x.data(), w.ve);
     const double *t = w.t.data(), *w3 = w.w3.data();
     forBlocks(n, [&](size_t lo, size_t hi) {
         double dot = 0;
@@ -852,13 +869,8 @@ void assembleCoarse(const System &s, Coarse &c) {
                                                               : uint32_t(lo / R);
                               }
                       });
-    std::vector<uint32_t> start(chunks + 3, 0), order(n);
-    for (size_t i = 0; i < n; ++i) ++start[chunkOf[i] + 1];
-    for (size_t g = 0; g < chunks + 2; ++g) start[g + 1] += start[g];
-    {
-        std::vector<uint32_t> fill(start.begin(), start.end() - 1);
-        for (size_t i = 0; i < n; ++i) order[fill[chunkOf[i]]++] = uint32_t(i);
-    }
+    std::vector<uint32_t> start, order;
+    groupByKey(chunkOf, chunks + 2, start, order);
     auto chunk = [&](OwnerAssembly &as, size_t g) {
         for (uint32_t e = start[g]; e < start[g + 1]; ++e) {
             as.add(s, c, order[e]);
@@ -950,15 +962,8 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     size_t touched = 0;
     for (uint32_t &J : hatNum)
         if (J) J = uint32_t(touched++);
-    // The unknowns by cell (a counting sort, each cell's in order).
-    c.cellStart.assign(c.cells + 1, 0);
-    for (size_t i = 0; i < n; ++i) ++c.cellStart[c.cellOf[i] + 1];
-    for (size_t C = 0; C < c.cells; ++C) c.cellStart[C + 1] += c.cellStart[C];
-    c.byCell.resize(n);
-    {
-        std::vector<uint32_t> fill(c.cellStart.begin(), c.cellStart.end() - 1);
-        for (size_t i = 0; i < n; ++i) c.byCell[fill[c.cellOf[i]]++] = uint32_t(i);
-    }
+    // The unknowns by cell, each cell's in order.
+    groupByKey(c.cellOf, c.cells, c.cellStart, c.byCell);
     // Each hat's weight over the band, summed cell by cell in order.
     std::vector<double> cellMass(8 * c.cells, 0.0);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, c.cells),
@@ -986,15 +991,9 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
             c.corner[8 * C + k] = J == UINT32_MAX ? uint32_t(m) : J;
         }
     if (m == 0) return 0;
-    // P^T by rows: each hat's (cell, corner) pairs, in order.
-    c.hatStart.assign(m + 2, 0);
-    for (uint32_t J : c.corner) ++c.hatStart[J + 1];
-    for (size_t J = 0; J <= m; ++J) c.hatStart[J + 1] += c.hatStart[J];
-    c.hatAt.resize(c.corner.size());
-    {
-        std::vector<uint32_t> fill(c.hatStart.begin(), c.hatStart.end() - 1);
-        for (size_t e = 0; e < c.corner.size(); ++e) c.hatAt[fill[c.corner[e]]++] = uint32_t(e);
-    }
+    // P^T by rows: each hat's (cell, corner) pairs, in order (the hats
+    // left out under key m).
+    groupByKey(c.corner, m + 1, c.hatStart, c.hatAt);
     // A_c's bandwidth: the spread of the hats of an unknown and its
     // neighbours (the rows of L_S and G), of each mixed cell's corners and
     // of each row's unknowns. A cell's hats span [cellLo, cellHi].
@@ -1238,13 +1237,7 @@ void rightHandSide(const System &s, std::vector<double> &b, Work &w) {
     for (const Row &r : s.rows)
         for (size_t k = 0; k < r.idx.size(); ++k) b[r.idx[k]] += r.w * r.b * r.a[k];
     // The edge rows hold the change constant: b = their value on phi^k.
-    w.ve.resize(s.edge.size());
-    forBlocks(n, [&](size_t lo, size_t hi) {
-        for (size_t i = lo; i < hi; ++i)
-            if (s.edgeOf[i] != UINT32_MAX)
-                w.ve[s.edgeOf[i]] =
-                    s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], s.phi0.data());
-    });
+    edgeValues(s, s.phi0.data(), w.ve);
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t j = lo; j < hi; ++j)
             forEdgeRowsAt(s, uint32_t(j),
@@ -1255,6 +1248,17 @@ void rightHandSide(const System &s, std::vector<double> &b, Work &w) {
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t j = lo; j < hi; ++j) b[j] += s.cE * gradT(s, w.w3.data(), j) * i2h;
     });
+}
+
+/// One outer step's linear system on phi at step length rho: A, its
+/// right-hand side b and its coarse space (w: scratch).
+void buildStep(const FloatGrid &phi, const BendingParams &P, double rho,
+               const std::vector<Vec3> &points, const std::vector<BendingRay> &rays, System &s,
+               std::vector<double> &b, Coarse &coarse, Work &w) {
+    buildSystem(phi, P, rho, points, rays, s);
+    rightHandSide(s, b, w);
+    buildCoarse(s, P.coarseSpacing, coarse);
+    releaseBuildScratch(s);
 }
 
 void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<double> &x) {
@@ -1309,17 +1313,14 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     std::vector<double> b, x;
     Work w;
     for (int it = 0; it < P.maxIterations; ++it) {
-        buildSystem(phi, P, rho, points, rays, s);
+        buildStep(phi, P, rho, points, rays, s, b, coarse, w);
         const size_t n = s.n;
         if (n == 0) {
             st.fault = "the surface vanished (the band is empty)";
             st.faultKind = BendingFault::Vanished;
             break;
         }
-        rightHandSide(s, b, w);
         x = s.phi0;
-        buildCoarse(s, P.coarseSpacing, coarse);
-        releaseBuildScratch(s);
         // Inexact steps while the zero set moves (docs/method.md, "Solve").
         // The first step, with no motion measured yet, is solved to cgTol.
         const double loosen = P.cgTolMotion > 0 && prevMax >= 0
@@ -1433,11 +1434,10 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             atLong.clear();
         }
         // Step length: longer while the zero set moves little, shorter when
-        // the motion nears the band's half-width (docs/method.md, "Outer
-        // loop": the thresholds as measured).
-        // Under a tenth of a voxel the step jumps to the longest: at rest
-        // the linearised step is the whole way (docs/method.md, "Outer
-        // loop": 3-4 fewer steps a level than growing 64x a step).
+        // the motion nears the band's half-width; under a tenth of a voxel
+        // it jumps to the longest, where near rest a step is the whole
+        // linearised way (docs/method.md, "Outer loop": the thresholds as
+        // measured, 3-4 fewer steps a level than growing 64x a step).
         rhoGradual = rhoMax;
         if (pr.motionMax < 0.1) {
             rhoGradual = std::min(rhoMax, rho * 64);
@@ -1464,10 +1464,7 @@ struct BendingCG::Impl {
 BendingCG::BendingCG(const FloatGrid &phi, const BendingParams &P, double rho,
                      const std::vector<Vec3> &points, const std::vector<BendingRay> &rays)
     : impl_(new Impl) {
-    buildSystem(phi, P, rho, points, rays, impl_->s);
-    rightHandSide(impl_->s, impl_->b, impl_->w);
-    buildCoarse(impl_->s, P.coarseSpacing, impl_->coarse);
-    releaseBuildScratch(impl_->s);
+    buildStep(phi, P, rho, points, rays, impl_->s, impl_->b, impl_->coarse, impl_->w);
     impl_->cg.reset(new CG(impl_->s, &impl_->coarse, impl_->w));
     restart();
 }
