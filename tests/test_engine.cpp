@@ -887,8 +887,9 @@ TEST(Bending, RefusedJumpFallsBackToTheGradualStep) {
 
 // Inexact solves while the zero set moves (docs/method.md, "Solve"): the
 // tolerance loosened with the last step's motion takes fewer CG iterations
-// and comes to the same rest. Measured on this scene: 45% fewer, the same
-// sphere within 1e-4 voxel.
+// and comes to the same rest. Measured on this scene: 48% fewer (1363 ->
+// 711 since the jump to the longest step; 45% before), the same sphere
+// within 1e-4 voxel.
 TEST(Bending, InexactStepsWhileMovingRestWhereExactOnesDo) {
     const double R = 1, h = 1.0 / 16;
     const std::vector<Vec3> pts = spherePoints(30, R, 7);
