@@ -46,6 +46,8 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"coarse_resolution", 0, 4096, 48, true,
      "coarse-to-fine: coarser levels down to this (0: off)"},
     {"max_stages", 1, 64, 1, true, "largest stage count of an RKL1 flow iteration (1: explicit)"},
+    {"curvature_variation", 0, 1e6, 0.005, false,
+     "bending: weight beta of the curvature variation (0: the thin plate)"},
 };
 
 // One name per enumerator, indexed by its value: the program's choices and

@@ -34,6 +34,7 @@ nb::BendingParams bendingParams(const Params &P, double L, double h,
     bp.interior = interior;
     bp.worldBox = worldBox;
     bp.lambdaB = P[VSI_PARAM_ALPHA];
+    bp.curvatureVariation = P[VSI_PARAM_CURVATURE_VARIATION];
     bp.lambdaP = P[VSI_PARAM_WEIGHT_POINT];
     bp.lambdaN = P[VSI_PARAM_WEIGHT_NORMAL];
     bp.tolVoxels = 100 * P[VSI_PARAM_TOLERANCE];

@@ -166,7 +166,11 @@ typedef enum vsi_param {
                                       S > 1 stages an iteration is one Runge-Kutta-Legendre
                                       super-step as long as (S^2+S)/2 explicit steps; the
                                       solver adapts S (docs/method.md); 1 = explicit. default 1 */
-    VSI_PARAM_COUNT_             /* number of parameters (not a parameter) */
+    VSI_PARAM_CURVATURE_VARIATION, /* the bending model's curvature variation beta, >= 0:
+                                        its energy is alpha (int (k1^2 + k2^2) + beta L^2
+                                        int |grad H|^2), L the domain's longest side
+                                        (docs/method.md); 0 = the thin plate. default 0.005 */
+    VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
 } vsi_param;
 
 typedef enum vsi_init {

@@ -58,8 +58,10 @@ struct System {
     std::vector<double> phi0; // phi^k at the unknowns
     std::vector<Coord> ijk;   // their voxels
     std::vector<uint8_t> inS; // the 6 neighbours are unknowns (S)
-    // Bit k: the mixed difference's cell in plane kQuad[k] with this voxel
-    // as its lower corner has its four corners in S.
+    // Bit k < 3: the mixed difference's cell in plane kQuad[k] with this
+    // voxel as its lower corner has its four corners in S; bit kInS2: the
+    // voxel and its 6 neighbours are in S (S2, where the curvature
+    // variation's rows are).
     std::vector<uint8_t> mask;
     std::vector<float> n3;    // unit grad phi^k (3 an unknown, in S)
     std::vector<double> diag; // Jacobi
@@ -87,12 +89,14 @@ struct System {
     std::vector<openvdb::Vec3f>
         nrm; // unit grad phi^k at every unknown (the grid's central differences)
     double cB = 0, cMu = 0, cE = 0, h = 0;
+    double cV = 0; // the curvature variation's weight (0: the thin plate alone)
     int raysHit = 0;
     size_t blocks() const { return (n + kBlock - 1) / kBlock; }
 };
 
 /// The mixed differences' planes: (a, b) of bit k of System::mask.
 constexpr int kQuad[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+constexpr uint8_t kInS2 = 8;
 
 /// j's neighbour in direction d (-x, +x, -y, +y, -z, +z), the padding slot
 /// n where there is none or it is the face's ghost (j itself).
@@ -353,6 +357,41 @@ template <typename F> inline void forEdgeRowsAt(const System &s, uint32_t j, con
     }
 }
 
+inline bool inS2(const System &s, uint32_t i) { return i < s.n && (s.mask[i] & kInS2); }
+
+/// The curvature variation's diagonal times 4 h^6 (the Jacobi part of the
+/// preconditioner only): each row u = P_n g over the S2 voxels i near j,
+/// g = grad_h lap_h, counted with its interior stencil (j - i = +-b: g_b's
+/// coefficient -+6, +-2b: +-1, s_b b + s_c c: s_b on g_b and s_c on g_c, in
+/// units of 1/(2h^3), times f_b across a face), |P_n c|^2 = |c|^2 -
+/// (n . c)^2; the Laplacians' rows dropped at a face are not told apart.
+double variationDiagonal(const System &s, uint32_t j) {
+    double v = 0;
+    auto nOf = [&](uint32_t i) { return &s.n3[3 * size_t(i)]; };
+    for (int b = 0; b < 3; ++b)
+        for (int sb = 0; sb < 2; ++sb) {
+            // The voxels i with j = i + sigma b, sigma = +1 for sb = 1: j's
+            // neighbour on the other side.
+            const int back = 2 * b + (sb ? 0 : 1);
+            const uint32_t i1 = realNb(s, j, back);
+            if (i1 >= s.n) continue;
+            auto f2 = [&](uint32_t i, int a) { return faceScale(s, i, a) * faceScale(s, i, a); };
+            if (inS2(s, i1)) v += 36 * f2(i1, b) * (1 - nOf(i1)[b] * nOf(i1)[b]);
+            const uint32_t i2 = realNb(s, i1, back);
+            if (inS2(s, i2)) v += f2(i2, b) * (1 - nOf(i2)[b] * nOf(i2)[b]);
+            for (int c = b + 1; c < 3; ++c)
+                for (int sc = 0; sc < 2; ++sc) {
+                    const uint32_t i3 = realNb(s, i1, 2 * c + (sc ? 0 : 1));
+                    if (!inS2(s, i3)) continue;
+                    const float *m = nOf(i3);
+                    const double fb = faceScale(s, i3, b), fc = faceScale(s, i3, c);
+                    const double nc = (sb ? fb : -fb) * m[b] + (sc ? fc : -fc) * m[c];
+                    v += fb * fb + fc * fc - nc * nc;
+                }
+        }
+    return v;
+}
+
 void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                  const std::vector<Vec3> &points, const std::vector<BendingRay> &rays, System &s) {
     const double h = P.h;
@@ -405,6 +444,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 if (iab >= n || !s.inS[iab] || realNb(s, ib, 2 * a + 1) != iab) continue;
                 s.mask[i] |= uint8_t(1 << k);
             }
+            bool all = true; // S2: the 6 neighbours in S too (real: i is in S)
+            for (int d = 0; d < 6; ++d) all = all && s.inS[s.nbp[6 * i + d]];
+            if (all) s.mask[i] |= kInS2;
         }
     });
     // Weights (docs/method.md): the band sums are divided by the band's
@@ -417,6 +459,9 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     // change constant along the normals (a stabiliser: weight in units of
     // the bending's stiffness at the voxel scale).
     s.cE = kEikonal * P.lambdaB / (h * h) * h * h * h / T;
+    // The curvature variation, lambda_B beta L^2 int |grad_Gamma H|^2
+    // (docs/method.md, "Curvature variation"): L^2 makes it dimensionless.
+    s.cV = P.lambdaB * P.curvatureVariation * P.L * P.L * h * h * h / T;
     s.n3.assign(3 * n, 0.f);
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
@@ -501,6 +546,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
             double e = 0;
             forEdgeRowsAt(s, u, [&](uint32_t, double c) { e += c * c; });
             s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h) + s.cE * e;
+            if (s.cV > 0) s.diag[i] += s.cV * variationDiagonal(s, u) * ih4 / (4 * h * h);
         }
     });
     for (const Row &r : s.rows)
@@ -515,6 +561,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
 /// rows', the blocks' partial sums.
 struct Work {
     std::vector<double> t, w3, v, ve, part;
+    std::vector<double> gv, rv; // the curvature variation's (variationPass)
 };
 
 void rowsTranspose(System &s) {
@@ -621,8 +668,69 @@ inline double gradT(const System &s, const double *w3, size_t j) {
     return g;
 }
 
+/// lap_h x at S from t = H_S x (the faces' dropped rows are zero in t).
+inline double lapOf(const double *t, size_t i) { return t[6 * i] + t[6 * i + 1] + t[6 * i + 2]; }
+
+/// The curvature variation's passes after firstPass (docs/method.md,
+/// "Curvature variation"): gv = f_a (P_n grad_h lap_h x)_a on S2 (grad_h
+/// central, one-sided across a face with its factor f_a; P_n = I - n^k
+/// n^kT; else 0, the padding slot too), then rv = G^T gv times 2h.
+void variationPass(const System &s, Work &w) {
+    const size_t n = s.n;
+    w.gv.assign(3 * (n + 1), 0.0);
+    w.rv.resize(n + 1);
+    w.rv[n] = 0;
+    const double i2h = 0.5 / s.h;
+    const double *t = w.t.data();
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t i = lo; i < hi; ++i) {
+            if (!(s.mask[i] & kInS2)) continue;
+            const uint32_t *q = &s.nbp[6 * i];
+            double g[3], f[3];
+            for (int a = 0; a < 3; ++a) {
+                f[a] = faceScale(s, i, a);
+                g[a] = f[a] * (lapOf(t, q[2 * a + 1]) - lapOf(t, q[2 * a])) * i2h;
+            }
+            const float *m = &s.n3[3 * i];
+            const double d = m[0] * g[0] + m[1] * g[1] + m[2] * g[2];
+            for (int a = 0; a < 3; ++a) w.gv[3 * i + a] = f[a] * (g[a] - m[a] * d);
+        }
+    });
+    forBlocks(n, [&](size_t lo, size_t hi) {
+        for (size_t j = lo; j < hi; ++j) w.rv[j] = gradT(s, w.gv.data(), j) * i2h;
+    });
+}
+
+/// (L_S^T r)_j h^2: the Laplacians (the trace of firstPass's second
+/// differences) whose stencils hold j.
+inline double lapT(const System &s, const double *r, uint32_t j) {
+    const uint32_t *q = &s.nbp[6 * size_t(j)];
+    double sum = 0;
+    for (int a = 0; a < 3; ++a) {
+        for (int side = 0; side < 2; ++side) {
+            const uint32_t k = q[2 * a + side];
+            if (k < s.n && s.inS[k] && !((s.face[k] >> a) & 1)) sum += r[k];
+        }
+        if (s.inS[j] && !((s.face[j] >> a) & 1)) sum -= 2 * r[j];
+    }
+    return sum;
+}
+
+/// The curvature variation's energy cV sum |P_n grad_h lap_h x|^2 after
+/// variationPass.
+double variationEnergy(const System &s, const Work &w) {
+    return s.cV * reduce(s.n, [&](size_t i) {
+               double e = 0;
+               for (int a = 0; a < 3; ++a) {
+                   const double v = w.gv[3 * i + a] / faceScale(s, i, a);
+                   e += v * v;
+               }
+               return e;
+           });
+}
+
 /// y = A x = cB H_S^T W H_S x + cMu x + cE G^T G x + sum_rows w a (a . x)
-/// (W: the thin plate's weights); returns x . y. Pass 2 adds each
+/// + cV L_S^T G^T P_n G L_S x (W: the thin plate's weights); returns x . y. Pass 2 adds each
 /// unknown's row contributions in row order and the blocks' partial sums
 /// of x . y.
 double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
@@ -634,10 +742,14 @@ double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vec
     for (size_t r = 0; r < s.rows.size(); ++r) w.v[r] = s.rows[r].w * s.rows[r].dot(x);
     edgeValues(s, x.data(), w.ve);
     const double *t = w.t.data(), *w3 = w.w3.data();
+    const bool var = s.cV > 0;
+    if (var) variationPass(s, w);
+    const double *rv = w.rv.data();
     forBlocks(n, [&](size_t lo, size_t hi) {
         double dot = 0;
         for (size_t j = lo; j < hi; ++j) {
             double yj = s.cB * hessT(s, t, uint32_t(j)) * ih2 + s.cMu * x[j];
+            if (var) yj += s.cV * lapT(s, rv, uint32_t(j)) * ih2;
             yj += s.cE * gradT(s, w3, j) * i2h;
             for (uint32_t e = s.rowStart[j]; e < s.rowStart[j + 1]; ++e)
                 yj += w.v[s.rowEntry[e].row] * s.rowEntry[e].a;
@@ -691,11 +803,23 @@ struct Coarse {
     double at(size_t I, size_t J) const { return chol[I * (bw + 1) + (I - J)]; }
 };
 
-/// The fine unknowns that the terms owned by unknown i read (ownedTerms):
-/// i, its 6 neighbours (nbp's, the padding slot n where there is none),
-/// the far corners of its 3 mixed cells (n where the cell is not in S).
-constexpr int kLocal = 10;
-inline void localUnknowns(const System &s, uint32_t i, uint32_t L[kLocal]) {
+/// The fine unknowns that the terms owned by unknown i read (ownedTerms),
+/// L[0 .. count): i, its 6 neighbours (nbp's, the padding slot n where
+/// there is none), the far corners of its 3 mixed cells (n where the cell
+/// is not in S); on S2 with the curvature variation, the other unknowns of
+/// its rows (i + 2a, i +- a +- b: 25 in all). And those rows, P_n g with
+/// g_b = f_b (lap_h(i + b) - lap_h(i - b)) / 2h: row a's coefficient on
+/// L[pos[e]] is v[a][e], e < nv.
+constexpr int kLocal = 28, kRing = 25;
+struct Local {
+    uint32_t L[kLocal];
+    int count = 0;
+    int nv = 0;
+    int pos[kRing];
+    double v[3][kRing];
+};
+inline void localUnknowns(const System &s, uint32_t i, Local &l) {
+    uint32_t *L = l.L;
     L[0] = i;
     for (int d = 0; d < 6; ++d) L[1 + d] = s.nbp[6 * size_t(i) + d];
     for (int k = 0; k < 3; ++k) {
@@ -705,16 +829,54 @@ inline void localUnknowns(const System &s, uint32_t i, uint32_t L[kLocal]) {
         cellCorners(s, i, k, c);
         L[7 + k] = c[3];
     }
+    l.count = 10;
+    l.nv = 0;
+    if (!(s.cV > 0) || !(s.mask[i] & kInS2)) return;
+    // The rows' entries, one per unknown (a face's ghost is the voxel
+    // itself: the same unknown by two ways).
+    int ring[kLocal];
+    for (int &r : ring) r = -1;
+    double g[3][kRing] = {};
+    auto entry = [&](uint32_t u) -> int {
+        int p = 0;
+        while (p < l.count && L[p] != u) ++p;
+        if (p == l.count) L[l.count++] = u;
+        if (ring[p] < 0) {
+            ring[p] = l.nv;
+            l.pos[l.nv++] = p;
+        }
+        return ring[p];
+    };
+    const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
+    for (int b = 0; b < 3; ++b) {
+        const double fb = faceScale(s, i, b) * i2h;
+        for (int side = 0; side < 2; ++side) {
+            const uint32_t k = s.nbp[6 * size_t(i) + 2 * b + side]; // in S: i is in S2
+            const double sg = side ? fb : -fb;
+            for (int c = 0; c < 3; ++c) {
+                if ((s.face[k] >> c) & 1) continue; // a dropped row of lap_h
+                g[b][entry(s.nbp[6 * size_t(k) + 2 * c])] += sg * ih2;
+                g[b][entry(s.nbp[6 * size_t(k) + 2 * c + 1])] += sg * ih2;
+                g[b][entry(k)] -= 2 * sg * ih2;
+            }
+        }
+    }
+    const float *m = &s.n3[3 * size_t(i)];
+    for (int e = 0; e < l.nv; ++e) {
+        const double d = m[0] * g[0][e] + m[1] * g[1][e] + m[2] * g[2][e];
+        for (int a = 0; a < 3; ++a) l.v[a][e] = g[a][e] - m[a] * d;
+    }
 }
 
 /// f(c, pos, a, count) for the terms c u u^T of A owned by unknown i, u =
 /// sum_e a[e] e_{L[pos[e]]} over the unknowns L of localUnknowns: the
 /// proximal term, on S the second differences, the mixed differences and
 /// the distance term (as applyDot applies them), and i's band-edge row
-/// (edge, or null).
-template <typename F>
-void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const F &f) {
+/// (edge, or null), and the curvature variation's rows (Local).
+template <typename F> void ownedTerms(const System &s, uint32_t i, const Local &l, const F &f) {
+    const uint32_t *L = l.L;
     const double ih2 = 1.0 / (s.h * s.h), i2h = 0.5 / s.h;
+    for (int a = 0; a < 3 && l.nv > 0; ++a) f(s.cV, l.pos, l.v[a], l.nv);
     {
         const int pos[1] = {0};
         const double a[1] = {1.0};
@@ -767,7 +929,7 @@ void ownedTerms(const System &s, uint32_t i, const uint32_t L[kLocal], const F &
 /// matrix over its hats, then added to A_c's band.
 struct OwnerAssembly {
     static constexpr int kMax = 8 * kLocal;
-    uint32_t L[kLocal];
+    Local l;
     uint32_t J[kMax];      // the owner's hats (coarse numbers)
     int slot[kLocal][8];   // each local unknown's hats' slots (-1: left out)
     double wgt[kLocal][8]; // and their weights
@@ -778,10 +940,10 @@ struct OwnerAssembly {
 
     void map(const Coarse &c, int p) {
         mapped[p] = true;
-        c.weights(L[p], wgt[p]);
-        const uint32_t cell = c.cellOf[L[p]];
+        c.weights(l.L[p], wgt[p]);
+        const uint32_t cell = c.cellOf[l.L[p]];
         for (int q = 0; q < p; ++q) // a neighbour in the same cell: the same slots
-            if (mapped[q] && c.cellOf[L[q]] == cell) {
+            if (mapped[q] && c.cellOf[l.L[q]] == cell) {
                 for (int e = 0; e < 8; ++e) slot[p][e] = slot[q][e];
                 return;
             }
@@ -797,10 +959,10 @@ struct OwnerAssembly {
     }
     /// The owner i's hats; and its terms' sum unless spanOnly.
     void add(const System &s, const Coarse &c, uint32_t i, bool spanOnly = false) {
-        localUnknowns(s, i, L);
+        localUnknowns(s, i, l);
         k = 0;
         for (bool &b : mapped) b = false;
-        ownedTerms(s, i, L, [&](double, const int *pos, const double *, int cnt) {
+        ownedTerms(s, i, l, [&](double, const int *pos, const double *, int cnt) {
             for (int t = 0; t < cnt; ++t)
                 if (!mapped[pos[t]]) map(c, pos[t]);
         });
@@ -809,7 +971,7 @@ struct OwnerAssembly {
             for (int b = a; b < k; ++b) A[a * kMax + b] = 0;
         double *__restrict uu = u;
         double *__restrict AA = A;
-        ownedTerms(s, i, L, [&](double w, const int *pos, const double *coef, int cnt) {
+        ownedTerms(s, i, l, [&](double w, const int *pos, const double *coef, int cnt) {
             for (int a = 0; a < k; ++a) uu[a] = 0;
             for (int t = 0; t < cnt; ++t) {
                 const int p = pos[t];
@@ -995,8 +1157,8 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     // left out under key m).
     groupByKey(c.corner, m + 1, c.hatStart, c.hatAt);
     // A_c's bandwidth: the spread of the hats of an unknown and its
-    // neighbours (the rows of L_S and G), of each mixed cell's corners and
-    // of each row's unknowns. A cell's hats span [cellLo, cellHi].
+    // neighbours (the rows of L_S and G), of each mixed cell's corners, of
+    // the curvature variation's rows and of each row's unknowns. A cell's hats span [cellLo, cellHi].
     std::vector<uint32_t> cellLo(c.cells, UINT32_MAX), cellHi(c.cells, 0);
     for (size_t C = 0; C < c.cells; ++C)
         for (int k = 0; k < 8; ++k)
@@ -1016,7 +1178,15 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     std::vector<size_t> part(s.blocks(), 0);
     forBlocks(n, [&](size_t lo, size_t hi) {
         size_t b = 0;
+        Local l;
         for (size_t i = lo; i < hi; ++i) {
+            if (s.cV > 0 && (s.mask[i] & kInS2)) { // the curvature variation's rows
+                localUnknowns(s, uint32_t(i), l);
+                uint32_t ids[kLocal];
+                size_t count = 0;
+                for (int e = 0; e < l.nv; ++e) ids[count++] = l.L[l.pos[e]];
+                b = std::max(b, spread(ids, count));
+            }
             uint32_t ids[7];
             size_t count = 0;
             ids[count++] = uint32_t(i);
@@ -1361,6 +1531,10 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         pr.raysHit = s.raysHit;
         firstPass(s, x, w);
         pr.eBend = s.cB * reduce(n, [&](size_t i) { return hessSquared(&w.t[6 * i]); });
+        if (s.cV > 0) {
+            variationPass(s, w);
+            pr.eBend += variationEnergy(s, w);
+        }
         for (size_t k = 0; k < s.rows.size(); ++k) {
             const double e = s.rows[k].w * std::pow(s.rows[k].dot(x) - s.rows[k].b, 2);
             (k < s.nPointRows ? pr.ePoint : pr.eNormal) += e;

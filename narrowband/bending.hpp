@@ -28,6 +28,9 @@ struct BendingParams {
     CoordBBox interior;      // the domain without its Neumann ghost layer
     openvdb::BBoxd worldBox; // where rays are marched
     double lambdaB = 0.1;    // bending weight (alpha)
+    /// The curvature variation's weight beta, in lambda_B L^2 beta
+    /// int |grad_Gamma H|^2 (0: the thin plate alone; docs/method.md).
+    double curvatureVariation = 0.005;
     double lambdaP = 1;      // point weight (weight_point)
     double lambdaN = 1;      // normal weight (weight_normal)
     double tolVoxels = 0.02; // stop: displacement left under this (voxels)

@@ -131,6 +131,7 @@ typedef enum opt_id {
     O_WEIGHT_POINT,
     O_CFL,
     O_STAGES,
+    O_CURVATURE_VARIATION,
     O_RECORD_EVERY,
     O_CLIP,
     O_FOG,

@@ -110,7 +110,8 @@ const opt_spec OPTIONS[] = {
      smoothing_choice, NULL, NULL, NULL,
      "the smoothing energy: area (mean-curvature motion, the paper), area at fixed volume, "
      "bending (alpha times the squared Hessian of phi on the band, the thin plate: a "
-     "Willmore energy, solved by linearly implicit steps), or auto (bending, the accuracy "
+     "Willmore energy, with the curvature variation of --curvature-variation, solved by "
+     "linearly implicit steps), or auto (bending, the accuracy "
      "study's pick; the paper's model is area, at fixed volume for a closed surface)"},
     {O_POINT_TERM, "--point-term", NULL, "", R | D, S_FLOW, K_PARAM_ENUM, VSI_PARAM_POINT_TERM,
      point_term_choice, NULL, NULL, NULL,
@@ -134,6 +135,12 @@ const opt_spec OPTIONS[] = {
      "stage, slowed on the normal balls and the point supports to the smoothing's "
      "stiffness), as long as (S^2+S)/2 explicit steps, S adapted to the motion of the "
      "zero set (1: explicit steps); check the point residuals (docs/method.md)"},
+    {O_CURVATURE_VARIATION, "--curvature-variation", NULL, "B", R | D, S_FLOW, K_PARAM_REAL,
+     VSI_PARAM_CURVATURE_VARIATION, NULL, NULL, NULL, NULL,
+     "bending only: weight B of the curvature variation B L^2 |grad H|^2 next to the thin "
+     "plate's k1^2 + k2^2 (L the domain's longest side): a surface that keeps its "
+     "curvature from point to point, as a triharmonic spline; 0: the thin plate alone "
+     "(docs/method.md)"},
     {O_RECORD_EVERY, "--record-every", NULL, "N", R | D, S_FLOW, K_PARAM_INT,
      VSI_PARAM_RECORD_EVERY, NULL, NULL, NULL, NULL,
      "record the energies every N iterations (the report's history)"},
@@ -865,6 +872,10 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
     /* Options of the explicit flows only: refused, not ignored, with the
      * bending model (the default). */
     const int sm = (int)vsi_get_param(p, VSI_PARAM_SMOOTHING);
+    if ((sm == VSI_SMOOTH_AREA || sm == VSI_SMOOTH_VOLUME) && a->given[O_CURVATURE_VARIATION]) {
+        errf(err, n, "--curvature-variation applies to the bending model (--smoothing bending)");
+        return 0;
+    }
     if (sm == VSI_SMOOTH_AUTO || sm == VSI_SMOOTH_BENDING) {
         for (int i = 0; i < NOPTIONS; i++) {
             const opt_spec *o = &OPTIONS[i];
