@@ -37,6 +37,9 @@ T0=$(now)
 MODELS="area volume"
 BENDING_NOTE=""
 if "$VSI" reconstruct --help 2>&1 | grep -q bending; then
+    # The bending model's thin plate alone (no curvature variation) beside
+    # its default, where the binary has the option.
+    "$VSI" reconstruct --help 2>&1 | grep -q -- --curvature-variation && MODELS="$MODELS thinplate"
     MODELS="$MODELS bending"
 else
     BENDING_NOTE="This binary has no \`--smoothing bending\` (\`vsi reconstruct --help\` does not name it): its rows are left out."
@@ -56,13 +59,16 @@ score() {
     "$SCORE" --truth "$W/$2/$2.truth" --constraints "$W/$2/$2.txt" "$W/$1.vdb" >> "$W/$1.score" 2> "$W/$1.score.err" ||
         log "$1: vsi_score failed: $(cat "$W/$1.score.err")"
 }
+# The options of a model (thinplate: bending with --curvature-variation 0).
+model_args() { case $1 in thinplate) echo "--smoothing bending --curvature-variation 0" ;; *) echo "--smoothing $1" ;; esac; }
 # vsi_run SCENE MODEL RES: one reconstruction, scored; a run that fails
 # (an unstable step) is scored on the last good state it wrote.
 vsi_run() {
     local s=$1 m=$2 r=$3 name=$1_$2_$3 t0 t1 rc
-    log "$name: vsi reconstruct $s.txt --resolution $r --smoothing $m"
+    log "$name: vsi reconstruct $s.txt --resolution $r $(model_args "$m")"
     t0=$(now)
-    nice "$VSI" reconstruct "$W/$s/$s.txt" -o "$W/$name.vdb" --resolution "$r" --smoothing "$m" -q 2> "$W/$name.err"
+    # shellcheck disable=SC2046
+    nice "$VSI" reconstruct "$W/$s/$s.txt" -o "$W/$name.vdb" --resolution "$r" $(model_args "$m") -q 2> "$W/$name.err"
     rc=$?
     t1=$(now)
     awk -v a="$t0" -v b="$t1" 'BEGIN { printf "wall_seconds %.1f\n", b - a }' > "$W/$name.score"
@@ -152,7 +158,7 @@ rayscell() { # NAME: mean angle at the ray hits, and hits
     echo "$(v "$1" rays_angle_mean_deg %.2f) ($(v "$1" rays_hit %d)/$n hit)"
 }
 label() { case $1 in area) echo "vsi, area" ;; volume) echo "vsi, area at fixed volume" ;;
-    bending) echo "vsi, bending" ;; rbf) echo "**oracle Hermite RBF**" ;; esac; }
+    thinplate) echo "vsi, bending, thin plate alone" ;; bending) echo "vsi, bending" ;; rbf) echo "**oracle Hermite RBF**" ;; esac; }
 title() { case $1 in
     octant40) echo "octant, 40 points" ;; sunsphere) echo "sphere, 12 points + 24 sun highlights" ;;
     object) echo "ellipsoid, 22 points + 25 flash highlights" ;; window) echo "window, 2 corners + 39 sun highlights" ;;
@@ -181,7 +187,9 @@ cylinder of radius 10/3, within 0.003 of z = −0.15 x² on the patch) with its
 case, 30 random points on the same ellipsoid. $RES voxels across the domain.
 
 Each scene is reconstructed by \`vsi reconstruct FILE --resolution $RES --smoothing M\`
-with every other option at its default, and by the row a user would pick
+with every other option at its default (the row "thin plate alone" is the
+bending model with \`--curvature-variation 0\`, the default until
+2026-12-18), and by the row a user would pick
 instead, **given the oracle**: the Hermite RBF implicit (Macêdo, Gois &
 Velho 2011) through the true position and the true normal of every
 constraint (points at their closest true point with the truth's normal,
