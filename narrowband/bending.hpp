@@ -1,5 +1,6 @@
 // The bending model (docs/method.md, "Bending model"): linearly implicit
-// steps of E = lambda_B/T sum_S |Hess_h phi|^2 h^3 (the thin plate) + the
+// steps of E = lambda_B/T sum_S |Hess_h phi|^2 h^3 (the thin plate) + its
+// curvature variation lambda_B beta L^2/T sum_S2 |P_n grad_h lap_h phi|^2 h^3 + the
 // points' and the normals' least squares + a proximal term, each solved by conjugate
 // gradients on the band with a two-level preconditioner (Jacobi and a
 // coarse space of closest-point hats), the band rebuilt between solves.

@@ -202,10 +202,15 @@ class _ReconstructBase:
     smoothing: EnumProperty(
         name="Smoothing",
         items=[("auto", "Bending (default)",
-                "The thin-plate bending energy, implicit steps: the accuracy study's pick"),
+                "The bending energy (thin plate and its curvature variation), implicit steps: "
+                "the accuracy study's pick"),
                ("volume", "Area at fixed volume", "The paper's model for a closed surface"),
                ("area", "Area", "The paper's model: mean-curvature motion")],
         default="auto")
+    curvature_variation: FloatProperty(
+        name="Curvature variation", default=0.005, min=0.0, max=1e6, precision=4,
+        description="Bending only: weight of the curvature variation beside the thin plate "
+                    "(0: the thin plate alone)")
     max_stages: IntProperty(name="Super-step stages", default=16, min=1, max=64,
                             description="Area models only: Runge-Kutta-Legendre stages per "
                                         "iteration (1: explicit; 16: much faster, same rest "
@@ -235,6 +240,8 @@ class _ReconstructBase:
         if self.smoothing != "auto":  # the explicit flows' super-steps
             p.set_param("smoothing", self.smoothing)
             p.params["max_stages"] = self.max_stages
+        else:
+            p.params["curvature_variation"] = float("%.7g" % self.curvature_variation)
 
     def finish(self, context, result):
         path, name = self._paths
