@@ -208,6 +208,11 @@ run 2 "--stages applies to the explicit flows (--smoothing area or volume); the 
     reconstruct good.txt -o out/x.vdb --stages 8
 run 2 "--ball-radius applies to the explicit flows (--smoothing area or volume); the bending model takes implicit steps" \
     reconstruct good.txt -o out/x.vdb --smoothing bending --ball-radius 2
+# ... and the bending model's own option with the area models.
+run 2 "--curvature-variation applies to the bending model (--smoothing bending)" \
+    reconstruct good.txt -o out/x.vdb --smoothing volume --curvature-variation 0.01
+run 2 "--curvature-variation '-1': curvature_variation = -1 is out of range [0, 1e+06]" \
+    reconstruct good.txt -o out/x.vdb --curvature-variation -1
 run 2 "--init 'blob': expected auto, zhao, sphere, box, plane or a FILE.vdb" reconstruct good.txt -o out/x.vdb --init blob
 run 2 "--init 'nothere.vdb': No such file or directory" reconstruct good.txt -o out/x.vdb --init nothere.vdb
 run 2 "--clip 'x': expected hull or none" reconstruct good.txt -o out/x.vdb --mesh out/x.ply --clip x
@@ -354,6 +359,7 @@ assert run["interrupted"] is False, run
 assert run["constraint_lines"] == [2, 3, 4, 5, 6, 7, 8, 9, 10], run
 assert d["parameters"]["voxel_size"] == 0.0625, d["parameters"]
 assert d["parameters"]["alpha"] == 0.1  # the default --help shows
+assert d["parameters"]["curvature_variation"] == 0.005, d["parameters"]
 EOF
 else
     for k in '"kind": "point"' '"kind": "normal"' '"kind": "specular"' '"run"' '"interrupted": false'; do
