@@ -677,14 +677,17 @@ inline double lapOf(const double *t, size_t i) { return t[6 * i] + t[6 * i + 1] 
 /// n^kT; else 0, the padding slot too), then rv = G^T gv times 2h.
 void variationPass(const System &s, Work &w) {
     const size_t n = s.n;
-    w.gv.assign(3 * (n + 1), 0.0);
+    w.gv.resize(3 * (n + 1));
     w.rv.resize(n + 1);
-    w.rv[n] = 0;
+    w.gv[3 * n] = w.gv[3 * n + 1] = w.gv[3 * n + 2] = w.rv[n] = 0;
     const double i2h = 0.5 / s.h;
     const double *t = w.t.data();
     forBlocks(n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i) {
-            if (!(s.mask[i] & kInS2)) continue;
+            if (!(s.mask[i] & kInS2)) {
+                w.gv[3 * i] = w.gv[3 * i + 1] = w.gv[3 * i + 2] = 0;
+                continue;
+            }
             const uint32_t *q = &s.nbp[6 * i];
             double g[3], f[3];
             for (int a = 0; a < 3; ++a) {
@@ -730,9 +733,9 @@ double variationEnergy(const System &s, const Work &w) {
 }
 
 /// y = A x = cB H_S^T W H_S x + cMu x + cE G^T G x + sum_rows w a (a . x)
-/// + cV L_S^T G^T P_n G L_S x (W: the thin plate's weights); returns x . y. Pass 2 adds each
-/// unknown's row contributions in row order and the blocks' partial sums
-/// of x . y.
+/// + cV L_S^T G^T P_n G L_S x (W: the thin plate's weights); returns
+/// x . y. Pass 2 adds each unknown's row contributions in row order and
+/// the blocks' partial sums of x . y.
 double applyDot(const System &s, const std::vector<double> &x, Work &w, std::vector<double> &y) {
     const size_t n = s.n;
     firstPass(s, x, w);
@@ -1158,7 +1161,8 @@ size_t layoutCoarse(const System &s, int M, Coarse &c) {
     groupByKey(c.corner, m + 1, c.hatStart, c.hatAt);
     // A_c's bandwidth: the spread of the hats of an unknown and its
     // neighbours (the rows of L_S and G), of each mixed cell's corners, of
-    // the curvature variation's rows and of each row's unknowns. A cell's hats span [cellLo, cellHi].
+    // the curvature variation's rows and of each row's unknowns. A cell's
+    // hats span [cellLo, cellHi].
     std::vector<uint32_t> cellLo(c.cells, UINT32_MAX), cellHi(c.cells, 0);
     for (size_t C = 0; C < c.cells; ++C)
         for (int k = 0; k < 8; ++k)
