@@ -1099,27 +1099,14 @@ TEST(Bending, CurvedSheetCutByTheFacesComesToRest) {
     EXPECT_TRUE(st.converged) << st.iterations << " steps";
 }
 
-namespace {
-
-// The ellipsoid |x / a| = 1's distance to first order, (g - 1) / |grad g|,
-// g = |x / a| (homogeneous: exact on the surface, to O(d^2) near it).
-double ellipsoidDistance(const Vec3 &x, const Vec3 &a) {
-    const Vec3 q(x.x() / a.x(), x.y() / a.y(), x.z() / a.z());
-    const double g = q.length();
-    const Vec3 grad(q.x() / a.x() / g, q.y() / a.y() / g, q.z() / a.z() / g);
-    return (g - 1) / grad.length();
-}
-
-} // namespace
-
-// The curvature variation (docs/method.md, "Curvature variation"): an
-// ellipsoid from 20 points and 20 normals seen along rays, started 5%
-// outside it. The thin plate alone rounds it (the most curved ends pulled
+// The curvature variation (docs/method.md, "Curvature variation"): the
+// ellipsoid (kA, kB, kC) from 20 points and 20 normals seen along rays,
+// started 5% outside it. The thin plate alone rounds it (the most curved ends pulled
 // in, the flat caps pushed out: its energy charges curvature itself);
 // with the curvature variation the surface keeps its curvature from datum
 // to datum, as the triharmonic spline does.
 TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
-    const Vec3 a(1.0, 0.7, 0.5);
+    const Vec3 a(kA, kB, kC);
     const double h = 1.0 / 20;
     std::mt19937 g(11);
     std::normal_distribution<double> N;
@@ -1146,29 +1133,19 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
         BendingParams bp = bendingParams(h, 1.0);
         bp.maxIterations = 60;
         bp.curvatureVariation = k == 0 ? 0.0 : 0.005;
-        const Vec3 a0 = 1.05 * a;
+        // The ellipsoid grown by 5%: its distance is 1.05 times the
+        // ellipsoid's at x / 1.05.
         FloatGrid::Ptr phi = sampleFunction(
-            [a0](const Vec3 &x) { return ellipsoidDistance(x, a0); }, h, 4, bp.rebuild.box);
+            [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, h, 4,
+            bp.rebuild.box);
         const BendingStats st = nb::bendingFlow(*phi, bp, pts, rays, nullptr);
         EXPECT_TRUE(st.converged) << "beta " << bp.curvatureVariation << ": " << st.iterations;
-        // The zero set against the ellipsoid along rays from outside.
-        const openvdb::BBoxd box(Vec3(-3.0), Vec3(3.0));
-        double s2 = 0;
-        const int M = 400;
-        for (int i = 0; i < M; ++i) {
-            const double t = i * 2.39996322973, z = -1 + 2 * (i + 0.5) / M;
-            const Vec3 d(std::sqrt(1 - z * z) * std::cos(t), std::sqrt(1 - z * z) * std::sin(t), z);
-            const RayHit hit = firstCrossing(*phi, 2.0 * d, -d, box);
-            ASSERT_TRUE(hit.hit);
-            const double e = ellipsoidDistance(hit.position, a) / h;
-            s2 += e * e;
-        }
-        rmsOf[k] = std::sqrt(s2 / M);
+        rmsOf[k] = ellipsoidRms(*phi);
         RecordProperty(k == 0 ? "thin_plate_rms_voxels" : "rms_voxels", std::to_string(rmsOf[k]));
         RecordProperty(k == 0 ? "thin_plate_iterations" : "iterations", std::to_string(st.iterations));
     }
-    // Measured 0.260 voxel with the thin plate alone, 0.142 with the
-    // curvature variation (beta = 0.005, the default), both converged.
+    // Measured 0.256 voxel with the thin plate alone, 0.141 with the
+    // curvature variation (beta = 0.005, the default), both converged (12 and 10 steps).
     EXPECT_LT(rmsOf[1], 0.2);
     EXPECT_LT(rmsOf[1], 0.7 * rmsOf[0]);
 }
