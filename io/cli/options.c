@@ -869,7 +869,8 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
             return 0;
         }
     }
-    /* Options of the explicit flows only: refused, not ignored, with the
+    /* A model's own options are refused, not ignored, with the others: the
+     * bending model's with the area models, the explicit flows' with the
      * bending model (the default). */
     const int sm = (int)vsi_get_param(p, VSI_PARAM_SMOOTHING);
     if ((sm == VSI_SMOOTH_AREA || sm == VSI_SMOOTH_VOLUME) && a->given[O_CURVATURE_VARIATION]) {
