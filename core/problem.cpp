@@ -48,6 +48,8 @@ const ParamSpec kParams[VSI_PARAM_COUNT_] = {
     {"max_stages", 1, 64, 1, true, "largest stage count of an RKL1 flow iteration (1: explicit)"},
     {"curvature_variation", 0, 1e6, 0.005, false,
      "bending: weight beta of the curvature variation (0: the thin plate)"},
+    {"normal_scale", 0, 180, 10, false,
+     "bending: robust scale of the normals, degrees (0: the paper's quadratic)"},
 };
 
 // One name per enumerator, indexed by its value: the program's choices and

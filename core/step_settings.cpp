@@ -37,6 +37,7 @@ nb::BendingParams bendingParams(const Params &P, double L, double h,
     bp.curvatureVariation = P[VSI_PARAM_CURVATURE_VARIATION];
     bp.lambdaP = P[VSI_PARAM_WEIGHT_POINT];
     bp.lambdaN = P[VSI_PARAM_WEIGHT_NORMAL];
+    bp.normalScale = P[VSI_PARAM_NORMAL_SCALE];
     bp.tolVoxels = 100 * P[VSI_PARAM_TOLERANCE];
     bp.maxIterations = int(P[VSI_PARAM_MAX_ITERATIONS]);
     return bp;

@@ -170,6 +170,11 @@ typedef enum vsi_param {
                                         its energy is alpha (int (k1^2 + k2^2) + beta L^2
                                         int |grad H|^2), L the domain's longest side
                                         (docs/method.md); 0 = the thin plate. default 0.005 */
+    VSI_PARAM_NORMAL_SCALE,        /* the bending model's robust scale of the normals, degrees:
+                                      a normal off the surface at its ray's hit by theta
+                                      pulls with weight 1/(1 + (theta/s)^2), s the larger
+                                      of this and 3 times the median angle (docs/method.md);
+                                      0 = all at full weight, the paper's. default 10 */
     VSI_PARAM_COUNT_               /* number of parameters (not a parameter) */
 } vsi_param;
 

@@ -495,14 +495,40 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     // normal rows are there; a deeper chord is met at its entry, as a
     // highlight's ray (the paper's), and one that passes outside pulls nothing.
     const double reach = 1.5 * h;
-    for (const BendingRay &ray : rays) {
+    std::vector<RayHit> hits(rays.size());
+    std::vector<char> touches(rays.size(), 0);
+    std::vector<double> angle(rays.size(), 0.0);
+    for (size_t k = 0; k < rays.size(); ++k) {
+        const BendingRay &ray = rays[k];
         RayHit hit, entry;
         if (ray.contour) hit = chordMiddle(phi, ray.origin, ray.direction, P.worldBox, &entry);
-        const bool touch = hit.hit && hit.phi > -reach;
-        if (!touch)
+        touches[k] = hit.hit && hit.phi > -reach;
+        if (!touches[k])
             hit = ray.contour ? entry : firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
+        hits[k] = hit;
+        if (hit.hit) angle[k] = std::acos(std::clamp(hit.normal.dot(ray.N), -1.0, 1.0));
+    }
+    // The normals' robust scale (BendingParams::normalScale): the larger of
+    // the floor and 3 times the median angle, so that while the surface is
+    // still far from its data (every angle large) all pull alike.
+    double scale = 0;
+    if (P.normalScale > 0) {
+        std::vector<double> a;
+        for (size_t k = 0; k < rays.size(); ++k)
+            if (hits[k].hit) a.push_back(angle[k]);
+        scale = P.normalScale * M_PI / 180;
+        if (!a.empty()) {
+            std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+            scale = std::max(scale, 3 * a[a.size() / 2]);
+        }
+    }
+    for (size_t k = 0; k < rays.size(); ++k) {
+        const BendingRay &ray = rays[k];
+        const RayHit &hit = hits[k];
+        const bool touch = touches[k];
         if (!hit.hit) continue;
         ++s.raysHit;
+        const double q = scale > 0 ? angle[k] / scale : 0, wRay = wN / (1 + q * q);
         if (touch) {
             Row r;
             r.w = wP;
@@ -514,7 +540,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
                 Vec3 axis(0.0);
                 axis[a] = 1;
                 Row r;
-                r.w = wN;
+                r.w = wRay;
                 r.b = ray.N[a];
                 addTrilinear(r, hit.position + sv * h * ray.N, h, P.interior, ia, pa, &axis);
                 if (!r.idx.empty()) s.rows.push_back(std::move(r));

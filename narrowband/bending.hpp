@@ -32,8 +32,13 @@ struct BendingParams {
     /// The curvature variation's weight beta, in lambda_B L^2 beta
     /// int |grad_Gamma H|^2 (0: the thin plate alone; docs/method.md).
     double curvatureVariation = 0.005;
-    double lambdaP = 1;      // point weight (weight_point)
-    double lambdaN = 1;      // normal weight (weight_normal)
+    double lambdaP = 1; // point weight (weight_point)
+    double lambdaN = 1; // normal weight (weight_normal)
+    /// A normal whose angle theta to the surface at its ray's hit is large
+    /// pulls with weight 1/(1 + (theta/s)^2), s = max(normalScale, 3 times
+    /// the median angle) (Cauchy's robust loss, degrees; 0: every normal
+    /// at full weight, the paper's quadratic; docs/method.md).
+    double normalScale = 10;
     double tolVoxels = 0.02; // stop: displacement left under this (voxels)
     int maxIterations = 500; // outer iterations (band rebuilds)
     int cgMaxIterations = 1000;

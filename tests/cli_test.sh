@@ -213,6 +213,10 @@ run 2 "--curvature-variation applies to the bending model (--smoothing bending)"
     reconstruct good.txt -o out/x.vdb --smoothing volume --curvature-variation 0.01
 run 2 "--curvature-variation '-1': curvature_variation = -1 is out of range [0, 1e+06]" \
     reconstruct good.txt -o out/x.vdb --curvature-variation -1
+run 2 "--normal-scale applies to the bending model (--smoothing bending)" \
+    reconstruct good.txt -o out/x.vdb --smoothing area --normal-scale 5
+run 2 "--normal-scale '200': normal_scale = 200 is out of range [0, 180]" \
+    reconstruct good.txt -o out/x.vdb --normal-scale 200
 run 2 "--init 'blob': expected auto, zhao, sphere, box, plane or a FILE.vdb" reconstruct good.txt -o out/x.vdb --init blob
 run 2 "--init 'nothere.vdb': No such file or directory" reconstruct good.txt -o out/x.vdb --init nothere.vdb
 run 2 "--clip 'x': expected hull or none" reconstruct good.txt -o out/x.vdb --mesh out/x.ply --clip x
@@ -360,6 +364,7 @@ assert run["constraint_lines"] == [2, 3, 4, 5, 6, 7, 8, 9, 10], run
 assert d["parameters"]["voxel_size"] == 0.0625, d["parameters"]
 assert d["parameters"]["alpha"] == 0.1  # the default --help shows
 assert d["parameters"]["curvature_variation"] == 0.005, d["parameters"]
+assert d["parameters"]["normal_scale"] == 10, d["parameters"]
 EOF
 else
     for k in '"kind": "point"' '"kind": "normal"' '"kind": "specular"' '"run"' '"interrupted": false'; do

@@ -1149,3 +1149,57 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
     EXPECT_LT(rmsOf[1], 0.2);
     EXPECT_LT(rmsOf[1], 0.7 * rmsOf[0]);
 }
+
+// The normals' robust scale (docs/method.md, "Robust normals"): the
+// ellipsoid from 20 points and 24 normals seen along rays, 4 of them wrong
+// by 40 degrees (a false highlight's). At full weight each wrong normal
+// tilts the surface around its hit; with the Cauchy weight of
+// BendingParams::normalScale it pulls little once the surface settles.
+TEST(Bending, WrongNormalsPullLittle) {
+    const Vec3 a(kA, kB, kC);
+    const double h = 1.0 / 20;
+    std::mt19937 g(3);
+    std::normal_distribution<double> N;
+    auto onSurface = [&]() {
+        Vec3 u(N(g), N(g), N(g));
+        u.normalize();
+        return Vec3(a.x() * u.x(), a.y() * u.y(), a.z() * u.z());
+    };
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 20; ++i) pts.push_back(onSurface());
+    std::vector<nb::BendingRay> rays;
+    for (int i = 0; i < 24; ++i) {
+        const Vec3 x = onSurface();
+        Vec3 n(x.x() / (a.x() * a.x()), x.y() / (a.y() * a.y()), x.z() / (a.z() * a.z()));
+        n.normalize();
+        nb::BendingRay r;
+        r.origin = x + 0.5 * n;
+        r.direction = -n;
+        r.N = n;
+        if (i % 6 == 0) { // wrong: turned by 40 degrees about a tangent
+            const Vec3 t = n.cross(std::fabs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)).unit();
+            const double c = std::cos(40 * M_PI / 180), sn = std::sin(40 * M_PI / 180);
+            r.N = (c * n + sn * t).unit();
+        }
+        rays.push_back(r);
+    }
+    double rmsOf[2];
+    for (int k = 0; k < 2; ++k) {
+        BendingParams bp = bendingParams(h, 1.0);
+        bp.maxIterations = 60;
+        bp.normalScale = k == 0 ? 0.0 : 10.0;
+        FloatGrid::Ptr phi = sampleFunction(
+            [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, h, 4,
+            bp.rebuild.box);
+        const BendingStats st = nb::bendingFlow(*phi, bp, pts, rays, nullptr);
+        EXPECT_TRUE(st.converged) << "scale " << bp.normalScale << ": " << st.iterations;
+        rmsOf[k] = ellipsoidRms(*phi);
+        RecordProperty(k == 0 ? "quadratic_rms_voxels" : "rms_voxels", std::to_string(rmsOf[k]));
+        RecordProperty(k == 0 ? "quadratic_iterations" : "iterations", std::to_string(st.iterations));
+    }
+    // Measured 0.587 voxel at full weight (14 steps), 0.186 with the
+    // default scale of 10 degrees (11 steps); 0.141 is what 20 right
+    // normals give (CurvatureVariationKeepsAnEllipsoid).
+    EXPECT_LT(rmsOf[1], 0.25);
+    EXPECT_LT(rmsOf[1], 0.5 * rmsOf[0]);
+}

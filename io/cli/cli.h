@@ -132,6 +132,7 @@ typedef enum opt_id {
     O_CFL,
     O_STAGES,
     O_CURVATURE_VARIATION,
+    O_NORMAL_SCALE,
     O_RECORD_EVERY,
     O_CLIP,
     O_FOG,

@@ -141,6 +141,13 @@ const opt_spec OPTIONS[] = {
      "plate's k1^2 + k2^2 (L the domain's longest side): a surface that keeps its "
      "curvature from point to point, as a triharmonic spline; 0: the thin plate alone "
      "(docs/method.md)"},
+    {O_NORMAL_SCALE, "--normal-scale", NULL, "DEG", R | D, S_FLOW, K_PARAM_REAL,
+     VSI_PARAM_NORMAL_SCALE, NULL, NULL, NULL, NULL,
+     "bending only: robust scale of the normals, in degrees: a normal that meets the "
+     "surface at its ray's hit off by an angle t pulls with weight 1/(1 + (t/s)^2), s the "
+     "larger of DEG and 3 times the median angle, so a wrong highlight or a ray that "
+     "grazes onto another part of the surface pulls little; 0: every normal at full "
+     "weight, the paper's quadratic (docs/method.md)"},
     {O_RECORD_EVERY, "--record-every", NULL, "N", R | D, S_FLOW, K_PARAM_INT,
      VSI_PARAM_RECORD_EVERY, NULL, NULL, NULL, NULL,
      "record the energies every N iterations (the report's history)"},
@@ -873,8 +880,10 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
      * bending model's with the area models, the explicit flows' with the
      * bending model (the default). */
     const int sm = (int)vsi_get_param(p, VSI_PARAM_SMOOTHING);
-    if ((sm == VSI_SMOOTH_AREA || sm == VSI_SMOOTH_VOLUME) && a->given[O_CURVATURE_VARIATION]) {
-        errf(err, n, "--curvature-variation applies to the bending model (--smoothing bending)");
+    if ((sm == VSI_SMOOTH_AREA || sm == VSI_SMOOTH_VOLUME) &&
+        (a->given[O_CURVATURE_VARIATION] || a->given[O_NORMAL_SCALE])) {
+        errf(err, n, "%s applies to the bending model (--smoothing bending)",
+             a->given[O_CURVATURE_VARIATION] ? "--curvature-variation" : "--normal-scale");
         return 0;
     }
     if (sm == VSI_SMOOTH_AUTO || sm == VSI_SMOOTH_BENDING) {
