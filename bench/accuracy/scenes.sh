@@ -48,7 +48,7 @@ scene_contour() {
 points_only() { grep -v -E '^(specular|normal|contour)' "$1"; }
 
 # ---- the study of issue 13 (docs/accuracy.md, "Smoothing models and the
-# oracle RBF"): five scenes, each a function of its seed.
+# oracle RBF"): six scenes, each a function of its seed.
 
 # 40 random points on the octant x, y, z > 0.03 of the unit sphere (the data
 # of Fig. 3, denser), points only; the domain holds the whole sphere.
@@ -65,6 +65,16 @@ scene_sunsphere() {
     local dir=$1; shift
     "$SCENE" --shape sphere:0,0,0,1 --points 12 --cameras sphere:28:3.5 --sun 0.2,0.3,1 --seed 4 \
         -o "$dir/sunsphere.txt" --truth "$dir/sunsphere.truth" "$@"
+}
+
+# A closed surface of genus one: the torus of radii 1 and 0.4 about z from 30
+# random points and the sun's highlights seen by 30 cameras on a sphere of
+# radius 3.5 (48 of them: a camera sees the highlights of both of the
+# torus's sides, some of them at grazing incidence).
+scene_torus() {
+    local dir=$1; shift
+    "$SCENE" --shape torus:0,0,0,1,0.4 --points 30 --cameras sphere:30:3.5 --sun 0.3,0.2,1 --seed 1 \
+        -o "$dir/torus.txt" --truth "$dir/torus.truth" "$@"
 }
 
 # A closed surface from points only: 30 random points on the object's ellipsoid.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # study.sh — the smoothing models side by side with the oracle's Hermite RBF
-# (issue 13): five scenes at 96 across, and a resolution sweep. Writes the
+# (issue 13): six scenes at 96 across, and a resolution sweep. Writes the
 # section "Smoothing models against the oracle RBF" of docs/accuracy.md.
 #
 #   bash study.sh BUILD_DIR OUT.md        (experiments.sh runs it; alone:
@@ -25,7 +25,7 @@ for p in "$SCENE" "$SCORE" "$RBF" "$VSI"; do [ -x "$p" ] || { echo "study: $p is
 W=$BUILD/accuracy/study
 RES=${STUDY_RES:-96}
 SWEEP=${STUDY_SWEEP:-48 96 192}
-SCENES="octant40 sunsphere object window closedpoints"
+SCENES="octant40 sunsphere object window torus closedpoints"
 SWEEP_SCENES="sunsphere object"
 PAGE_ONLY=${STUDY_PAGE_ONLY:-0}
 [ "$PAGE_ONLY" = 1 ] || rm -rf "$W"
@@ -40,6 +40,9 @@ if "$VSI" reconstruct --help 2>&1 | grep -q bending; then
     # The bending model's thin plate alone (no curvature variation) beside
     # its default, where the binary has the option.
     "$VSI" reconstruct --help 2>&1 | grep -q -- --curvature-variation && MODELS="$MODELS thinplate"
+    # ... and its normals at full weight (the paper's quadratic), at the
+    # study's size only.
+    "$VSI" reconstruct --help 2>&1 | grep -q -- --normal-scale && MODELS="$MODELS quadratic"
     MODELS="$MODELS bending"
 else
     BENDING_NOTE="This binary has no \`--smoothing bending\` (\`vsi reconstruct --help\` does not name it): its rows are left out."
@@ -59,8 +62,12 @@ score() {
     "$SCORE" --truth "$W/$2/$2.truth" --constraints "$W/$2/$2.txt" "$W/$1.vdb" >> "$W/$1.score" 2> "$W/$1.score.err" ||
         log "$1: vsi_score failed: $(cat "$W/$1.score.err")"
 }
-# The options of a model (thinplate: bending with --curvature-variation 0).
-model_args() { case $1 in thinplate) echo "--smoothing bending --curvature-variation 0" ;; *) echo "--smoothing $1" ;; esac; }
+# The options of a model (thinplate: bending with --curvature-variation 0;
+# quadratic: bending with --normal-scale 0).
+model_args() { case $1 in thinplate) echo "--smoothing bending --curvature-variation 0" ;;
+    quadratic) echo "--smoothing bending --normal-scale 0" ;; *) echo "--smoothing $1" ;; esac; }
+# The sweep's models: all but the quadratic normals'.
+SWEEP_MODELS=$(echo "$MODELS" | sed 's/ quadratic//')
 # vsi_run SCENE MODEL RES: one reconstruction, scored; a run that fails
 # (an unstable step) is scored on the last good state it wrote.
 vsi_run() {
@@ -104,7 +111,7 @@ done
 [ "$PAGE_ONLY" = 1 ] || for r in $SWEEP; do
     [ "$r" = "$RES" ] && continue
     for s in $SWEEP_SCENES; do
-        for m in $MODELS; do vsi_run "$s" "$m" "$r"; done
+        for m in $SWEEP_MODELS; do vsi_run "$s" "$m" "$r"; done
         rbf_run "$s" "$r"
     done
 done
@@ -117,7 +124,7 @@ picture() { # NAME SCENE EYE TARGET
     "$VSI" render "$W/$1.vdb" -o "$IMG/acc_study_$1.png" --constraints "$W/$2/$2.txt" --size 400x300 \
         --eye "$3" --target "$4" --up 0,0,1 -q 2> "$W/render_$1.err" || log "render $1 failed: $(cat "$W/render_$1.err")"
 }
-PICS="octant40 object"
+PICS="octant40 object torus"
 for s in $PICS; do
     case $s in octant40) e=2.4,1.9,2.1 t=0.35,0.35,0.35 ;; *) e=2.3,-2.9,2.0 t=0,0,0 ;; esac
     for m in $MODELS rbf; do picture ${s}_${m}_$RES "$s" $e $t; done
@@ -158,11 +165,11 @@ rayscell() { # NAME: mean angle at the ray hits, and hits
     echo "$(v "$1" rays_angle_mean_deg %.2f) ($(v "$1" rays_hit %d)/$n hit)"
 }
 label() { case $1 in area) echo "vsi, area" ;; volume) echo "vsi, area at fixed volume" ;;
-    thinplate) echo "vsi, bending, thin plate alone" ;; bending) echo "vsi, bending" ;; rbf) echo "**oracle Hermite RBF**" ;; esac; }
+    thinplate) echo "vsi, bending, thin plate alone" ;; quadratic) echo "vsi, bending, normals at full weight" ;; bending) echo "vsi, bending" ;; rbf) echo "**oracle Hermite RBF**" ;; esac; }
 title() { case $1 in
     octant40) echo "octant, 40 points" ;; sunsphere) echo "sphere, 12 points + 24 sun highlights" ;;
     object) echo "ellipsoid, 22 points + 25 flash highlights" ;; window) echo "window, 2 corners + 39 sun highlights" ;;
-    closedpoints) echo "ellipsoid, 30 points only" ;; esac; }
+    torus) echo "torus, 30 points + 48 sun highlights" ;; closedpoints) echo "ellipsoid, 30 points only" ;; esac; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b == "" || a == "null" || b == "null" || b + 0 == 0) print "–";
     else printf "%.2f\n", a / b }'; }
 raw() { [ -f "$W/$1.score" ] && awk -v k="$2" '$1 == k { print $2 }' "$W/$1.score"; }
@@ -183,13 +190,17 @@ unit sphere from 12 random points and the highlights of one sun seen by 24 of
 28 cameras around it; the ellipsoid (1, 0.7, 0.5) with 22 points and 25
 camera-flash highlights (Fig. 2's scene); the car window (the top of a
 cylinder of radius 10/3, within 0.003 of z = −0.15 x² on the patch) with its
-2 corners and 39 sun highlights (Fig. 1's scene); and a points-only closed
+2 corners and 39 sun highlights (Fig. 1's scene); the torus of radii 1 and
+0.4 (genus one) from 30 random points and 48 sun highlights seen by 30
+cameras around it, some at grazing incidence; and a points-only closed
 case, 30 random points on the same ellipsoid. $RES voxels across the domain.
 
 Each scene is reconstructed by \`vsi reconstruct FILE --resolution $RES --smoothing M\`
 with every other option at its default (the row "thin plate alone" is the
 bending model with \`--curvature-variation 0\`, the default until
-2026-12-18), and by the row a user would pick
+2026-12-18; "normals at full weight" is the bending model with
+\`--normal-scale 0\`, the paper's quadratic normal term, the default until
+2026-12-18, at $RES across only), and by the row a user would pick
 instead, **given the oracle**: the Hermite RBF implicit (Macêdo, Gois &
 Velho 2011) through the true position and the true normal of every
 constraint (points at their closest true point with the truth's normal,
@@ -262,7 +273,7 @@ for r in $SWEEP; do hdr="$hdr coverage at $r |" sep="$sep --- |"; done
 echo "$hdr"
 echo "$sep"
 for s in $SWEEP_SCENES; do
-    for m in $MODELS rbf; do
+    for m in $SWEEP_MODELS rbf; do
         line="| $(title "$s") | $(label $m) |"
         for r in $SWEEP; do line="$line $(v ${s}_${m}_$r rms_size)$(st=$(v ${s}_${m}_$r exit_status %d); [ "$st" != 0 ] && [ "$st" != – ] && echo " (failed)") |"; done
         prev=""
