@@ -211,6 +211,10 @@ class _ReconstructBase:
         name="Curvature variation", default=0.005, min=0.0, max=1e6, precision=4,
         description="Bending only: weight of the curvature variation beside the thin plate "
                     "(0: the thin plate alone)")
+    normal_scale: FloatProperty(
+        name="Normal scale", default=10.0, min=0.0, max=180.0, precision=1,
+        description="Bending only: robust scale of the normals, degrees: a normal far off "
+                    "the surface where its ray meets it pulls less (0: all at full weight)")
     max_stages: IntProperty(name="Super-step stages", default=16, min=1, max=64,
                             description="Area models only: Runge-Kutta-Legendre stages per "
                                         "iteration (1: explicit; 16: much faster, same rest "
@@ -242,6 +246,7 @@ class _ReconstructBase:
             p.params["max_stages"] = self.max_stages
         else:
             p.params["curvature_variation"] = float("%.7g" % self.curvature_variation)
+            p.params["normal_scale"] = float("%.7g" % self.normal_scale)
 
     def finish(self, context, result):
         path, name = self._paths
