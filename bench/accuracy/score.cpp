@@ -253,13 +253,8 @@ std::string num(double x) {
 std::string vecJson(const V3 &v) { return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]"; }
 
 const char *kindName(vsi_constraint_kind k) {
-    switch (k) {
-    case VSI_POINT: return "point";
-    case VSI_NORMAL: return "normal";
-    case VSI_SPECULAR: return "specular";
-    case VSI_CONTOUR: return "contour";
-    }
-    return "?";
+    const char *n = vsi_constraint_kind_name(k);
+    return n ? n : "?";
 }
 
 int run(int argc, char **argv) {
