@@ -1099,26 +1099,24 @@ TEST(Bending, CurvedSheetCutByTheFacesComesToRest) {
     EXPECT_TRUE(st.converged) << st.iterations << " steps";
 }
 
-// The curvature variation (docs/method.md, "Curvature variation"): the
-// ellipsoid (kA, kB, kC) from 20 points and 20 normals seen along rays,
-// started 5% outside it. The thin plate alone rounds it (the most curved ends pulled
-// in, the flat caps pushed out: its energy charges curvature itself);
-// with the curvature variation the surface keeps its curvature from datum
-// to datum, as the triharmonic spline does.
-TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
+// Data on the ellipsoid (kA, kB, kC): `points` random points, then `rays`
+// normals seen along rays from 0.5 outside (both uniform in direction).
+struct EllipsoidData {
+    std::vector<Vec3> points;
+    std::vector<nb::BendingRay> rays;
+};
+EllipsoidData ellipsoidData(unsigned seed, int points, int rays) {
     const Vec3 a(kA, kB, kC);
-    const double h = 1.0 / 20;
-    std::mt19937 g(11);
+    std::mt19937 g(seed);
     std::normal_distribution<double> N;
     auto onSurface = [&]() {
         Vec3 u(N(g), N(g), N(g));
         u.normalize();
         return Vec3(a.x() * u.x(), a.y() * u.y(), a.z() * u.z());
     };
-    std::vector<Vec3> pts;
-    for (int i = 0; i < 20; ++i) pts.push_back(onSurface());
-    std::vector<nb::BendingRay> rays;
-    for (int i = 0; i < 20; ++i) {
+    EllipsoidData d;
+    for (int i = 0; i < points; ++i) d.points.push_back(onSurface());
+    for (int i = 0; i < rays; ++i) {
         const Vec3 x = onSurface();
         Vec3 n(x.x() / (a.x() * a.x()), x.y() / (a.y() * a.y()), x.z() / (a.z() * a.z()));
         n.normalize();
@@ -1126,28 +1124,44 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
         r.origin = x + 0.5 * n;
         r.direction = -n;
         r.N = n;
-        rays.push_back(r);
+        d.rays.push_back(r);
     }
-    double rmsOf[2];
-    for (int k = 0; k < 2; ++k) {
-        BendingParams bp = bendingParams(h, 1.0);
-        bp.maxIterations = 60;
-        bp.curvatureVariation = k == 0 ? 0.0 : 0.005;
-        // The ellipsoid grown by 5%: its distance is 1.05 times the
-        // ellipsoid's at x / 1.05.
-        FloatGrid::Ptr phi = sampleFunction(
-            [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, h, 4,
-            bp.rebuild.box);
-        const BendingStats st = nb::bendingFlow(*phi, bp, pts, rays, nullptr);
-        EXPECT_TRUE(st.converged) << "beta " << bp.curvatureVariation << ": " << st.iterations;
-        rmsOf[k] = ellipsoidRms(*phi);
-        RecordProperty(k == 0 ? "thin_plate_rms_voxels" : "rms_voxels", std::to_string(rmsOf[k]));
-        RecordProperty(k == 0 ? "thin_plate_iterations" : "iterations", std::to_string(st.iterations));
-    }
+    return d;
+}
+
+// The bending flow on d from the ellipsoid grown by 5% (its distance is
+// 1.05 times the ellipsoid's at x / 1.05), h = 1/20, 60 steps at most:
+// the result's RMS distance to the ellipsoid (voxels); `name` labels the
+// recorded properties.
+double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::string &name) {
+    bp.maxIterations = 60;
+    FloatGrid::Ptr phi = sampleFunction(
+        [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, bp.h, 4, bp.rebuild.box);
+    const BendingStats st = nb::bendingFlow(*phi, bp, d.points, d.rays, nullptr);
+    EXPECT_TRUE(st.converged) << name << ": " << st.iterations;
+    const double rms = ellipsoidRms(*phi);
+    ::testing::Test::RecordProperty(name + "rms_voxels", std::to_string(rms));
+    ::testing::Test::RecordProperty(name + "iterations", std::to_string(st.iterations));
+    return rms;
+}
+
+// The curvature variation (docs/method.md, "Curvature variation"): the
+// ellipsoid from 20 points and 20 normals seen along rays, started 5%
+// outside it. The thin plate alone rounds it (the most curved ends pulled
+// in, the flat caps pushed out: its energy charges curvature itself);
+// with the curvature variation the surface keeps its curvature from datum
+// to datum, as the triharmonic spline does.
+TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
+    const EllipsoidData d = ellipsoidData(11, 20, 20);
+    BendingParams bp = bendingParams(1.0 / 20, 1.0);
+    bp.curvatureVariation = 0;
+    const double thinPlate = ellipsoidFromData(d, bp, "thin_plate_");
+    bp.curvatureVariation = 0.005;
+    const double rms = ellipsoidFromData(d, bp, "");
     // Measured 0.256 voxel with the thin plate alone, 0.141 with the
     // curvature variation (beta = 0.005, the default), both converged (12 and 10 steps).
-    EXPECT_LT(rmsOf[1], 0.2);
-    EXPECT_LT(rmsOf[1], 0.7 * rmsOf[0]);
+    EXPECT_LT(rms, 0.2);
+    EXPECT_LT(rms, 0.7 * thinPlate);
 }
 
 // The normals' robust scale (docs/method.md, "Robust normals"): the
@@ -1156,50 +1170,20 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
 // tilts the surface around its hit; with the Cauchy weight of
 // BendingParams::normalScale it pulls little once the surface settles.
 TEST(Bending, WrongNormalsPullLittle) {
-    const Vec3 a(kA, kB, kC);
-    const double h = 1.0 / 20;
-    std::mt19937 g(3);
-    std::normal_distribution<double> N;
-    auto onSurface = [&]() {
-        Vec3 u(N(g), N(g), N(g));
-        u.normalize();
-        return Vec3(a.x() * u.x(), a.y() * u.y(), a.z() * u.z());
-    };
-    std::vector<Vec3> pts;
-    for (int i = 0; i < 20; ++i) pts.push_back(onSurface());
-    std::vector<nb::BendingRay> rays;
-    for (int i = 0; i < 24; ++i) {
-        const Vec3 x = onSurface();
-        Vec3 n(x.x() / (a.x() * a.x()), x.y() / (a.y() * a.y()), x.z() / (a.z() * a.z()));
-        n.normalize();
-        nb::BendingRay r;
-        r.origin = x + 0.5 * n;
-        r.direction = -n;
-        r.N = n;
-        if (i % 6 == 0) { // wrong: turned by 40 degrees about a tangent
-            const Vec3 t = n.cross(std::fabs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)).unit();
-            const double c = std::cos(40 * M_PI / 180), sn = std::sin(40 * M_PI / 180);
-            r.N = (c * n + sn * t).unit();
-        }
-        rays.push_back(r);
+    EllipsoidData d = ellipsoidData(3, 20, 24);
+    for (size_t i = 0; i < d.rays.size(); i += 6) { // turned by 40 degrees about a tangent
+        const Vec3 n = d.rays[i].N;
+        const Vec3 t = n.cross(std::fabs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)).unit();
+        d.rays[i].N = (std::cos(40 * M_PI / 180) * n + std::sin(40 * M_PI / 180) * t).unit();
     }
-    double rmsOf[2];
-    for (int k = 0; k < 2; ++k) {
-        BendingParams bp = bendingParams(h, 1.0);
-        bp.maxIterations = 60;
-        bp.normalScale = k == 0 ? 0.0 : 10.0;
-        FloatGrid::Ptr phi = sampleFunction(
-            [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, h, 4,
-            bp.rebuild.box);
-        const BendingStats st = nb::bendingFlow(*phi, bp, pts, rays, nullptr);
-        EXPECT_TRUE(st.converged) << "scale " << bp.normalScale << ": " << st.iterations;
-        rmsOf[k] = ellipsoidRms(*phi);
-        RecordProperty(k == 0 ? "quadratic_rms_voxels" : "rms_voxels", std::to_string(rmsOf[k]));
-        RecordProperty(k == 0 ? "quadratic_iterations" : "iterations", std::to_string(st.iterations));
-    }
+    BendingParams bp = bendingParams(1.0 / 20, 1.0);
+    bp.normalScale = 0;
+    const double quadratic = ellipsoidFromData(d, bp, "quadratic_");
+    bp.normalScale = 10;
+    const double rms = ellipsoidFromData(d, bp, "");
     // Measured 0.587 voxel at full weight (14 steps), 0.186 with the
     // default scale of 10 degrees (11 steps); 0.141 is what 20 right
     // normals give (CurvatureVariationKeepsAnEllipsoid).
-    EXPECT_LT(rmsOf[1], 0.25);
-    EXPECT_LT(rmsOf[1], 0.5 * rmsOf[0]);
+    EXPECT_LT(rms, 0.25);
+    EXPECT_LT(rms, 0.5 * quadratic);
 }
