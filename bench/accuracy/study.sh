@@ -126,7 +126,7 @@ picture() { # NAME SCENE EYE TARGET
 }
 PICS="octant40 object torus"
 for s in $PICS; do
-    case $s in octant40) e=2.4,1.9,2.1 t=0.35,0.35,0.35 ;; *) e=2.3,-2.9,2.0 t=0,0,0 ;; esac
+    case $s in octant40) e=2.4,1.9,2.1 t=0.35,0.35,0.35 ;; torus) e=3.2,-4.0,3.0 t=0,0,-0.4 ;; *) e=2.3,-2.9,2.0 t=0,0,0 ;; esac
     for m in $MODELS rbf; do picture ${s}_${m}_$RES "$s" $e $t; done
 done
 
