@@ -1166,24 +1166,26 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
 
 // The normals' robust scale (docs/method.md, "Robust normals"): the
 // ellipsoid from 20 points and 24 normals seen along rays, 4 of them wrong
-// by 40 degrees (a false highlight's). At full weight each wrong normal
+// by 60 degrees (a false highlight's). At full weight each wrong normal
 // tilts the surface around its hit; with the Cauchy weight of
 // BendingParams::normalScale it pulls little once the surface settles.
 TEST(Bending, WrongNormalsPullLittle) {
     EllipsoidData d = ellipsoidData(3, 20, 24);
-    for (size_t i = 0; i < d.rays.size(); i += 6) { // turned by 40 degrees about a tangent
+    for (size_t i = 0; i < d.rays.size(); i += 6) { // turned by 60 degrees about a tangent
         const Vec3 n = d.rays[i].N;
         const Vec3 t = n.cross(std::fabs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)).unit();
-        d.rays[i].N = (std::cos(40 * M_PI / 180) * n + std::sin(40 * M_PI / 180) * t).unit();
+        d.rays[i].N = (std::cos(60 * M_PI / 180) * n + std::sin(60 * M_PI / 180) * t).unit();
     }
     BendingParams bp = bendingParams(1.0 / 20, 1.0);
     bp.normalScale = 0;
     const double quadratic = ellipsoidFromData(d, bp, "quadratic_");
     bp.normalScale = 10;
     const double rms = ellipsoidFromData(d, bp, "");
-    // Measured 0.587 voxel at full weight (14 steps), 0.186 with the
-    // default scale of 10 degrees (11 steps); 0.141 is what 20 right
+    // Measured 0.820 voxel at full weight (16 steps), 0.161 with the
+    // default scale of 10 degrees (11 steps), gcc -O2; the sanitizers'
+    // build (clang -O1) comes to other rests, 0.880 and 0.293 (a robust
+    // loss is not convex; docs/method.md). 0.141 is what 20 right
     // normals give (CurvatureVariationKeepsAnEllipsoid).
-    EXPECT_LT(rms, 0.25);
-    EXPECT_LT(rms, 0.5 * quadratic);
+    EXPECT_LT(rms, 0.35);
+    EXPECT_LT(rms, 0.4 * quadratic);
 }
