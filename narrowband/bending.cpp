@@ -1522,10 +1522,10 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
         }
         x = s.phi0;
         // Inexact steps while the zero set moves (docs/method.md, "Solve").
-        const double loosen = !(P.cgTolMotion > 0) ? 1.0
-                              : prevMax >= 0
-                                  ? std::min(P.cgLoosenMax, std::max(1.0, prevMax / P.cgTolMotion))
-                                  : P.cgLoosenFirst;
+        // The first step, with no motion measured yet, is solved to cgTol.
+        const double loosen = P.cgTolMotion > 0 && prevMax >= 0
+                                  ? std::min(100.0, std::max(1.0, prevMax / P.cgTolMotion))
+                                  : 1.0;
         const int cg = solveCG(s, &coarse, b, x, P.cgMaxIterations, P.cgTol * loosen, w);
         st.cgIterations += cg;
         // The solve's change |x - phi^k| on the voxels within a voxel of the

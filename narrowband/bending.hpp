@@ -44,13 +44,10 @@ struct BendingParams {
     int cgMaxIterations = 1000;
     double cgTol = 1e-4; // preconditioned residual of a solve, relative to the warm start's
     /// The solve's tolerance loosens with the last step's largest motion m
-    /// (voxels): cgTol * clamp(m / cgTolMotion, 1, cgLoosenMax), the first
-    /// step's, with no motion measured yet, cgTol * cgLoosenFirst (inexact
-    /// steps while the zero set moves; cgTolMotion 0: always cgTol;
+    /// (voxels): cgTol * clamp(m / cgTolMotion, 1, 100), the first step's
+    /// at cgTol (inexact steps while the zero set moves; 0: always cgTol;
     /// docs/method.md, "Solve").
-    double cgTolMotion = 0.002;
-    double cgLoosenMax = 300;
-    double cgLoosenFirst = 10;
+    double cgTolMotion = 0.01;
     int coarseSpacing = 4; // the two-level preconditioner's coarse grid, voxels (0: Jacobi)
     double rhoMax = 1e8;   // longest step (rho)
 };
