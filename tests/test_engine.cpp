@@ -1181,8 +1181,8 @@ TEST(Bending, WrongNormalsPullLittle) {
     const double quadratic = ellipsoidFromData(d, bp, "quadratic_");
     bp.normalScale = 10;
     const double rms = ellipsoidFromData(d, bp, "");
-    // Measured 0.820 voxel at full weight (16 steps), 0.161 with the
-    // default scale of 10 degrees (11 steps), gcc -O2; the sanitizers'
+    // Measured 0.817 voxel at full weight (16 steps), 0.161 with the
+    // default scale of 10 degrees (12 steps), gcc -O2; the sanitizers'
     // build (clang -O1) comes to other rests, 0.880 and 0.293 (a robust
     // loss is not convex; docs/method.md). 0.141 is what 20 right
     // normals give (CurvatureVariationKeepsAnEllipsoid).
