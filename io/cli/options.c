@@ -880,19 +880,16 @@ int apply_engine_options(const args *a, vsi_problem *p, run_cfg *cfg, char *err,
      * bending model's with the area models, the explicit flows' with the
      * bending model (the default). */
     const int sm = (int)vsi_get_param(p, VSI_PARAM_SMOOTHING);
-    if ((sm == VSI_SMOOTH_AREA || sm == VSI_SMOOTH_VOLUME) &&
-        (a->given[O_CURVATURE_VARIATION] || a->given[O_NORMAL_SCALE])) {
-        errf(err, n, "%s applies to the bending model (--smoothing bending)",
-             a->given[O_CURVATURE_VARIATION] ? "--curvature-variation" : "--normal-scale");
-        return 0;
-    }
-    if (sm == VSI_SMOOTH_AUTO || sm == VSI_SMOOTH_BENDING) {
-        for (int i = 0; i < NOPTIONS; i++) {
-            const opt_spec *o = &OPTIONS[i];
-            const int id = o->id;
-            if (!(o->commands & a->cmd->bit) || !a->given[id] ||
-                (id != O_STAGES && id != O_POINT_TERM && id != O_BALL_RADIUS))
-                continue;
+    const int bending = sm == VSI_SMOOTH_AUTO || sm == VSI_SMOOTH_BENDING;
+    for (int i = 0; i < NOPTIONS; i++) {
+        const opt_spec *o = &OPTIONS[i];
+        const int id = o->id;
+        if (!(o->commands & a->cmd->bit) || !a->given[id]) continue;
+        if (!bending && (id == O_CURVATURE_VARIATION || id == O_NORMAL_SCALE)) {
+            errf(err, n, "%s applies to the bending model (--smoothing bending)", o->name);
+            return 0;
+        }
+        if (bending && (id == O_STAGES || id == O_POINT_TERM || id == O_BALL_RADIUS)) {
             errf(err, n,
                  "%s applies to the explicit flows (--smoothing area or volume); the bending "
                  "model%s takes implicit steps",
