@@ -44,8 +44,7 @@ std::vector<vsi_residual> computeResiduals(const openvdb::FloatGrid &phi,
             r.hit_position[a] = hit.position[a];
             r.surface_normal[a] = hit.normal[a];
         }
-        const double d = std::clamp(hit.normal.dot(c.normal), -1.0, 1.0);
-        r.angle_deg = std::acos(d) * 180.0 / M_PI;
+        r.angle_deg = nb::angleTo(hit, c.normal) * 180.0 / M_PI;
     }
     return res;
 }

@@ -506,7 +506,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
         if (!touches[k])
             hit = ray.contour ? entry : firstCrossing(phi, ray.origin, ray.direction, P.worldBox);
         hits[k] = hit;
-        if (hit.hit) angle[k] = std::acos(std::clamp(hit.normal.dot(ray.N), -1.0, 1.0));
+        if (hit.hit) angle[k] = angleTo(hit, ray.N);
     }
     // The normals' robust scale (BendingParams::normalScale): the larger of
     // the floor and 3 times the median angle, so that while the surface is

@@ -13,6 +13,7 @@
 #include <openvdb/tree/LeafManager.h>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 
@@ -67,6 +68,11 @@ struct RayHit {
     Vec3 normal{0.0}; // unit surface normal grad phi/|grad phi| at the hit
     double phi = 0;   // phi at position (0 at a crossing)
 };
+/// The angle (radians) between a hit's surface normal and the unit normal
+/// N: the residual the report shows and the bending model weighs.
+inline double angleTo(const RayHit &hit, const Vec3 &N) {
+    return std::acos(std::clamp(hit.normal.dot(N), -1.0, 1.0));
+}
 /// First zero crossing of phi along o + t r (r unit, t > 0) inside the world
 /// box `box` (the domain). Marches by |phi| (a signed distance bounds the
 /// step), samples at most every half voxel near the band, then refines the
