@@ -1495,6 +1495,23 @@ bool rebuildBand(FloatGrid &phi, const BendingParams &P, bool atFaces) {
 
 } // namespace
 
+bool SettledRule::add(double rho, double energy, double motionMean) {
+    if (rho < kLongStep) {
+        atLong_.clear();
+        return false;
+    }
+    atLong_.emplace_back(energy, motionMean);
+    if (atLong_.size() < 2 * kWindow) return false;
+    double eA = 0, eB = 0, mA = 0;
+    const size_t n = atLong_.size();
+    for (size_t k = n - 2 * kWindow; k < n - kWindow; ++k) eB += atLong_[k].first;
+    for (size_t k = n - kWindow; k < n; ++k) {
+        eA += atLong_[k].first;
+        mA += atLong_[k].second;
+    }
+    return eA >= (1 - 1e-3) * eB && mA < double(kWindow) * 10 * tol_;
+}
+
 BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vector<Vec3> &points,
                          const std::vector<BendingRay> &rays,
                          const std::function<bool(const BendingProgress &)> &report) {
@@ -1505,8 +1522,7 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
     double rho = 4;
     double rhoGradual = rhoMax; // where a rejected jump to rhoMax goes back to
     Coarse coarse;
-    std::vector<std::pair<double, double>> atLong; // (energy, motion) of the long steps
-    bool reachedMax = false;
+    SettledRule settled(P.tolVoxels);
     double prevMean = -1, prevMax = -1; // the last step's mean and largest motion
     int calm = 0;
     System s;
@@ -1612,30 +1628,9 @@ BendingStats bendingFlow(FloatGrid &phi, const BendingParams &P, const std::vect
             st.converged = true;
             break;
         }
-        // Settled: once at the longest step, and at steps of 1024 or more
-        // since (a flicker that moves a voxel halves rho now and then), the
-        // energy no longer falls over two windows of 10 steps and the zero
-        // set moves back and forth by less than 10 times the tolerance a
-        // step (a floor the band rebuild keeps, not a descent;
-        // docs/method.md).
-        reachedMax = reachedMax || rho >= rhoMax;
-        if (reachedMax && rho >= 1024) {
-            atLong.emplace_back(pr.eBend + pr.ePoint + pr.eNormal, pr.motionMean);
-            if (atLong.size() >= 20) {
-                double eA = 0, eB = 0, mA = 0;
-                for (size_t k = atLong.size() - 20; k < atLong.size() - 10; ++k)
-                    eB += atLong[k].first;
-                for (size_t k = atLong.size() - 10; k < atLong.size(); ++k) {
-                    eA += atLong[k].first;
-                    mA += atLong[k].second;
-                }
-                if (eA >= (1 - 1e-3) * eB && mA < 10 * 10 * P.tolVoxels) {
-                    st.settled = true;
-                    break;
-                }
-            }
-        } else {
-            atLong.clear();
+        if (settled.add(rho, pr.eBend + pr.ePoint + pr.eNormal, pr.motionMean)) {
+            st.settled = true;
+            break;
         }
         // Step length: longer while the zero set moves little, shorter when
         // the motion nears the band's half-width; under a tenth of a voxel

@@ -74,6 +74,27 @@ struct BendingStats {
     BendingProgress last;
 };
 
+/// The outer loop's "settled" stop (docs/method.md, "Outer loop"): over
+/// 2 x kWindow steps in a row of rho >= kLongStep (a flicker that moves a
+/// voxel halves rho now and then; a limit cycle, rays hitting and missing
+/// by turns, keeps it below the longest), the energy's mean over the last
+/// kWindow steps is not below the kWindow before (within 1e-3) while the
+/// zero set moves less than 10 x tolVoxels a step on average: a floor the
+/// band rebuild keeps, or a cycle, not a descent.
+class SettledRule {
+public:
+    static constexpr double kLongStep = 1024;
+    static constexpr size_t kWindow = 10;
+    explicit SettledRule(double tolVoxels) : tol_(tolVoxels) {}
+    /// One outer step at length rho with its energy and mean motion
+    /// (voxels); true once settled.
+    bool add(double rho, double energy, double motionMean);
+
+private:
+    double tol_;
+    std::vector<std::pair<double, double>> atLong_; // (energy, motion) since rho >= kLongStep
+};
+
 /// Runs the outer loop on phi (a signed-distance band, rebuilt on return).
 /// report is called after every outer iteration; returning false cancels.
 BendingStats bendingFlow(FloatGrid &phi, const BendingParams &p, const std::vector<Vec3> &points,

@@ -1189,3 +1189,30 @@ TEST(Bending, WrongNormalsPullLittle) {
     EXPECT_LT(rms, 0.35);
     EXPECT_LT(rms, 0.4 * quadratic);
 }
+
+// The settled rule (nb::SettledRule) on the limit cycle measured on a
+// superellipsoid from 12 points and 40 highlights with the quadratic
+// normals (--normal-scale 0, 64 across; docs/method.md, "Outer loop"): one
+// ray hitting and missing by turns, period 8, the step between 2048 and
+// 1e6, never the longest. It stopped only with the step at the longest,
+// so this ran to the iteration cap.
+TEST(Bending, SettledRuleStopsACycleBelowTheLongestStep) {
+    const double rho[8] = {2048, 8192, 65536, 262144, 1048576, 262144, 16384, 4096};
+    const double e[8] = {5.59, 5.87, 5.75, 5.73, 5.78, 5.83, 5.91, 6.05};
+    const double m[8] = {0.16, 0.096, 0.033, 0.03, 0.019, 0.015, 0.011, 0.015};
+    const double tol = 0.02; // voxels: the default tolerance's
+    nb::SettledRule cycle(tol);
+    int stopped = -1;
+    for (int k = 0; k < 200 && stopped < 0; ++k)
+        if (cycle.add(rho[k % 8], e[k % 8], m[k % 8])) stopped = k;
+    EXPECT_EQ(stopped, 2 * int(nb::SettledRule::kWindow) - 1);
+    // Not a descent at the same steps (1% a step), nor the cycle where
+    // the step dips below kLongStep once a period (a fresh window each
+    // time), nor one that moves over 10 x the tolerance a step.
+    nb::SettledRule descent(tol), dips(tol), moving(tol);
+    for (int k = 0; k < 200; ++k) {
+        EXPECT_FALSE(descent.add(rho[k % 8], 10 * std::pow(0.99, k), m[k % 8])) << k;
+        EXPECT_FALSE(dips.add(k % 8 == 0 ? 512 : rho[k % 8], e[k % 8], m[k % 8])) << k;
+        EXPECT_FALSE(moving.add(rho[k % 8], e[k % 8], 10.5 * tol)) << k;
+    }
+}
