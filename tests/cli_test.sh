@@ -538,7 +538,7 @@ rm -rf out/* out/.[!.]*
 pid=$!
 wait_for_flow "$T/q.err" $pid || bad "second SIGINT: the solve did not start: $(cat "$T/q.err")"
 kill -INT $pid
-sleep 0.01
+sleep 0.5 # past the repeat window (below)
 kill -INT $pid 2>/dev/null
 wait $pid
 rc=$?
@@ -548,6 +548,31 @@ if [ -e out/q.vdb ]; then
     "$VSI" info out/q.vdb >/dev/null 2>&1 && ok || bad "second SIGINT left a broken out/q.vdb"
 fi
 if [ -e out/q.json ]; then check "second SIGINT left a broken report" json_ok out/q.json; fi
+rm -rf out/* out/.[!.]*
+
+# A repeat of the first signal at once is the same request, not a second
+# one: timeout(1) sends its signal to the program, then to its process group
+# (microseconds apart; here 50 ms, so that the first has surely been taken).
+# The outputs are written from the state at the stop.
+"$VSI" reconstruct good.txt -o out/p.vdb --report out/p.json --resolution 32 --init sphere \
+    --iterations 100000000 --tolerance 0 >/dev/null 2>"$T/p.err" &
+pid=$!
+wait_for_flow "$T/p.err" $pid || bad "repeated SIGTERM: the solve did not start: $(cat "$T/p.err")"
+kill -TERM $pid
+sleep 0.05
+kill -TERM $pid 2>/dev/null
+wait $pid
+rc=$?
+[ $rc = 130 ] && ok || bad "repeated SIGTERM: exit $rc, want 130: $(cat "$T/p.err")"
+"$VSI" info out/p.vdb >/dev/null 2>&1 && ok || bad "repeated SIGTERM: out/p.vdb not written: $(cat "$T/p.err")"
+check "repeated SIGTERM: the report" json_ok out/p.json
+timeout -s TERM 5 "$VSI" reconstruct good.txt -o out/t.vdb --report out/t.json --resolution 32 \
+    --init sphere --iterations 100000000 --tolerance 0 >/dev/null 2>"$T/t.err"
+rc=$?
+[ $rc = 124 ] && ok || bad "under timeout: exit $rc, want timeout's 124: $(cat "$T/t.err")"
+grep -qF "cancelled (SIGTERM)" "$T/t.err" && ok || bad "under timeout: not stopped with the outputs: $(cat "$T/t.err")"
+"$VSI" info out/t.vdb >/dev/null 2>&1 && ok || bad "under timeout: out/t.vdb not written whole"
+check "under timeout: the report" json_ok out/t.json
 set +m
 rm -rf out/* out/.[!.]*
 

@@ -66,14 +66,29 @@ const char *signal_name(int sig) {
     }
 }
 
+/* Seconds on the monotonic clock. */
+static double monotonic_seconds(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* A repeat of the first signal within this many seconds is the same
+ * request, not a second one: timeout(1) sends its signal to the program and
+ * then to its own process group, which holds the program, microseconds
+ * apart (docs/cli.md, "Signals"). */
+#define SIGNAL_REPEAT_WINDOW 0.25
+
 static void *signal_thread(void *arg) {
     sigset_t set = *(sigset_t *)arg;
     free(arg);
+    double first_at = 0;
     for (;;) {
         int sig = 0;
         if (sigwait(&set, &sig) != 0) continue;
         int expected = 0;
         if (atomic_compare_exchange_strong(&g_signal, &expected, sig)) {
+            first_at = monotonic_seconds();
             if (!g_quiet_signals) {
                 static const char *const what[] = {
                     "stopping before the solve; nothing will be written",
@@ -94,6 +109,7 @@ static void *signal_thread(void *arg) {
             }
             continue;
         }
+        if (sig == expected && monotonic_seconds() - first_at < SIGNAL_REPEAT_WINDOW) continue;
         /* Second signal: nothing partial may remain. The lock waits out a
          * commit in progress (whose outputs are then whole). */
         pthread_mutex_lock(&g_stage_mu);
