@@ -531,17 +531,23 @@ else
 fi
 rm -rf out/* out/.[!.]*
 
+# signal_twice NAME SIG GAP: a long solve writing out/NAME.vdb and .json,
+# SIG once it runs, SIG again GAP seconds later; rc is its exit status.
+signal_twice() {
+    "$VSI" reconstruct good.txt -o "out/$1.vdb" --report "out/$1.json" --resolution 32 --init sphere \
+        --iterations 100000000 --tolerance 0 >/dev/null 2>"$T/$1.err" &
+    local pid=$!
+    wait_for_flow "$T/$1.err" $pid || bad "$1: the solve did not start: $(cat "$T/$1.err")"
+    kill -"$2" $pid
+    sleep "$3"
+    kill -"$2" $pid 2>/dev/null
+    wait $pid
+    rc=$?
+}
+
 # A second signal quits at once: exit 130, nothing partial (no staging
 # directory; whatever exists re-reads whole).
-"$VSI" reconstruct good.txt -o out/q.vdb --report out/q.json --resolution 32 --init sphere \
-    --iterations 100000000 --tolerance 0 >/dev/null 2>"$T/q.err" &
-pid=$!
-wait_for_flow "$T/q.err" $pid || bad "second SIGINT: the solve did not start: $(cat "$T/q.err")"
-kill -INT $pid
-sleep 0.5 # past the repeat window (below)
-kill -INT $pid 2>/dev/null
-wait $pid
-rc=$?
+signal_twice q INT 0.5 # past the repeat window (below)
 [ $rc = 130 ] && ok || bad "second SIGINT: exit $rc, want 130: $(cat "$T/q.err")"
 [ -z "$(ls -A out | grep vsi-tmp)" ] && ok || bad "second SIGINT left staging directories: $(ls -A out)"
 if [ -e out/q.vdb ]; then
@@ -554,15 +560,7 @@ rm -rf out/* out/.[!.]*
 # one: timeout(1) sends its signal to the program, then to its process group
 # (microseconds apart; here 50 ms, so that the first has surely been taken).
 # The outputs are written from the state at the stop.
-"$VSI" reconstruct good.txt -o out/p.vdb --report out/p.json --resolution 32 --init sphere \
-    --iterations 100000000 --tolerance 0 >/dev/null 2>"$T/p.err" &
-pid=$!
-wait_for_flow "$T/p.err" $pid || bad "repeated SIGTERM: the solve did not start: $(cat "$T/p.err")"
-kill -TERM $pid
-sleep 0.05
-kill -TERM $pid 2>/dev/null
-wait $pid
-rc=$?
+signal_twice p TERM 0.05
 [ $rc = 130 ] && ok || bad "repeated SIGTERM: exit $rc, want 130: $(cat "$T/p.err")"
 "$VSI" info out/p.vdb >/dev/null 2>&1 && ok || bad "repeated SIGTERM: out/p.vdb not written: $(cat "$T/p.err")"
 check "repeated SIGTERM: the report" json_ok out/p.json
