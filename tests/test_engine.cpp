@@ -1192,10 +1192,10 @@ TEST(Bending, WrongNormalsPullLittle) {
 
 // The settled rule (nb::SettledRule) on the limit cycle measured on a
 // superellipsoid from 12 points and 40 highlights with the quadratic
-// normals (--normal-scale 0, 64 across; docs/method.md, "Outer loop"): one
+// normals (--normal-scale 0, 96 across; docs/method.md, "Outer loop"): one
 // ray hitting and missing by turns, period 8, the step between 2048 and
-// 1e6, never the longest. It stopped only with the step at the longest,
-// so this ran to the iteration cap.
+// 1e6, never the longest. The rule before waited for the longest step, and
+// that run was still going after 699 fine steps (cancelled at 300 s).
 TEST(Bending, SettledRuleStopsACycleBelowTheLongestStep) {
     const double rho[8] = {2048, 8192, 65536, 262144, 1048576, 262144, 16384, 4096};
     const double e[8] = {5.59, 5.87, 5.75, 5.73, 5.78, 5.83, 5.91, 6.05};
