@@ -1145,6 +1145,17 @@ double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::st
     return rms;
 }
 
+/// The ellipsoid from d with one parameter of the bending model at off,
+/// its results recorded under offName, then at on: {RMS off, RMS on}.
+std::pair<double, double> ellipsoidOffOn(const EllipsoidData &d, double BendingParams::*knob,
+                                         double off, double on, const std::string &offName) {
+    BendingParams bp = bendingParams(1.0 / 20, 1.0);
+    bp.*knob = off;
+    const double rmsOff = ellipsoidFromData(d, bp, offName);
+    bp.*knob = on;
+    return {rmsOff, ellipsoidFromData(d, bp, "")};
+}
+
 // The curvature variation (docs/method.md, "Curvature variation"): the
 // ellipsoid from 20 points and 20 normals seen along rays, started 5%
 // outside it. The thin plate alone rounds it (the most curved ends pulled
@@ -1153,11 +1164,8 @@ double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::st
 // to datum, as the triharmonic spline does.
 TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
     const EllipsoidData d = ellipsoidData(11, 20, 20);
-    BendingParams bp = bendingParams(1.0 / 20, 1.0);
-    bp.curvatureVariation = 0;
-    const double thinPlate = ellipsoidFromData(d, bp, "thin_plate_");
-    bp.curvatureVariation = 0.005;
-    const double rms = ellipsoidFromData(d, bp, "");
+    const auto [thinPlate, rms] =
+        ellipsoidOffOn(d, &BendingParams::curvatureVariation, 0, 0.005, "thin_plate_");
     // Measured 0.256 voxel with the thin plate alone, 0.141 with the
     // curvature variation (beta = 0.005, the default), both converged (12 and 10 steps).
     EXPECT_LT(rms, 0.2);
@@ -1176,11 +1184,8 @@ TEST(Bending, WrongNormalsPullLittle) {
         const Vec3 t = n.cross(std::fabs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0)).unit();
         d.rays[i].N = (std::cos(60 * M_PI / 180) * n + std::sin(60 * M_PI / 180) * t).unit();
     }
-    BendingParams bp = bendingParams(1.0 / 20, 1.0);
-    bp.normalScale = 0;
-    const double quadratic = ellipsoidFromData(d, bp, "quadratic_");
-    bp.normalScale = 10;
-    const double rms = ellipsoidFromData(d, bp, "");
+    const auto [quadratic, rms] =
+        ellipsoidOffOn(d, &BendingParams::normalScale, 0, 10, "quadratic_");
     // Measured 0.817 voxel at full weight (16 steps), 0.161 with the
     // default scale of 10 degrees (12 steps), gcc -O2; the sanitizers'
     // build (clang -O1) comes to other rests, 0.880 and 0.293 (a robust
