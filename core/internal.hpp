@@ -48,6 +48,7 @@ struct vsi_problem_s {
     vsi_sdf_fn initFn = nullptr;
     void *initUser = nullptr;
     openvdb::FloatGrid::Ptr initGrid; // from vsi_set_init_vdb
+    bool refinement = false;          // initGrid is a coarser level's rest (solve)
 };
 
 struct vsi_result_s {

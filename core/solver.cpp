@@ -610,8 +610,8 @@ void Solver::explicitFlow(vsi_smoothing sm) {
 // The bending model (narrowband/bending.hpp): linearly implicit steps, the
 // band rebuilt and the rays re-intersected between them.
 void Solver::bendingFlow() {
-    const nb::BendingParams bp =
-        bendingParams(par_, L_, h_, rebuildOptions(0), interior_, worldBox_);
+    nb::BendingParams bp = bendingParams(par_, L_, h_, rebuildOptions(0), interior_, worldBox_);
+    if (prob_.refinement) bp.distanceWeight = nb::kDistanceWeightRefine;
     std::vector<nb::BendingRay> rays;
     for (size_t i : rays_) {
         const Constraint &c = prob_.constraints[i];
@@ -761,6 +761,7 @@ vsi_status solve(const vsi_problem &p, vsi_progress_fn progress, void *user, vsi
     vsi_problem_s finer = p;
     finer.initGrid = c->grid;
     finer.initFn = nullptr;
+    finer.refinement = true;
     finer.params.v[VSI_PARAM_INIT] = VSI_INIT_USER;
     vsi_result *f = nullptr;
     Solver s(finer, progress, user);

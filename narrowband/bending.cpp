@@ -49,9 +49,9 @@ struct Row {
 // Unknowns in blocks of this many: per-block partial sums added in block
 // order make every reduction independent of the thread count.
 constexpr size_t kBlock = 2048;
-// Weight of the distance-keeping term against lambda_B / h^2 (measured:
-// docs/method.md).
-constexpr double kEikonal = 4;
+// Weight of the band-edge rows against lambda_B / h^2 (the distance term's
+// on S is BendingParams::distanceWeight; measured: docs/method.md).
+constexpr double kEdge = 4;
 
 struct System {
     size_t n = 0;
@@ -78,7 +78,7 @@ struct System {
     std::vector<RowEntry> rowEntry;
     size_t nPointRows = 0; // rows [0, nPointRows): points; then the normals'
     // The band edge's rows (edgeRows), one an unknown outside S at most:
-    // c_E (sum_a c_a (x_i - x_j_a) - b)^2 over the neighbours j_a (n: none).
+    // c_Edge (sum_a c_a (x_i - x_j_a) - b)^2 over the neighbours j_a (n: none).
     struct EdgeRow {
         uint32_t j[3];
         double c[3];
@@ -88,7 +88,7 @@ struct System {
     std::vector<EdgeRow> edge;
     std::vector<openvdb::Vec3f>
         nrm; // unit grad phi^k at every unknown (the grid's central differences)
-    double cB = 0, cMu = 0, cE = 0, h = 0;
+    double cB = 0, cMu = 0, cE = 0, cEdge = 0, h = 0;
     double cV = 0; // the curvature variation's weight (0: the thin plate alone)
     int raysHit = 0;
     size_t blocks() const { return (n + kBlock - 1) / kBlock; }
@@ -256,7 +256,7 @@ void rowsTranspose(System &s);
 /// the proximal term, a mode of energy ~ 1/rho (measured: CG's iterations
 /// grew as sqrt(rho), docs/method.md). Its change is kept constant along
 /// the normal instead, one-sided towards the zero set:
-/// c_E (sum_a |n_a| (x_e - x_a) / h)^2, x_a its neighbour on axis a on the
+/// c_Edge (sum_a |n_a| (x_e - x_a) / h)^2, x_a its neighbour on axis a on the
 /// zero set's side (at a domain's face, where that one is missing, the
 /// other side's with the opposite sign: a row missing an axis would hold
 /// the change constant along the wrong direction), the change of phi^k
@@ -333,13 +333,13 @@ inline double edgeValue(const System &s, uint32_t i, const System::EdgeRow &r, c
     return v;
 }
 
-/// ve = c_E times each edge row's value on x.
+/// ve = c_Edge times each edge row's value on x.
 void edgeValues(const System &s, const double *x, std::vector<double> &ve) {
     ve.resize(s.edge.size());
     forBlocks(s.n, [&](size_t lo, size_t hi) {
         for (size_t i = lo; i < hi; ++i)
             if (s.edgeOf[i] != UINT32_MAX)
-                ve[s.edgeOf[i]] = s.cE * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], x);
+                ve[s.edgeOf[i]] = s.cEdge * edgeValue(s, uint32_t(i), s.edge[s.edgeOf[i]], x);
     });
 }
 
@@ -458,7 +458,8 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
     // The distance property kept: (n^k . grad_h (phi - phi^k))^2, the
     // change constant along the normals (a stabiliser: weight in units of
     // the bending's stiffness at the voxel scale).
-    s.cE = kEikonal * P.lambdaB / (h * h) * h * h * h / T;
+    s.cE = P.distanceWeight * P.lambdaB / (h * h) * h * h * h / T;
+    s.cEdge = kEdge * P.lambdaB / (h * h) * h * h * h / T;
     // The curvature variation, lambda_B beta L^2 int |grad_Gamma H|^2
     // (docs/method.md, "Curvature variation"): L^2 makes it dimensionless.
     s.cV = P.lambdaB * P.curvatureVariation * P.L * P.L * h * h * h / T;
@@ -571,7 +572,7 @@ void buildSystem(const FloatGrid &phi, const BendingParams &P, double rho,
             }
             double e = 0;
             forEdgeRowsAt(s, u, [&](uint32_t, double c) { e += c * c; });
-            s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h) + s.cE * e;
+            s.diag[i] = s.cB * d * ih4 + s.cMu + s.cE * 0.5 / (h * h) + s.cEdge * e;
             if (s.cV > 0) s.diag[i] += s.cV * variationDiagonal(s, u) * ih4 / (4 * h * h);
         }
     });
@@ -950,7 +951,7 @@ template <typename F> void ownedTerms(const System &s, uint32_t i, const Local &
             pos[cnt] = p;
             c[cnt++] = -r.c[a];
         }
-        f(s.cE, pos, c, cnt);
+        f(s.cEdge, pos, c, cnt);
     }
 }
 

@@ -22,6 +22,8 @@ struct BendingRay {
     bool contour = false;             // eq. 2: met at its tangency, not its crossing
 };
 
+constexpr double kDistanceWeightStart = 4, kDistanceWeightRefine = 16;
+
 struct BendingParams {
     double h = 0;            // voxel size
     double L = 1;            // the domain's longest side (unit invariance)
@@ -48,6 +50,13 @@ struct BendingParams {
     /// at cgTol (inexact steps while the zero set moves; 0: always cgTol;
     /// docs/method.md, "Solve").
     double cgTolMotion = 0.01;
+    /// The distance-keeping term's weight on S, k_E in units of lambda_B/h^2
+    /// (docs/method.md, "The distance term's weight"): it holds the band's
+    /// normal profile, the solves' slowest modes, so a stiffer one speeds
+    /// them, but it also holds the band's topology: 4 where the surface
+    /// still travels (from the initial surface), 16 on a level that starts
+    /// from a coarser level's rest (kDistanceWeightRefine).
+    double distanceWeight = kDistanceWeightStart;
     int coarseSpacing = 4; // the two-level preconditioner's coarse grid, voxels (0: Jacobi)
     double rhoMax = 1e8;   // longest step (rho)
 };

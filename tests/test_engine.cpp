@@ -1132,12 +1132,14 @@ EllipsoidData ellipsoidData(unsigned seed, int points, int rays) {
 // The bending flow on d from the ellipsoid grown by 5% (its distance is
 // 1.05 times the ellipsoid's at x / 1.05), h = 1/20, 60 steps at most:
 // the result's RMS distance to the ellipsoid (voxels); `name` labels the
-// recorded properties.
-double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::string &name) {
+// recorded properties (and the run's statistics in *stats).
+double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::string &name,
+                         BendingStats *stats = nullptr) {
     bp.maxIterations = 60;
     FloatGrid::Ptr phi = sampleFunction(
         [](const Vec3 &x) { return 1.05 * ellipsoidDistance(x / 1.05); }, bp.h, 4, bp.rebuild.box);
     const BendingStats st = nb::bendingFlow(*phi, bp, d.points, d.rays, nullptr);
+    if (stats) *stats = st;
     EXPECT_TRUE(st.converged) << name << ": " << st.iterations;
     const double rms = ellipsoidRms(*phi);
     ::testing::Test::RecordProperty(name + "rms_voxels", std::to_string(rms));
@@ -1170,6 +1172,27 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
     // curvature variation (beta = 0.005, the default), both converged (12 and 10 steps).
     EXPECT_LT(rms, 0.2);
     EXPECT_LT(rms, 0.7 * thinPlate);
+}
+
+// The distance term's weight (docs/method.md, "The distance term's
+// weight"): from a start near its rest, as a level started from a coarser
+// level's, the stiffer weight of a refinement holds the band's normal
+// profile, the solves' slowest modes, and comes to the same rest in fewer
+// CG iterations. The ellipsoid from 20 points and 20 normals, started 5%
+// outside it: measured 867 CG iterations at k_E = 4 and 528 at 16, RMS
+// 0.141 and 0.143 voxel, both converged in 10 steps.
+TEST(Bending, StifferDistanceTermSpeedsARefinement) {
+    const EllipsoidData d = ellipsoidData(11, 20, 20);
+    BendingParams bp = bendingParams(1.0 / 20, 1.0);
+    BendingStats start, refine;
+    bp.distanceWeight = nb::kDistanceWeightStart;
+    const double rms0 = ellipsoidFromData(d, bp, "start_", &start);
+    bp.distanceWeight = nb::kDistanceWeightRefine;
+    const double rms1 = ellipsoidFromData(d, bp, "refine_", &refine);
+    RecordProperty("cg_start", std::to_string(start.cgIterations));
+    RecordProperty("cg_refine", std::to_string(refine.cgIterations));
+    EXPECT_LT(double(refine.cgIterations), 0.8 * double(start.cgIterations));
+    EXPECT_LT(std::fabs(rms1 - rms0), 0.05) << rms0 << " " << rms1;
 }
 
 // The normals' robust scale (docs/method.md, "Robust normals"): the
