@@ -1148,14 +1148,16 @@ double ellipsoidFromData(const EllipsoidData &d, BendingParams bp, const std::st
 }
 
 /// The ellipsoid from d with one parameter of the bending model at off,
-/// its results recorded under offName, then at on: {RMS off, RMS on}.
+/// its results recorded under offName, then at on: {RMS off, RMS on} (and
+/// the two runs' statistics in stats[0], stats[1]).
 std::pair<double, double> ellipsoidOffOn(const EllipsoidData &d, double BendingParams::*knob,
-                                         double off, double on, const std::string &offName) {
+                                         double off, double on, const std::string &offName,
+                                         BendingStats *stats = nullptr) {
     BendingParams bp = bendingParams(1.0 / 20, 1.0);
     bp.*knob = off;
-    const double rmsOff = ellipsoidFromData(d, bp, offName);
+    const double rmsOff = ellipsoidFromData(d, bp, offName, stats);
     bp.*knob = on;
-    return {rmsOff, ellipsoidFromData(d, bp, "")};
+    return {rmsOff, ellipsoidFromData(d, bp, "", stats ? stats + 1 : nullptr)};
 }
 
 // The curvature variation (docs/method.md, "Curvature variation"): the
@@ -1183,15 +1185,13 @@ TEST(Bending, CurvatureVariationKeepsAnEllipsoid) {
 // 0.141 and 0.143 voxel, both converged in 10 steps.
 TEST(Bending, StifferDistanceTermSpeedsARefinement) {
     const EllipsoidData d = ellipsoidData(11, 20, 20);
-    BendingParams bp = bendingParams(1.0 / 20, 1.0);
-    BendingStats start, refine;
-    bp.distanceWeight = nb::kDistanceWeightStart;
-    const double rms0 = ellipsoidFromData(d, bp, "start_", &start);
-    bp.distanceWeight = nb::kDistanceWeightRefine;
-    const double rms1 = ellipsoidFromData(d, bp, "refine_", &refine);
-    RecordProperty("cg_start", std::to_string(start.cgIterations));
-    RecordProperty("cg_refine", std::to_string(refine.cgIterations));
-    EXPECT_LT(double(refine.cgIterations), 0.8 * double(start.cgIterations));
+    BendingStats st[2];
+    const auto [rms0, rms1] =
+        ellipsoidOffOn(d, &BendingParams::distanceWeight, nb::kDistanceWeightStart,
+                       nb::kDistanceWeightRefine, "start_", st);
+    RecordProperty("cg_start", std::to_string(st[0].cgIterations));
+    RecordProperty("cg_refine", std::to_string(st[1].cgIterations));
+    EXPECT_LT(double(st[1].cgIterations), 0.8 * double(st[0].cgIterations));
     EXPECT_LT(std::fabs(rms1 - rms0), 0.05) << rms0 << " " << rms1;
 }
 

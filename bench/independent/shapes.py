@@ -202,30 +202,19 @@ class Shape:
 
 # ---------------------------------------------------------------- shapes
 
-class SuperEllipsoid(Shape):
-    """|x/a|^4 + |y/b|^4 + |z/c|^4 = 1."""
-    name = "superellipsoid"
-    a, b, c = 1.0, 0.8, 0.6
-    bbox = ((-1.0, -0.8, -0.6), (1.0, 0.8, 0.6))
+class PowerEllipsoid(Shape):
+    """|x/a|^k + |y/b|^k + |z/c|^k = 1 (k even: 2 an ellipsoid, 4 a superellipsoid)."""
+
+    def __init__(self, name, axes, k):
+        self.name, self.axes, self.k = name, axes, k
+        self.bbox = (tuple(-x for x in axes), tuple(axes))
 
     def f(self, p):
-        return (p[0] / self.a) ** 4 + (p[1] / self.b) ** 4 + (p[2] / self.c) ** 4 - 1.0
+        return sum((p[i] / self.axes[i]) ** self.k for i in range(3)) - 1.0
 
     def grad(self, p):
-        return (4 * p[0] ** 3 / self.a ** 4, 4 * p[1] ** 3 / self.b ** 4,
-                4 * p[2] ** 3 / self.c ** 4)
-
-
-class FlatEllipsoid(Shape):
-    name = "flatellipsoid"
-    a, b, c = 1.3, 0.9, 0.35
-    bbox = ((-1.3, -0.9, -0.35), (1.3, 0.9, 0.35))
-
-    def f(self, p):
-        return (p[0] / self.a) ** 2 + (p[1] / self.b) ** 2 + (p[2] / self.c) ** 2 - 1.0
-
-    def grad(self, p):
-        return (2 * p[0] / self.a ** 2, 2 * p[1] / self.b ** 2, 2 * p[2] / self.c ** 2)
+        k = self.k
+        return tuple(k * p[i] ** (k - 1) / self.axes[i] ** k for i in range(3))
 
 
 class RadialShape(Shape):
@@ -359,9 +348,9 @@ class Torus(Shape):
 
 
 SHAPES = {
-    "superellipsoid": SuperEllipsoid,
+    "superellipsoid": lambda: PowerEllipsoid("superellipsoid", (1.0, 0.8, 0.6), 4),
     "peanut": Peanut,
-    "flatellipsoid": FlatEllipsoid,
+    "flatellipsoid": lambda: PowerEllipsoid("flatellipsoid", (1.3, 0.9, 0.35), 2),
     "bumpy": Bumpy,
     "torus": Torus,
 }
@@ -371,6 +360,6 @@ def get(name):
     if name not in SHAPES:
         raise SystemExit("unknown shape %r (one of %s)" % (name, ", ".join(SHAPES)))
     cls = SHAPES[name]
-    if cls.bbox is None:
+    if getattr(cls, "bbox", False) is None:
         cls.bbox = _bumpy_bbox()
     return cls()
