@@ -305,7 +305,16 @@ vsi_status Solver::initialSurface() {
         rebuild();
         if (!zhaoFlow()) return VSI_ERR_NUMERICAL;
     }
-    rebuild();
+    // The bending model's start is rebuilt as its steps are: where the band
+    // reaches the faces, the voxels near a face keep their values (free
+    // faces; a start rebuilt by the sweep took 11-15 fine steps to relax
+    // there: docs/method.md, "A level's start at the free faces").
+    if (resolveSmoothing() == VSI_SMOOTH_BENDING && nb::reachesFaces(*phi_, interior_)) {
+        ws_.invalidate();
+        nb::rebuildBandInPlace(*phi_, nb::bendingRebuild(rebuildOptions(0), interior_, true));
+        nb::applyNeumann(*phi_, interior_);
+    } else
+        rebuild();
     if (phi_->activeVoxelCount() == 0)
         return setError(VSI_ERR_INVALID_ARGUMENT,
                         "the initial surface does not cross the domain: no band voxel");

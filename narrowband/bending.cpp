@@ -1469,6 +1469,20 @@ void writeBack(FloatGrid &phi, const CoordBBox &interior, const std::vector<doub
             if (interior.isInside(v.getCoord())) v.setValue(float(x[i++]));
 }
 
+} // namespace
+
+RebuildOptions bendingRebuild(const RebuildOptions &base, const CoordBBox &interior, bool atFaces) {
+    RebuildOptions o = base;
+    o.sweepFromPins = true;
+    if (atFaces) {
+        o.keepValuesOutside = interior;
+        o.keepValuesOutside.expand(-base.halfWidth);
+    }
+    return o;
+}
+
+namespace {
+
 /// The ghost layer's depth beyond the interior (P.rebuild.box's).
 int ghostDepth(const BendingParams &P) { return P.interior.min().x() - P.rebuild.box.min().x(); }
 
@@ -1480,13 +1494,7 @@ int ghostDepth(const BendingParams &P) { return P.interior.min().x() - P.rebuild
 /// continuation) and the ghost layer is the linear continuation again.
 /// Returns whether the rebuilt band reaches a face.
 bool rebuildBand(FloatGrid &phi, const BendingParams &P, bool atFaces) {
-    RebuildOptions o = P.rebuild;
-    o.sweepFromPins = true;
-    if (atFaces) {
-        o.keepValuesOutside = P.interior;
-        o.keepValuesOutside.expand(-P.rebuild.halfWidth);
-    }
-    rebuildBandInPlace(phi, o);
+    rebuildBandInPlace(phi, bendingRebuild(P.rebuild, P.interior, atFaces));
     const bool reached = applyLinearFaces(phi, P.interior, ghostDepth(P));
 #ifdef __GLIBC__
     malloc_trim(0);

@@ -104,6 +104,13 @@ private:
     std::vector<std::pair<double, double>> atLong_; // (energy, motion) since rho >= kLongStep
 };
 
+/// The bending model's band rebuild (docs/method.md, "Band rebuild from the
+/// pins", "Free faces"): swept from the pins; where the band reaches the
+/// domain's faces (atFaces), the voxels within the band's half-width of a
+/// face keep their values (a sweep would measure their distance to the
+/// surface cut at the face, not to its continuation).
+RebuildOptions bendingRebuild(const RebuildOptions &base, const CoordBBox &interior, bool atFaces);
+
 /// Runs the outer loop on phi (a signed-distance band, rebuilt on return).
 /// report is called after every outer iteration; returning false cancels.
 BendingStats bendingFlow(FloatGrid &phi, const BendingParams &p, const std::vector<Vec3> &points,

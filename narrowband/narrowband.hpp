@@ -140,6 +140,9 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
 /// on along its tangent plane there. Returns false, phi untouched, when no
 /// active voxel lies on the interior's boundary.
 bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth);
+/// Whether an active voxel lies on the boundary of `interior` (the band
+/// reaches the domain's faces).
+bool reachesFaces(const FloatGrid &phi, const CoordBBox &interior);
 
 /// A level-set grid from a signed distance function sampled on the band of
 /// width halfWidth around its zero set, within `box` (index space).

@@ -715,11 +715,10 @@ void applyNeumann(FloatGrid &phi, const CoordBBox &interior,
     });
 }
 
-bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth) {
-    TreeT &tree = phi.tree();
-    const float bg = tree.background();
-    const Coord lo = interior.min(), hi = interior.max();
-    // The active voxels on the interior's boundary, in the tree's order.
+namespace {
+
+/// The active voxels on the interior's boundary, in the tree's order.
+std::vector<Coord> rimVoxels(const TreeT &tree, const CoordBBox &interior) {
     std::vector<Coord> rim;
     CoordBBox inner = interior;
     inner.expand(-1);
@@ -730,6 +729,20 @@ bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth) {
             if (interior.isInside(c) && !inner.isInside(c)) rim.push_back(c);
         }
     }
+    return rim;
+}
+
+} // namespace
+
+bool reachesFaces(const FloatGrid &phi, const CoordBBox &interior) {
+    return !rimVoxels(phi.tree(), interior).empty();
+}
+
+bool applyLinearFaces(FloatGrid &phi, const CoordBBox &interior, int depth) {
+    TreeT &tree = phi.tree();
+    const float bg = tree.background();
+    const Coord lo = interior.min(), hi = interior.max();
+    const std::vector<Coord> rim = rimVoxels(tree, interior);
     if (rim.empty()) return false;
     // Every ghost voxel already there off, at the sign of its column inside.
     {

@@ -2,7 +2,8 @@
 // distance function, evaluated leaf block by leaf block. A block whose centre
 // is farther from the zero set than its half-diagonal plus the band cannot
 // hold a band voxel and is skipped; signs of the skipped space come from
-// tools::signedFloodFill, except where it guesses against the function: a
+// tools::signedFloodFill of the internal nodes (a leaf's inactive voxels
+// have the function's sign), except where it guesses against the function: a
 // block without band voxels whose centre's sign the flood fill contradicts
 // (a surface that the box cuts, such as a coarse level's open sheet: the
 // flood fill's scanlines cross the box's faces, where the band ends without
@@ -74,7 +75,13 @@ FloatGrid::Ptr sampleLevelSet(Fn &&fn, double h, int halfWidth, const CoordBBox 
     auto &tree = grid->tree();
     for (auto &leaf : leaves)
         if (leaf) tree.addLeaf(leaf.release());
-    openvdb::tools::signedFloodFill(tree);
+    // From the internal nodes up only: the leaves hold the function's own
+    // signs, inactive voxels too. A leaf's scanline fill would carry a sign
+    // along each scanline into the inactive voxels past a band that ends at
+    // a face of the box, from voxels outside the box (docs/method.md,
+    // "Signs where the box cuts the surface": 215 voxels of the wrong sign
+    // next to the octant example's band at 128 across).
+    openvdb::tools::signedFloodFill(tree, true, 1, 1);
     for (size_t b = 0; b < blocks.size(); ++b) {
         if (sign[b] == 0 || (tree.getValue(blocks[b]) < 0) == (sign[b] < 0)) continue;
         tree.addTile(1, blocks[b], sign[b] < 0 ? -bg : bg, false);

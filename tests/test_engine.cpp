@@ -120,6 +120,32 @@ TEST(Reinit, HundredRebuildsDoNotMoveASphere) {
     EXPECT_LT(std::fabs(drift), 0.05) << "drift in voxels";
 }
 
+namespace {
+
+// Every voxel of `fine` at least H from the unit sphere has its sign, as
+// resampled and after a rebuild.
+void resampledSigns(FloatGrid &fine, const CoordBBox &fineBox, double H, int lo) {
+    for (int rebuilt = 0; rebuilt < 2; ++rebuilt) {
+        if (rebuilt) {
+            RebuildOptions o;
+            o.box = fineBox;
+            rebuildBandInPlace(fine, o);
+        }
+        ConstAccessor fa(fine.tree());
+        long wrong = 0, inside = 0;
+        for (auto it = fineBox.begin(); it; ++it) {
+            const double c = sphereSdf(fine.indexToWorld(*it), Vec3(0.0), 1.0);
+            if (std::fabs(c) < H) continue;
+            inside += c < 0;
+            wrong += (fa.getValue(*it) < 0) != (c < 0);
+        }
+        EXPECT_GT(inside, 100000);
+        EXPECT_EQ(wrong, 0) << (rebuilt ? "rebuilt" : "resampled") << ", box from " << lo;
+    }
+}
+
+} // namespace
+
 // A coarse level's open sheet resampled onto a finer grid: the unit
 // sphere's octant in a box that cuts it (examples/sphere_octant.txt's
 // domain), the inside touching three of the box's faces. Every voxel of the
@@ -127,30 +153,17 @@ TEST(Reinit, HundredRebuildsDoNotMoveASphere) {
 // (a wall that is not in the data). Before, the sampler's flood fill and
 // pruning gave 22400 voxels the wrong sign, 23044 after a rebuild: the
 // box's corner at the origin and blocks near the faces (docs/method.md,
-// "Signs where the box cuts the surface").
+// "Signs where the box cuts the surface"). With the box's faces inside a
+// leaf (from -18), the leaves' own scanline fill gave 1526 inactive voxels
+// next to the band the wrong sign, carried in from beyond the box.
 TEST(Sampling, ResampledSheetCutByTheBoxKeepsItsSigns) {
-    const double H = 0.03, h = 0.015;
-    const CoordBBox coarseBox(Coord(-9), Coord(39)), fineBox(Coord(-16), Coord(75));
-    FloatGrid::Ptr coarse = sampleFunction(
-        [](const Vec3 &x) { return sphereSdf(x, Vec3(0.0), 1.0); }, H, 4, coarseBox);
-    FloatGrid::Ptr fine = resample(*coarse, h, 4, fineBox);
-    for (int rebuilt = 0; rebuilt < 2; ++rebuilt) {
-        // and the band rebuilt on the fine grid
-        if (rebuilt) {
-            RebuildOptions o;
-            o.box = fineBox;
-            rebuildBandInPlace(*fine, o);
-        }
-        ConstAccessor fa(fine->tree());
-        long wrong = 0, inside = 0;
-        for (auto it = fineBox.begin(); it; ++it) {
-            const double c = sphereSdf(fine->indexToWorld(*it), Vec3(0.0), 1.0);
-            if (std::fabs(c) < H) continue;
-            inside += c < 0;
-            wrong += (fa.getValue(*it) < 0) != (c < 0);
-        }
-        EXPECT_GT(inside, 100000);
-        EXPECT_EQ(wrong, 0) << (rebuilt ? "rebuilt" : "resampled");
+    for (int lo : {-16, -18}) {
+        const double H = 0.03, h = 0.015;
+        const CoordBBox coarseBox(Coord(-9), Coord(39)), fineBox(Coord(lo), Coord(75));
+        FloatGrid::Ptr coarse = sampleFunction(
+            [](const Vec3 &x) { return sphereSdf(x, Vec3(0.0), 1.0); }, H, 4, coarseBox);
+        FloatGrid::Ptr fine = resample(*coarse, h, 4, fineBox);
+        resampledSigns(*fine, fineBox, H, lo);
     }
 }
 
@@ -1097,6 +1110,56 @@ TEST(Bending, CurvedSheetCutByTheFacesComesToRest) {
     EXPECT_LT(rms, 0.13);
     EXPECT_LT(rmsAll, 0.5);
     EXPECT_TRUE(st.converged) << st.iterations << " steps";
+}
+
+// The same cap through the coarse-to-fine solve (levels 40 and 80 across):
+// a level's start is rebuilt as the bending model's steps rebuild the band,
+// the voxels near the faces keeping their values, so the finer level starts
+// near its rest (docs/method.md, "A level's start at the free faces").
+// Measured: 6 fine steps, RMS 0.32 voxel on the points' square; 13 (0.31)
+// with the start rebuilt by the other models' sweep and the sampler's leaf
+// fill, 7 with the sampler mended alone (the window example at the same
+// levels: 4 against 11).
+TEST(Bending, RefinedSheetCutByTheFacesStartsNearItsRest) {
+    const double R = 1.6;
+    const Vec3 c(0, 0, -1.2);
+    vsi_problem *p = vsi_problem_new();
+    std::mt19937 g(5);
+    std::uniform_real_distribution<double> U(-0.6, 0.6);
+    for (int i = 0; i < 20; ++i) {
+        const double x = U(g), y = U(g);
+        const double q[3] = {x, y, c.z() + std::sqrt(R * R - x * x - y * y)};
+        vsi_add_point(p, q, nullptr);
+    }
+    const double lo[3] = {-1, -1, -0.7}, hi[3] = {1, 1, 0.7};
+    vsi_set_domain(p, lo, hi);
+    vsi_set_param(p, VSI_PARAM_RESOLUTION, 80);
+    vsi_set_param(p, VSI_PARAM_COARSE_RESOLUTION, 40);
+    vsi_set_param(p, VSI_PARAM_INIT, VSI_INIT_PLANE);
+    vsi_result *r = nullptr;
+    ASSERT_EQ(vsi_solve(p, nullptr, nullptr, &r), VSI_OK) << vsi_last_error();
+    vsi_summary s;
+    vsi_result_summary(r, &s);
+    double e2 = 0;
+    int m = 0;
+    for (double x = -0.6; x <= 0.6; x += 0.1)
+        for (double y = -0.6; y <= 0.6; y += 0.1) {
+            const double q[3] = {x, y, c.z() + std::sqrt(R * R - x * x - y * y)};
+            double v = 0;
+            ASSERT_EQ(vsi_result_sample(r, q, &v), VSI_OK);
+            e2 += (v / s.voxel_size) * (v / s.voxel_size);
+            ++m;
+        }
+    const double rms = std::sqrt(e2 / m);
+    RecordProperty("fine_iterations", std::to_string(s.iterations));
+    RecordProperty("coarse_iterations", std::to_string(s.coarse_iterations));
+    RecordProperty("rms_voxels", std::to_string(rms));
+    EXPECT_EQ(s.coarse_levels, 1);
+    EXPECT_EQ(s.stop_reason, VSI_STOP_CONVERGED);
+    EXPECT_LE(s.iterations, 9);
+    EXPECT_LT(rms, 0.45);
+    vsi_result_free(r);
+    vsi_problem_free(p);
 }
 
 // Data on the ellipsoid (kA, kB, kC): `points` random points, then `rays`
