@@ -140,6 +140,7 @@ private:
                      double area0, int it) const;
     nb::RebuildOptions rebuildOptions(int extra) const;
     void rebuild(int extra = 0);
+    void rebuild(const nb::RebuildOptions &o);
     void findBalls();
     bool report(vsi_stage stage, int it, int maxIt);
     vsi_result *makeResult();
@@ -280,9 +281,11 @@ nb::RebuildOptions Solver::rebuildOptions(int extra) const {
     return o;
 }
 
-void Solver::rebuild(int extra) {
+void Solver::rebuild(int extra) { rebuild(rebuildOptions(extra)); }
+
+void Solver::rebuild(const nb::RebuildOptions &o) {
     ws_.invalidate();
-    nb::rebuildBandInPlace(*phi_, rebuildOptions(extra));
+    nb::rebuildBandInPlace(*phi_, o);
     nb::applyNeumann(*phi_, interior_);
 #ifdef __GLIBC__
     // Give the rebuild's freed nodes back to the system: without it the
@@ -309,12 +312,9 @@ vsi_status Solver::initialSurface() {
     // reaches the faces, the voxels near a face keep their values (free
     // faces; a start rebuilt by the sweep took 11-15 fine steps to relax
     // there: docs/method.md, "A level's start at the free faces").
-    if (resolveSmoothing() == VSI_SMOOTH_BENDING && nb::reachesFaces(*phi_, interior_)) {
-        ws_.invalidate();
-        nb::rebuildBandInPlace(*phi_, nb::bendingRebuild(rebuildOptions(0), interior_, true));
-        nb::applyNeumann(*phi_, interior_);
-    } else
-        rebuild();
+    const bool freeFaces =
+        resolveSmoothing() == VSI_SMOOTH_BENDING && nb::reachesFaces(*phi_, interior_);
+    rebuild(freeFaces ? nb::bendingRebuild(rebuildOptions(0), interior_, true) : rebuildOptions(0));
     if (phi_->activeVoxelCount() == 0)
         return setError(VSI_ERR_INVALID_ARGUMENT,
                         "the initial surface does not cross the domain: no band voxel");
